@@ -1,0 +1,76 @@
+cmake_minimum_required(VERSION 3.20)
+project(rheodem VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+
+option(RHEODEM_OPENMP "Thread contact forces with OpenMP" ON)
+option(RHEODEM_TESTS "Build the GoogleTest suite" ON)
+option(RHEODEM_NATIVE "Optimise for this machine's CPU (-march=native)" OFF)
+set(RHEODEM_SANITIZE "" CACHE STRING "Sanitizers: address;undefined or thread")
+
+find_package(MPI REQUIRED COMPONENTS C CXX)
+set(HDF5_PREFER_PARALLEL ON)
+find_package(HDF5 REQUIRED COMPONENTS C)
+if(NOT HDF5_IS_PARALLEL)
+  message(FATAL_ERROR "rheodem needs parallel HDF5 (Debian: libhdf5-openmpi-dev)")
+endif()
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+if(RHEODEM_OPENMP)
+  find_package(OpenMP REQUIRED COMPONENTS CXX)
+endif()
+
+add_compile_options(-Wall -Wextra -Wno-unknown-pragmas)
+if(RHEODEM_NATIVE)
+  add_compile_options(-march=native)
+endif()
+if(RHEODEM_SANITIZE)
+  string(REPLACE ";" "," _san "${RHEODEM_SANITIZE}")
+  add_compile_options(-fsanitize=${_san} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${_san})
+endif()
+
+execute_process(COMMAND git describe --always --dirty WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE RHEODEM_GIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT RHEODEM_GIT)
+  set(RHEODEM_GIT "unknown")
+endif()
+
+# The engine library: everything but main(), so tests link the same code the program runs.
+add_library(rheodem_engine STATIC
+  core/particles.cpp
+  core/neighbor_list.cpp
+  core/simulation.cpp
+  core/config.cpp
+  core/scene_config.cpp
+  core/progress.cpp
+  boundaries/periodic_cell.cpp
+  boundaries/stress_control.cpp
+  analysis/run_file.cpp
+  analysis/time_series.cpp
+  cases/packing.cpp
+  cases/simple_shear/simple_shear.cpp
+)
+target_include_directories(rheodem_engine PUBLIC ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
+target_compile_definitions(rheodem_engine PUBLIC RHEODEM_VERSION="${PROJECT_VERSION}"
+                           RHEODEM_GIT="${RHEODEM_GIT}" ${HDF5_DEFINITIONS})
+target_link_libraries(rheodem_engine PUBLIC MPI::MPI_CXX ${HDF5_C_LIBRARIES} Eigen3::Eigen
+                      tomlplusplus::tomlplusplus)
+if(RHEODEM_OPENMP)
+  target_link_libraries(rheodem_engine PUBLIC OpenMP::OpenMP_CXX)
+endif()
+
+add_executable(rheodem core/main.cpp)
+target_link_libraries(rheodem PRIVATE rheodem_engine CLI11::CLI11)
+
+if(RHEODEM_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,102 @@
+#pragma once
+// Cuboid cell [0, L) with ordinary periodic faces in any direction and, optionally,
+// Lees-Edwards faces in y: an image across the y faces is shifted in x by the accumulated
+// shear offset and carries the velocity jump gamma_dot L_y.
+#include <array>
+#include <cmath>
+
+#include "boundaries/image.hpp"
+#include "core/vec3.hpp"
+
+namespace rheodem {
+
+class PeriodicCell {
+ public:
+  PeriodicCell() = default;
+  PeriodicCell(const Vec3& length, std::array<bool, 3> periodic) : length_(length), periodic_(periodic) {}
+
+  const Vec3& length() const { return length_; }
+  bool periodic(int d) const { return periodic_[d]; }
+  double volume() const { return length_.x * length_.y * length_.z; }
+
+  // --- Lees-Edwards -------------------------------------------------------------------------
+  void enable_lees_edwards(double shear_rate, double initial_offset = 0);
+  bool lees_edwards() const { return lees_edwards_; }
+  double shear_rate() const { return shear_rate_; }
+  void set_shear_rate(double r) { shear_rate_ = r; }
+  // Offset of the upper image relative to the lower, kept in [0, L_x).
+  double shear_offset() const { return offset_at_build_ + drift_; }
+  double shear_velocity_jump() const { return shear_rate_ * length_.y; }
+  // Advances the offset by gamma_dot L_y dt. The part since the last halo build is kept
+  // unwrapped (drift) so that existing images move continuously.
+  void advance(double dt) { drift_ += shear_rate_ * length_.y * dt; }
+
+  // Stress control: a box length changes, positions are remapped affinely by the caller.
+  void set_length(int d, double L) { length_drift_ += std::abs(L - length_[d]); length_[d] = L; }
+
+  // How far any image may have moved relative to its original since the last halo build,
+  // beyond the particles' own displacements. The neighbour list adds this to its skin test.
+  double image_drift() const { return std::abs(drift_) + length_drift_; }
+
+  // Called when the halo is rebuilt: folds the drift into the wrapped offset.
+  void start_halo_build();
+
+  // --- images -------------------------------------------------------------------------------
+  // Brings a particle that left the cell back in (x and v change across a Lees-Edwards face).
+  void wrap(Vec3& x, Vec3& v) const;
+
+  Vec3 image_position(const Vec3& x, Image im) const {
+    return {x.x + im.ix * length_.x + im.iy * shear_offset(), x.y + im.iy * length_.y,
+            x.z + im.iz * length_.z};
+  }
+  Vec3 image_velocity(const Vec3& v, Image im) const {
+    return {v.x + im.iy * shear_velocity_jump(), v.y, v.z};
+  }
+  Vec3 image_spin(const Vec3& w, Image) const { return w; }
+  Vec3 original_frame_vector(const Vec3& f, Image) const { return f; }  // no rotation in a cuboid
+
+  // Calls emit(image) for every image of x (identity excluded) that lies within `width` of the
+  // cell, i.e. in [-width, L + width) along each periodic direction.
+  template <class Emit>
+  void for_each_image(const Vec3& x, double width, Emit&& emit) const;
+
+ private:
+  Vec3 length_{1, 1, 1};
+  std::array<bool, 3> periodic_{true, true, true};
+  bool lees_edwards_ = false;
+  double shear_rate_ = 0;
+  double offset_at_build_ = 0;  // in [0, L_x)
+  double drift_ = 0;
+  double length_drift_ = 0;  // sum of |change| of box lengths since the build
+};
+
+template <class Emit>
+void PeriodicCell::for_each_image(const Vec3& x, double width, Emit&& emit) const {
+  auto range = [&](int d, double coord) {
+    std::array<int, 2> r{0, 0};
+    if (!periodic_[d]) return r;
+    const double L = length_[d];
+    if (coord < width) r[1] = 1;          // image at coord + L is near the upper face
+    if (coord >= L - width) r[0] = -1;    // image at coord - L is near the lower face
+    return r;
+  };
+  const auto ry = range(1, x.y), rz = range(2, x.z);
+  for (int iy = ry[0]; iy <= ry[1]; ++iy) {
+    // Across a sheared face the x position moves by iy*offset: choose the x images for that.
+    const double xs = x.x + iy * shear_offset();
+    const int base = static_cast<int>(std::floor(xs / length_.x));
+    for (int dx = -1; dx <= 1; ++dx) {
+      const int ix = dx - (periodic_[0] ? base : 0);
+      if (!periodic_[0] && ix != 0) continue;
+      const double xi = xs + ix * length_.x;
+      if (xi < -width || xi >= length_.x + width) continue;
+      for (int iz = rz[0]; iz <= rz[1]; ++iz) {
+        Image im{static_cast<std::int8_t>(ix), static_cast<std::int8_t>(iy),
+                 static_cast<std::int8_t>(iz), 0};
+        if (!im.is_identity()) emit(im);
+      }
+    }
+  }
+}
+
+}  // namespace rheodem

@@ -1,0 +1,50 @@
+#pragma once
+// Stress control: holds a normal stress at a target by letting box lengths breathe.
+//
+// Law (proportional-integral in the relative stress error, normalised by the stiffness):
+//   e(t)      = (sigma(t) - sigma_target) / sigma_target
+//   rate(t)   = (gain_p * e + gain_i * integral(e dt) / t_c) * (sigma_target * d / k) / t_c
+//   L(t + dt) = L(t) * (1 + clamp(rate, -max_rate, max_rate) * dt)
+// sigma_target d / k = p* is the relative overlap, so (p*/t_c) is the strain rate at which
+// contacts change their force by the target itself in one contact time: with that scale one
+// dimensionless gain works across p*. Stability: the box responds with
+// d sigma / d strain ~ B ~ k/d, so the relaxation time is ~ t_c / (gain_p * p* B d / k p*),
+// i.e. ~ t_c / gain_p; gain_p << 1 keeps it many contact times long (stable, measurement
+// noise averaged), gain_p >~ 0.5 approaches the contact time and oscillates.
+#include <array>
+
+#include "core/simulation.hpp"
+
+namespace rheodem {
+
+struct StressControlParams {
+  double target = 0;         // target stress (compressive positive)
+  double gain_p = 0.02;      // proportional gain (dimensionless)
+  double gain_i = 0.0;       // integral gain (dimensionless)
+  double max_rate = 0;       // limit on |L'/L| (1/time); 0 = no limit
+  double stiffness = 0;      // k (loading)
+  double diameter = 0;       // mean particle diameter d
+  double contact_time = 0;   // t_c of the mean pair
+};
+
+class StressControl : public BoundaryControl {
+ public:
+  enum class Mode { yy, isotropic };  // control sigma_yy through L_y, or p through all lengths
+  StressControl(StressControlParams p, Mode mode) : p_(p), mode_(mode) {}
+
+  void apply(Simulation& sim, double dt) override;
+  bool needs_stress_every_step() const override { return true; }
+
+  double last_error() const { return last_error_; }
+  double integral() const { return integral_; }
+  void set_target(double t) { p_.target = t; }
+  const StressControlParams& params() const { return p_; }
+
+ private:
+  StressControlParams p_;
+  Mode mode_;
+  double integral_ = 0;
+  double last_error_ = 0;
+};
+
+}  // namespace rheodem

@@ -1,0 +1,26 @@
+#pragma once
+// Initial particle configurations: random non-overlapping insertion (reproducible from a
+// seed) and the shared benchmark's start file.
+#include <cstdint>
+#include <string>
+
+#include "core/particles.hpp"
+
+namespace rheodem {
+
+struct Packing {
+  Particles particles;
+  Vec3 box;
+  double shear_rate_in_file = 0;  // from the start file's header, if any
+};
+
+// Diameters uniform in [d_min, d_max]; a cubic periodic box sized for volume fraction phi;
+// positions drawn at random and rejected on overlap.
+Packing random_packing(std::int64_t count, double d_min, double d_max, double density, double phi,
+                       std::uint64_t seed);
+
+// Reads "id x y z radius vx vy vz" rows after a header line that names Lx= Ly= Lz= (and
+// optionally gammadot=), as in shared/bench/ss4096_start.txt.
+Packing read_start_file(const std::string& path, double density);
+
+}  // namespace rheodem

@@ -1,0 +1,134 @@
+#include "cases/simple_shear/simple_shear.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+#include "analysis/snapshots.hpp"
+#include "boundaries/stress_control.hpp"
+#include "cases/packing.hpp"
+#include "core/progress.hpp"
+
+namespace rheodem {
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+Packing initial_packing(const SceneConfig& s) {
+  if (!s.particles.start_file.empty()) return read_start_file(s.particles.start_file, s.particles.density);
+  return random_packing(s.particles.count, s.particles.d_min(), s.particles.d_max(), s.particles.density,
+                        s.insertion_volume_fraction, s.seed);
+}
+
+// Isotropic compression from the gas: pressure control on all three box lengths (or a
+// volume-fraction target for constant-volume runs), until the target holds and the packing
+// is quiet. Returns the steps taken.
+long compress(Simulation& sim, const SceneConfig& s) {
+  const long chunk = 500, max_steps = 2000000;
+  long steps = 0;
+  if (s.shear_mode == "constant_volume") {
+    // Shrink the box affinely at a fixed rate until phi is reached, then let it relax.
+    const double rate = 0.2 * s.particles.mean_diameter / sim.cell().length().x / (50 * s.derived.contact_time_mean);
+    while (sim.measure_stress().volume_fraction < s.volume_fraction && steps < max_steps) {
+      const double phi = sim.measure_stress().volume_fraction;
+      const double f = std::max(std::cbrt(phi / s.volume_fraction), 1.0 - rate * sim.dt());
+      for (int d = 0; d < 3; ++d) sim.remap_length(d, sim.cell().length()[d] * f);
+      sim.run(1);
+      ++steps;
+    }
+    sim.run(chunk * 10);
+    return steps + chunk * 10;
+  }
+  StressControlParams cp = s.stress_control;
+  cp.gain_p = 0.1;
+  cp.gain_i = 0;
+  cp.max_rate = 0.05 / s.derived.contact_time_mean;
+  auto control = std::make_unique<StressControl>(cp, StressControl::Mode::isotropic);
+  sim.add_control(std::move(control));
+  int quiet_chunks = 0;
+  while (steps < max_steps) {
+    sim.run(chunk);
+    steps += chunk;
+    const Measurement m = sim.measure_stress();
+    const bool at_target = std::abs(m.pressure / s.pressure - 1.0) < s.compression_tolerance;
+    const bool calm = m.kinetic_stress.trace() / 3.0 < 0.01 * s.pressure;
+    quiet_chunks = at_target && calm ? quiet_chunks + 1 : 0;
+    if (quiet_chunks >= 4) break;
+  }
+  if (steps >= max_steps)
+    throw std::runtime_error("isotropic compression did not reach p = " + std::to_string(s.pressure) +
+                             " within " + std::to_string(max_steps) + " steps");
+  sim.clear_controls_and_observers();
+  return steps;
+}
+
+void start_shear_profile(Simulation& sim, double rate) {
+  Particles& p = sim.particles();
+  const double y0 = 0.5 * sim.cell().length().y;
+  for (std::size_t i = 0; i < p.n_owned; ++i) p.v[i].x += rate * (p.x[i].y - y0);
+  sim.cell().set_shear_rate(rate);
+  sim.set_streaming_profile(rate);
+}
+
+}  // namespace
+
+SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile> file) {
+  SimpleShearResult result;
+  Packing pk = initial_packing(s);
+  PeriodicCell cell(pk.box, {true, true, true});
+  cell.enable_lees_edwards(0.0);
+  Simulation sim(std::move(pk.particles), cell, s.contact, s.dt, s.skin);
+
+  auto t0 = std::chrono::steady_clock::now();
+  const bool from_file = !s.particles.start_file.empty();
+  if (!from_file) {
+    result.preparation_steps = compress(sim, s);
+    start_shear_profile(sim, s.shear_rate);
+  } else {
+    // The start file's velocities already include the shear profile.
+    sim.cell().set_shear_rate(s.shear_rate);
+    sim.set_streaming_profile(s.shear_rate);
+  }
+  result.preparation_seconds = seconds_since(t0);
+
+  if (s.shear_mode == "stress_controlled")
+    sim.add_control(std::make_unique<StressControl>(s.stress_control, StressControl::Mode::yy));
+  auto series = std::make_shared<TimeSeriesObserver>(file, s.time_series_interval);
+  series->strain_offset = s.shear_rate * sim.time();
+  sim.add_observer(series);
+  if (s.snapshot_interval > 0) sim.add_observer(std::make_shared<SnapshotObserver>(file, s.snapshot_interval));
+  const long steps = std::lround(s.strain / (s.shear_rate * s.dt));
+  sim.add_observer(std::make_shared<ProgressObserver>("shear", steps, s.quiet));
+  t0 = std::chrono::steady_clock::now();
+  sim.run(steps);
+  result.shear_steps = steps;
+  result.shear_seconds = seconds_since(t0);
+
+  result.steady = detect_steady_state(series->samples(), s.steady_min_strain, s.steady_window_strain,
+                                      s.steady_tolerance, s.particles.mean_diameter, s.particles.density,
+                                      s.contact.normal.k1, s.shear_rate);
+  const SteadyState& st = result.steady;
+  if (file) {
+    file->write_attributes("/steady",
+        {{"reached", st.reached ? 1.0 : 0.0}, {"window_start_strain", st.window_start_strain},
+         {"window_end_strain", st.window_end_strain},
+         {"I", st.I.mean}, {"I_err", st.I.error}, {"p_star", st.p_star.mean}, {"p_star_err", st.p_star.error},
+         {"mu", st.mu.mean}, {"mu_err", st.mu.error}, {"mu_yy", st.mu_yy.mean}, {"mu_yy_err", st.mu_yy.error},
+         {"phi", st.phi.mean}, {"phi_err", st.phi.error}, {"C", st.C.mean}, {"C_err", st.C.error},
+         {"pressure", st.pressure.mean}, {"pressure_err", st.pressure.error},
+         {"sigma_yy", st.sigma_yy.mean}, {"sigma_yy_err", st.sigma_yy.error},
+         {"tau", st.tau.mean}, {"tau_err", st.tau.error}, {"samples", static_cast<double>(st.mu.samples)},
+         {"preparation_steps", static_cast<double>(result.preparation_steps)},
+         {"shear_steps", static_cast<double>(result.shear_steps)},
+         {"preparation_seconds", result.preparation_seconds}, {"shear_seconds", result.shear_seconds}},
+        {{"reason", st.reason}});
+    file->flush();
+  }
+  return result;
+}
+
+}  // namespace rheodem

@@ -1,0 +1,68 @@
+#pragma once
+// A contact law is a composition of four parts chosen once per scene, so the force kernel is
+// compiled for exactly the physics the scene asks for (a part that is off costs nothing).
+#include <type_traits>
+
+#include "contact/contact_geometry.hpp"
+#include "contact/normal_force.hpp"
+#include "contact/rolling_torsion.hpp"
+#include "contact/tangential_force.hpp"
+
+namespace rheodem {
+
+template <class Normal, class Tangential, class Rolling, class Torsion>
+struct ContactLaw {
+  static constexpr bool has_tangential = !std::is_same_v<Tangential, NoTangential>;
+
+  // Relative tangential velocity at the contact point (surfaces of i and j).
+  static Vec3 tangential_velocity(const ContactInput& c) {
+    const Vec3 v = c.v_rel + cross(c.n, c.r_i * c.w_i + c.r_j * c.w_j);
+    return v - dot(v, c.n) * c.n;
+  }
+
+  static PairForce evaluate(const ContactInput& c, ContactHistory& h, const ContactParams& p) {
+    const double fn = Normal::force(c, h, p);
+    PairForce out;
+    out.force = fn * c.n;
+    if constexpr (has_tangential) {
+      const Vec3 ft = Tangential::force(c, tangential_velocity(c), fn, h, p);
+      out.force += ft;
+      const Vec3 nxft = cross(c.n, ft);
+      out.torque_i = -c.r_i * nxft;
+      out.torque_j = -c.r_j * nxft;
+    }
+    const Vec3 resist = Rolling::torque(c, fn, h, p) + Torsion::torque(c, fn, h, p);
+    out.torque_i += resist;
+    out.torque_j -= resist;
+    return out;
+  }
+
+  static double elastic_energy(const ContactInput& c, const ContactHistory& h, const ContactParams& p) {
+    return Normal::elastic_energy(c, h, p) + Tangential::elastic_energy(h, p) +
+           Rolling::elastic_energy(h, p) + Torsion::elastic_energy(h, p);
+  }
+};
+
+// Calls visit(ContactLaw<...>{}) with the law that the parameters ask for.
+template <class Visitor>
+decltype(auto) select_contact_law(const ContactParams& p, Visitor&& visit) {
+  auto with_torsion = [&](auto normal, auto tangential, auto rolling) -> decltype(auto) {
+    using N = decltype(normal);
+    using T = decltype(tangential);
+    using R = decltype(rolling);
+    if (p.torsion.active()) return visit(ContactLaw<N, T, R, TorsionSpring>{});
+    return visit(ContactLaw<N, T, R, NoTorsion>{});
+  };
+  auto with_rolling = [&](auto normal, auto tangential) -> decltype(auto) {
+    if (p.rolling.active()) return with_torsion(normal, tangential, RollingSpring{});
+    return with_torsion(normal, tangential, NoRolling{});
+  };
+  auto with_tangential = [&](auto normal) -> decltype(auto) {
+    if (p.tangential.active()) return with_rolling(normal, CoulombSpringTangential{});
+    return with_rolling(normal, NoTangential{});
+  };
+  if (p.normal.hysteretic()) return with_tangential(HystereticNormal{});
+  return with_tangential(LinearNormal{});
+}
+
+}  // namespace rheodem

@@ -1,0 +1,127 @@
+#include "core/neighbor_list.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace rheodem {
+
+void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
+  const std::size_t n = p.size(), n_owned = p.n_owned;
+  double r_max = 0;
+  for (std::size_t a = 0; a < n; ++a) r_max = std::max(r_max, p.radius[a]);
+  const double cell_size = 2.0 * r_max + skin_;
+
+  int nc[3];
+  double inv_w[3];
+  for (int d = 0; d < 3; ++d) {
+    const double L = hi[d] - lo[d];
+    nc[d] = std::max(1, static_cast<int>(std::floor(L / cell_size)));
+    inv_w[d] = nc[d] / L;
+  }
+  auto cell_coord = [&](const Vec3& x, int d) {
+    int c = static_cast<int>(std::floor((x[d] - lo[d]) * inv_w[d]));
+    return std::clamp(c, 0, nc[d] - 1);  // particles just outside [lo, hi) join the edge cell
+  };
+  const std::size_t ncell = static_cast<std::size_t>(nc[0]) * nc[1] * nc[2];
+
+  // Counting sort of particles into cells (members of a cell in increasing index).
+  std::vector<std::uint32_t> cell_of(n);
+  cell_first_.assign(ncell + 1, 0);
+  for (std::size_t a = 0; a < n; ++a) {
+    const Vec3& x = p.x[a];
+    cell_of[a] = static_cast<std::uint32_t>((cell_coord(x, 2) * nc[1] + cell_coord(x, 1)) * nc[0] +
+                                            cell_coord(x, 0));
+    ++cell_first_[cell_of[a] + 1];
+  }
+  for (std::size_t c = 0; c < ncell; ++c) cell_first_[c + 1] += cell_first_[c];
+  cell_members_.resize(n);
+  {
+    std::vector<std::uint32_t> fill(cell_first_.begin(), cell_first_.end() - 1);
+    for (std::size_t a = 0; a < n; ++a) cell_members_[fill[cell_of[a]]++] = static_cast<std::uint32_t>(a);
+  }
+
+  first_.assign(n_owned + 1, 0);
+  partner_.clear();
+  for (std::size_t i = 0; i < n_owned; ++i) {
+    const Vec3 xi = p.x[i];
+    const int cx = cell_of[i] % nc[0], cy = (cell_of[i] / nc[0]) % nc[1], cz = cell_of[i] / (nc[0] * nc[1]);
+    for (int dz = -1; dz <= 1; ++dz) {
+      const int z = cz + dz;
+      if (z < 0 || z >= nc[2]) continue;
+      for (int dy = -1; dy <= 1; ++dy) {
+        const int y = cy + dy;
+        if (y < 0 || y >= nc[1]) continue;
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int xx = cx + dx;
+          if (xx < 0 || xx >= nc[0]) continue;
+          const std::size_t c = (static_cast<std::size_t>(z) * nc[1] + y) * nc[0] + xx;
+          for (std::uint32_t k = cell_first_[c]; k < cell_first_[c + 1]; ++k) {
+            const std::uint32_t j = cell_members_[k];
+            if (p.id[j] <= p.id[i]) continue;
+            const double cut = p.radius[i] + p.radius[j] + skin_;
+            if (norm2(p.x[j] - xi) < cut * cut) partner_.push_back(j);
+          }
+        }
+      }
+    }
+    first_[i + 1] = static_cast<std::uint32_t>(partner_.size());
+  }
+  history_.assign(partner_.size(), ContactHistory{});
+  x_at_build_.assign(p.x.begin(), p.x.begin() + n_owned);
+  ++rebuilds_;
+}
+
+double NeighborList::max_displacement(const Particles& p) const {
+  double m2 = 0;
+#pragma omp parallel for reduction(max : m2) schedule(static)
+  for (std::size_t i = 0; i < x_at_build_.size(); ++i) m2 = std::max(m2, norm2(p.x[i] - x_at_build_[i]));
+  return std::sqrt(m2);
+}
+
+void NeighborList::stash_histories(Particles& p) const {
+  p.history_first.assign(p.n_owned + 1, 0);
+  p.history_store.clear();
+  const std::size_t n_listed = first_.empty() ? 0 : std::min(p.n_owned, first_.size() - 1);
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    if (i < n_listed) {
+      for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k) {
+        if (history_[k].is_fresh()) continue;
+        p.history_store.push_back({p.id[partner_[k]], history_[k]});
+      }
+    }
+    p.history_first[i + 1] = static_cast<std::uint32_t>(p.history_store.size());
+  }
+}
+
+void NeighborList::restore_histories(const Particles& p) {
+  if (p.history_first.size() != p.n_owned + 1) return;  // nothing stashed
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    const std::uint32_t h0 = p.history_first[i], h1 = p.history_first[i + 1];
+    if (h0 == h1) continue;
+    for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k) {
+      const std::int64_t gid = p.id[partner_[k]];
+      for (std::uint32_t h = h0; h < h1; ++h)
+        if (p.history_store[h].partner == gid) { history_[k] = p.history_store[h].history; break; }
+    }
+  }
+}
+
+void NeighborList::build_incidence(std::size_t n_particles) {
+  inc_first_.assign(n_particles + 1, 0);
+  const std::size_t n_owned = first_.size() - 1;
+  for (std::size_t i = 0; i < n_owned; ++i) {
+    inc_first_[i + 1] += first_[i + 1] - first_[i];
+    for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k) ++inc_first_[partner_[k] + 1];
+  }
+  for (std::size_t a = 0; a < n_particles; ++a) inc_first_[a + 1] += inc_first_[a];
+  inc_.resize(inc_first_[n_particles]);
+  std::vector<std::uint32_t> fill(inc_first_.begin(), inc_first_.end() - 1);
+  for (std::size_t i = 0; i < n_owned; ++i)
+    for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k) {
+      inc_[fill[i]++] = 2 * k;
+      inc_[fill[partner_[k]]++] = 2 * k + 1;
+    }
+}
+
+}  // namespace rheodem

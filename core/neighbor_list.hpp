@@ -1,0 +1,66 @@
+#pragma once
+// Verlet pair list built from linked cells over owned particles and their ghosts.
+//
+// - Half list: a pair (i, j) is stored once, at the particle with the lower global id, which
+//   must be owned; j may be owned or a ghost. The same rule decides which rank computes a pair.
+// - Per-pair cut-off r_i + r_j + skin, so a wide size distribution (w = 3) costs what its
+//   actual neighbours cost, not what a cell sized by the largest particle would suggest.
+// - Rebuilt only when 2 * (largest displacement since the build) + (image drift) > skin.
+// - Contact histories live in the list (one per pair) and are carried across rebuilds by
+//   global id through Particles::history_store.
+#include <cstdint>
+#include <vector>
+
+#include "contact/contact_history.hpp"
+#include "core/particles.hpp"
+#include "core/vec3.hpp"
+
+namespace rheodem {
+
+class NeighborList {
+ public:
+  explicit NeighborList(double skin = 0) : skin_(skin) {}
+
+  double skin() const { return skin_; }
+  void set_skin(double s) { skin_ = s; }
+
+  // Builds the list over all particles in p (owned + ghosts) contained in [lo, hi).
+  void build(const Particles& p, const Vec3& lo, const Vec3& hi);
+
+  // Largest displacement of an owned particle since the last build.
+  double max_displacement(const Particles& p) const;
+  bool needs_rebuild(const Particles& p, double image_drift) const {
+    return 2.0 * max_displacement(p) + image_drift > skin_;
+  }
+
+  // Moves the active histories into p.history_* (keyed by partner id), and back.
+  void stash_histories(Particles& p) const;
+  void restore_histories(const Particles& p);
+
+  std::size_t n_pairs() const { return partner_.size(); }
+  std::size_t n_rebuilds() const { return rebuilds_; }
+
+  // Pairs of owned particle i: indices [first(i), first(i+1)).
+  std::uint32_t first(std::size_t i) const { return first_[i]; }
+  std::uint32_t partner(std::size_t k) const { return partner_[k]; }
+  ContactHistory& history(std::size_t k) { return history_[k]; }
+  const ContactHistory& history(std::size_t k) const { return history_[k]; }
+
+  // For the deterministic threaded gather: the pairs touching particle a (owned or ghost), in
+  // increasing pair order, encoded as 2*pair + (a is the j of the pair).
+  std::uint32_t incidence_first(std::size_t a) const { return inc_first_[a]; }
+  std::uint32_t incidence(std::size_t k) const { return inc_[k]; }
+  void build_incidence(std::size_t n_particles);
+
+ private:
+  double skin_;
+  std::vector<std::uint32_t> first_, partner_;
+  std::vector<ContactHistory> history_;
+  std::vector<Vec3> x_at_build_;
+  std::vector<std::uint32_t> inc_first_, inc_;
+  std::size_t rebuilds_ = 0;
+  // cell scratch
+  std::vector<std::uint32_t> cell_first_, cell_members_;
+};
+
+}  // namespace rheodem

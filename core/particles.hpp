@@ -1,0 +1,42 @@
+#pragma once
+// Particle storage: structure of arrays of Vec3, so the force kernel streams only the
+// fields it needs (x, v, w, r, m) and the integrator vectorises over contiguous arrays.
+// Owned particles occupy [0, n_owned); halo images (ghosts) follow in [n_owned, size()).
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "contact/contact_history.hpp"
+#include "core/vec3.hpp"
+
+namespace rheodem {
+
+struct Particles {
+  std::vector<std::int64_t> id;  // global id, unique across ranks and images
+  std::vector<int> species;      // 0: free grain
+  std::vector<double> radius, mass, inv_mass, inv_inertia;
+  std::vector<Vec3> x, v, w;     // position, velocity, angular velocity
+  std::vector<Vec3> f, t;        // force, torque
+  std::size_t n_owned = 0;
+
+  // Contact histories carried by each owned particle between pair-list rebuilds (CSR by local
+  // index, partner global id > own id); filled by the neighbour list before wrapping,
+  // migration or sorting, and emptied again into the new pair list.
+  std::vector<std::uint32_t> history_first;
+  std::vector<StoredHistory> history_store;
+
+  std::size_t size() const { return x.size(); }
+  std::size_t n_ghost() const { return size() - n_owned; }
+
+  // Appends one owned particle (before any ghosts exist).
+  void add(std::int64_t gid, double r, double density, const Vec3& pos, const Vec3& vel = {},
+           const Vec3& omega = {}, int sp = 0);
+  // Copies the state of particle `src` to a new slot at the end (a ghost).
+  std::size_t push_copy(std::size_t src);
+  void drop_ghosts();
+  void resize(std::size_t n);
+};
+
+double sphere_mass(double radius, double density);
+
+}  // namespace rheodem

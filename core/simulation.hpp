@@ -1,0 +1,130 @@
+#pragma once
+// The time loop. One step reads like the physics:
+//   1. half kick + drift (velocity Verlet, translation and rotation)
+//   2. boundaries move (Lees-Edwards offset, stress control rescales L_y)
+//   3. on a rebuild: wrap particles into the cell, rebuild the halo and the pair list
+//      otherwise: refresh ghost positions and velocities
+//   4. contact forces (OpenMP, deterministic), ghost forces back to their owners
+//   5. half kick
+//   6. observers (time series, snapshots, steady state, ...)
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "boundaries/periodic_cell.hpp"
+#include "contact/contact_parameters.hpp"
+#include "core/contact_forces.hpp"
+#include "core/neighbor_list.hpp"
+#include "core/particles.hpp"
+#include "parallel/halo.hpp"
+
+namespace rheodem {
+
+class Simulation;
+
+// Whole-system state that observers and boundary controls read. Stress is compressive
+// positive (like LAMMPS' pressure tensor): sigma = (sum m v'v' + sum r_ij f_ij) / V, with v'
+// the velocity relative to the imposed shear profile. Shear stress tau = -sigma_xy > 0 for
+// positive shear rate.
+struct Measurement {
+  Mat3 stress, contact_stress, kinetic_stress;
+  double pressure = 0, tau = 0;
+  double kinetic_energy = 0;     // of the fluctuations (relative to the shear profile)
+  double rotational_energy = 0;
+  double elastic_energy = 0;
+  double potential_energy = 0;   // in the body force field
+  long contacts = 0;             // physical contacts (pairs), counted once
+  double coordination = 0;       // 2 contacts / N
+  double volume_fraction = 0;
+};
+
+// Something that acts on the boundaries after the drift: e.g. stress control of L_y.
+struct BoundaryControl {
+  virtual ~BoundaryControl() = default;
+  virtual void apply(Simulation& sim, double dt) = 0;
+  virtual bool needs_stress_every_step() const { return false; }
+};
+
+struct Observer {
+  virtual ~Observer() = default;
+  long interval = 1;  // in steps
+  virtual void observe(const Simulation& sim) = 0;
+  virtual void finish(const Simulation&) {}
+};
+
+class Simulation {
+ public:
+  Simulation(Particles particles, PeriodicCell cell, ContactParams contact, double dt, double skin);
+
+  // --- set-up -------------------------------------------------------------------------------
+  void set_gravity(const Vec3& g) { gravity_ = g; }
+  void add_control(std::unique_ptr<BoundaryControl> c) { controls_.push_back(std::move(c)); }
+  void add_observer(std::shared_ptr<Observer> o) { observers_.push_back(std::move(o)); }
+  // Phases of a scene (preparation, shear) each bring their own controls and observers.
+  void clear_controls_and_observers() { controls_.clear(); observers_.clear(); }
+  // Shear profile subtracted from velocities in the kinetic stress and energy: v_x = rate*(y - y0).
+  void set_streaming_profile(double rate) { streaming_rate_ = rate; }
+
+  // --- running ------------------------------------------------------------------------------
+  void initialise();  // halo, pair list and forces at t = 0 (called by run if needed)
+  void step();
+  // Runs n steps; `stop` is polled every step (e.g. a signal flag or a steady-state detector).
+  void run(long n_steps, const std::function<bool()>& stop = {});
+
+  // --- state --------------------------------------------------------------------------------
+  const Particles& particles() const { return p_; }
+  Particles& particles() { return p_; }
+  const PeriodicCell& cell() const { return cell_; }
+  PeriodicCell& cell() { return cell_; }
+  const ContactParams& contact() const { return contact_; }
+  const NeighborList& neighbors() const { return nl_; }
+  double dt() const { return dt_; }
+  double time() const { return time_; }
+  long step_count() const { return step_; }
+  const Vec3& gravity() const { return gravity_; }
+  double streaming_rate() const { return streaming_rate_; }
+
+  // Whole-system measurement of the current state (forces of this step).
+  Measurement measure() const;
+  // Only the stress tensor and pressure (cheap: no elastic energy pass).
+  Measurement measure_stress() const;
+  // Pressure-related parts only, updated every step when a control needs them.
+  const Mat3& last_contact_virial() const { return last_virial_; }
+  // Changes box length d to L, moving particles affinely (x_d scaled about 0). Along y in
+  // shear, v_x changes by gamma_dot * (change of y), so velocity fluctuations are kept.
+  void remap_length(int d, double L);
+
+ private:
+  void rebuild();
+  void compute_forces(bool want_sums);
+  void kick(double half_dt);
+  void drift(double dt);
+  Vec3 domain_lo() const;
+  Vec3 domain_hi() const;
+  bool sums_wanted_next_step() const;
+
+  Particles p_;
+  PeriodicCell cell_;
+  ContactParams contact_;
+  NeighborList nl_;
+  Halo halo_;
+  double dt_;
+  double halo_width_ = 0;
+  Vec3 gravity_{};
+  double streaming_rate_ = 0;
+  double time_ = 0;
+  long step_ = 0;
+  bool initialised_ = false;
+
+  std::function<void(Particles&, NeighborList&, const ContactParams&, double, ContactSums&, PairForceBuffer&)> kernel_;
+  std::function<double(const Particles&, const NeighborList&, const ContactParams&)> elastic_energy_;
+  ContactSums sums_;
+  PairForceBuffer buffer_;
+  Mat3 last_virial_;
+  long last_contacts_ = 0;
+  std::vector<std::unique_ptr<BoundaryControl>> controls_;
+  std::vector<std::shared_ptr<Observer>> observers_;
+};
+
+}  // namespace rheodem

@@ -1,0 +1,139 @@
+// The pair list must hold exactly the pairs that brute force finds with the (sheared) minimum
+// image: none missing, none twice, for wide size distributions and any Lees-Edwards offset.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <set>
+#include <tuple>
+
+#include "boundaries/periodic_cell.hpp"
+#include "cases/packing.hpp"
+#include "core/neighbor_list.hpp"
+#include "parallel/halo.hpp"
+
+using namespace rheodem;
+
+namespace {
+
+using PairSet = std::set<std::pair<std::int64_t, std::int64_t>>;
+
+// Minimum-image separation in a cuboid whose y images are shifted by `offset` in x.
+Vec3 sheared_minimum_image(Vec3 d, const Vec3& L, double offset) {
+  const double iy = std::round(d.y / L.y);
+  d.x -= iy * offset;
+  d.y -= iy * L.y;
+  d.x -= std::round(d.x / L.x) * L.x;
+  d.z -= std::round(d.z / L.z) * L.z;
+  return d;
+}
+
+PairSet brute_force_pairs(const Particles& p, const PeriodicCell& cell, double skin) {
+  PairSet pairs;
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    for (std::size_t b = a + 1; b < p.n_owned; ++b) {
+      const Vec3 d = sheared_minimum_image(p.x[a] - p.x[b], cell.length(), cell.shear_offset());
+      const double cut = p.radius[a] + p.radius[b] + skin;
+      if (norm2(d) < cut * cut) pairs.insert(std::minmax(p.id[a], p.id[b]));
+    }
+  return pairs;
+}
+
+// Builds halo + list; returns the pairs as global-id pairs and counts duplicates.
+PairSet list_pairs(Particles& p, const PeriodicCell& cell, double skin, int& duplicates) {
+  double r_max = 0;
+  for (double r : p.radius) r_max = std::max(r_max, r);
+  const double width = 2 * r_max + skin;
+  Halo halo;
+  halo.build(p, cell, width);
+  NeighborList nl(skin);
+  nl.build(p, Vec3{-width, -width, -width}, cell.length() + Vec3{width, width, width});
+  PairSet pairs;
+  duplicates = 0;
+  for (std::size_t i = 0; i < p.n_owned; ++i)
+    for (std::uint32_t k = nl.first(i); k < nl.first(i + 1); ++k) {
+      const std::size_t j = nl.partner(k);
+      // Only pairs whose actual separation is inside the cut-off (the list may hold more
+      // only if the cut-off test were loose; it is exact, so every listed pair counts).
+      if (!pairs.insert(std::minmax(p.id[i], p.id[j])).second) ++duplicates;
+    }
+  return pairs;
+}
+
+Particles polydisperse_gas(double w, double phi, std::uint64_t seed, Vec3& box) {
+  const double d_mean = 1.0, d_min = 2 * d_mean / (1 + w);
+  Packing pk = random_packing(1500, d_min, w * d_min, 1.0, phi, seed);
+  box = pk.box;
+  return std::move(pk.particles);
+}
+
+}  // namespace
+
+TEST(NeighborList, EqualsBruteForcePeriodicPolydisperse) {
+  for (double w : {1.0, 2.0, 3.0}) {
+    Vec3 box;
+    Particles p = polydisperse_gas(w, 0.35, 7 + static_cast<int>(w), box);
+    PeriodicCell cell(box, {true, true, true});
+    const double skin = 0.15;
+    const PairSet expected = brute_force_pairs(p, cell, skin);
+    int dup = 0;
+    const PairSet got = list_pairs(p, cell, skin, dup);
+    EXPECT_EQ(dup, 0) << "w = " << w;
+    EXPECT_EQ(got, expected) << "w = " << w;
+    EXPECT_GT(expected.size(), p.n_owned) << "the test packing must have many neighbour pairs";
+  }
+}
+
+TEST(NeighborList, EqualsBruteForceLeesEdwardsAnyOffset) {
+  Vec3 box;
+  Particles base = polydisperse_gas(3.0, 0.35, 11, box);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0, 1);
+  // Random offsets, including offsets of very many box lengths of accumulated strain.
+  std::vector<double> offsets = {0.0, 0.5 * box.x, 1e-9, box.x - 1e-9};
+  for (int k = 0; k < 6; ++k) offsets.push_back(u(rng) * box.x);
+  for (double many : {1e3, 1e6, 1e9}) offsets.push_back(many * box.x + u(rng) * box.x);
+  for (double off : offsets) {
+    Particles p = base;
+    PeriodicCell cell(box, {true, true, true});
+    cell.enable_lees_edwards(0.1, off);
+    ASSERT_GE(cell.shear_offset(), 0.0);
+    ASSERT_LT(cell.shear_offset(), box.x);
+    const double skin = 0.1;
+    const PairSet expected = brute_force_pairs(p, cell, skin);
+    int dup = 0;
+    const PairSet got = list_pairs(p, cell, skin, dup);
+    EXPECT_EQ(dup, 0) << "offset " << off;
+    EXPECT_EQ(got, expected) << "offset " << off;
+  }
+}
+
+TEST(LeesEdwards, OffsetStaysWrappedAndExactOverLongRuns) {
+  // 10^6 box lengths of accumulated strain in many small steps with rebuilds in between: the
+  // wrapped offset must match the exact accumulated offset modulo L_x.
+  PeriodicCell cell(Vec3{10, 10, 10}, {true, true, true});
+  const double rate = 0.7, dt = 1.0;  // offset grows by 7 per step
+  cell.enable_lees_edwards(rate);
+  const long steps = 1'428'572;         // ~1e6 box lengths
+  for (long s = 0; s < steps; ++s) {
+    cell.advance(dt);
+    if (s % 100 == 0) cell.start_halo_build();
+  }
+  cell.start_halo_build();
+  const double exact = std::fmod(static_cast<double>(steps) * 7.0, 10.0);
+  EXPECT_NEAR(cell.shear_offset(), exact, 1e-6);
+  EXPECT_LT(cell.shear_offset(), 10.0);
+}
+
+TEST(LeesEdwards, CrossingParticleKeepsFluctuationVelocity) {
+  PeriodicCell cell(Vec3{10, 10, 10}, {true, true, true});
+  const double rate = 0.3;
+  cell.enable_lees_edwards(rate, 3.7);
+  Vec3 x{2.0, 10.2, 5.0}, v{rate * 10.2 + 0.05, 0.1, -0.02};
+  const double fluct_before = v.x - rate * x.y;
+  cell.wrap(x, v);
+  EXPECT_NEAR(x.y, 0.2, 1e-12);
+  EXPECT_NEAR(x.x, 2.0 - 3.7 + 10.0, 1e-12);
+  EXPECT_NEAR(v.x - rate * x.y, fluct_before, 1e-12);
+  EXPECT_DOUBLE_EQ(v.y, 0.1);
+}
