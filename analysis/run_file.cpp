@@ -146,11 +146,20 @@ std::string xml_escape(const std::string& s) {
   std::string out;
   for (char c : s) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -177,7 +186,29 @@ std::string xdmf_data_item(const std::string& h5, const std::string& group, cons
   return x.str();
 }
 
-std::string xdmf_grid(const std::string& h5, const SnapshotRecord& s) {
+// Explicit vertex cells 0..count-1: the first `count` entries of /xdmf/vertex_index, which
+// holds `index_length` entries (the largest snapshot so far).
+std::string xdmf_topology(const std::string& h5, const SnapshotRecord& s, hsize_t index_length) {
+  std::ostringstream x;
+  const std::string index = h5 + ":/xdmf/vertex_index";
+  x << "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << s.count
+    << "\" NodesPerElement=\"1\">\n          ";
+  if (s.count == index_length) {
+    x << "<DataItem Dimensions=\"" << s.count
+      << "\" NumberType=\"Int\" Precision=\"8\" Format=\"HDF\">" << index << "</DataItem>\n";
+  } else {
+    x << "<DataItem ItemType=\"HyperSlab\" Dimensions=\"" << s.count << "\">\n"
+      << "            <DataItem Dimensions=\"3 1\" Format=\"XML\">0 1 " << s.count
+      << "</DataItem>\n"
+      << "            <DataItem Dimensions=\"" << index_length
+      << "\" NumberType=\"Int\" Precision=\"8\" Format=\"HDF\">" << index << "</DataItem>\n"
+      << "          </DataItem>\n";
+  }
+  x << "        </Topology>\n";
+  return x.str();
+}
+
+std::string xdmf_grid(const std::string& h5, const SnapshotRecord& s, hsize_t index_length) {
   const std::string g = snapshot_name(s.index);
   auto attribute = [&](const char* name, bool vector, const char* type, int precision) {
     return std::string("        <Attribute Name=\"") + name + "\" AttributeType=\"" +
@@ -188,9 +219,7 @@ std::string xdmf_grid(const std::string& h5, const SnapshotRecord& s) {
   std::ostringstream x;
   x << "      <Grid Name=\"snapshot_" << g << "\" GridType=\"Uniform\">\n"
     << "        <Time Value=\"" << exact(s.time) << "\"/>\n"
-    << "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << s.count
-    << "\" NodesPerElement=\"1\"/>\n"
-    << "        <Geometry GeometryType=\"XYZ\">\n          "
+    << xdmf_topology(h5, s, index_length) << "        <Geometry GeometryType=\"XYZ\">\n          "
     << xdmf_data_item(h5, g, "position", s, 3, "Float", 8) << "\n        </Geometry>\n"
     << attribute("velocity", true, "Float", 8) << attribute("angular_velocity", true, "Float", 8)
     << attribute("radius", false, "Float", 8) << attribute("species", false, "Int", 4)
@@ -198,17 +227,25 @@ std::string xdmf_grid(const std::string& h5, const SnapshotRecord& s) {
   return x.str();
 }
 
-std::string xdmf_document(const std::string& h5_name, const std::vector<SnapshotRecord>& snaps) {
+std::string xdmf_document(const std::string& h5_name, const std::vector<SnapshotRecord>& snaps,
+                          hsize_t index_length) {
   const std::string h5 = xml_escape(h5_name);
   std::ostringstream x;
   x << "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n"
     << "<Xdmf Version=\"3.0\" xmlns:xi=\"http://www.w3.org/2001/XInclude\">\n  <Domain>\n"
     << "    <Grid Name=\"particles\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
-  // An empty grid (a run without particles) makes readers fail on the whole collection.
+  // ParaView's legacy XDMF reader fails on a grid without points, so snapshots of no particles
+  // are left out of the index (they stay in the .h5 file).
   for (const auto& s : snaps)
-    if (s.count > 0) x << xdmf_grid(h5, s);
+    if (s.count > 0) x << xdmf_grid(h5, s, index_length);
   x << "    </Grid>\n  </Domain>\n</Xdmf>\n";
   return x.str();
+}
+
+// HDF5 rejects a null buffer even for an empty selection, and an empty span may give one.
+const void* non_null(const void* data) {
+  static const std::int64_t nothing = 0;
+  return data ? data : &nothing;
 }
 
 // Rows of one snapshot dataset: the global count and this rank's block.
@@ -225,8 +262,10 @@ struct RunFile::Impl {
   Handle file, xfer;
   std::vector<std::string> columns;
   std::vector<Handle> column_sets;
-  hsize_t rows = 0;
+  hsize_t series_rows = 0;  // rows appended to /time_series
   std::vector<SnapshotRecord> snapshots;
+  Handle vertex_index;       // /xdmf/vertex_index, created with the first non-empty snapshot
+  hsize_t vertex_count = 0;  // its length
 
   ~Impl() { close(); }
 
@@ -239,9 +278,9 @@ struct RunFile::Impl {
   void check(herr_t status, const std::string& what) const {
     if (status < 0) fail(what);
   }
-  Handle own(hid_t id, Handle::Closer close, const std::string& what) const {
+  Handle own(hid_t id, Handle::Closer closer, const std::string& what) const {
     if (id < 0) fail(what);
-    return Handle(id, close);
+    return Handle(id, closer);
   }
   bool exists(hid_t loc, const std::string& name) const {
     const htri_t e = H5Lexists(loc, name.c_str(), H5P_DEFAULT);
@@ -258,12 +297,16 @@ struct RunFile::Impl {
   Handle group(const std::string& path_in_file);
   Handle create_group(hid_t parent, const std::string& name, bool track_order);
   Handle string_type(std::size_t length, const std::string& what) const;
+  Handle create_extendible(hid_t grp, const std::string& name, hid_t file_type, hsize_t chunk,
+                           const std::string& what) const;
   void put_attribute(hid_t obj, const std::string& name, hid_t file_type, hid_t mem_type,
                      const std::vector<hsize_t>& dims, const void* value);
   void put_number(hid_t obj, const std::string& name, double v);
   void put_string(hid_t obj, const std::string& name, const std::string& v);
   void write_from_root(hid_t dset, hid_t mem_type, hid_t mem_space, hid_t file_space,
                        const void* buf, const std::string& what);
+  void select_block(hid_t file_space, hid_t mem_space, const hsize_t* start, const hsize_t* count,
+                    bool empty, const std::string& what) const;
   void write_rows(hid_t grp, const std::string& where, const char* name, hid_t file_type,
                   hid_t mem_type, const void* data, Rows rows, hsize_t width);
 
@@ -277,6 +320,7 @@ struct RunFile::Impl {
                         const std::vector<std::pair<std::string, double>>& numbers,
                         const StringPairs& strings);
   void write_array(const std::string& dset_path, std::span<const double> values);
+  void grow_vertex_index(Rows r);
   void write_xdmf() const;
   void flush();
   std::string xdmf_path() const;
@@ -290,7 +334,8 @@ void RunFile::Impl::open(const std::string& file_path, MPI_Comm user_comm) {
   check(H5Pset_fapl_mpio(fapl, comm, MPI_INFO_NULL), "select the MPI-IO driver");
   // Metadata goes out in one collective write at flush instead of many small ones.
   check(H5Pset_coll_metadata_write(fapl, true), "enable collective metadata writes");
-  file = own(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl), H5Fclose, "create the file");
+  file =
+      own(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl), H5Fclose, "create the file");
   xfer = own(H5Pcreate(H5P_DATASET_XFER), H5Pclose, "create a transfer list");
   check(H5Pset_dxpl_mpio(xfer, H5FD_MPIO_COLLECTIVE), "select collective transfers");
 }
@@ -300,6 +345,7 @@ void RunFile::Impl::close() noexcept {
   MPI_Finalized(&finalized);
   if (finalized) {  // HDF5 would call into the dead MPI library: leak rather than crash
     for (auto& d : column_sets) d.release();
+    vertex_index.release();
     xfer.release();
     file.release();
     if (!path.empty())
@@ -308,6 +354,7 @@ void RunFile::Impl::close() noexcept {
     return;
   }
   column_sets.clear();
+  vertex_index.reset();
   xfer.reset();
   if (file.get() >= 0 && file.reset() < 0)
     std::fprintf(stderr, "RunFile '%s': cannot close the file (%s)\n", path.c_str(),
@@ -336,8 +383,8 @@ void RunFile::Impl::write_config(std::string toml) {
 
 // Values identical on every rank are written by rank 0 alone; the others join the collective
 // call with empty selections (equal bytes from every rank would only multiply the I/O).
-void RunFile::Impl::write_from_root(hid_t dset, hid_t mem_type, hid_t mem_space,
-                                    hid_t file_space, const void* buf, const std::string& what) {
+void RunFile::Impl::write_from_root(hid_t dset, hid_t mem_type, hid_t mem_space, hid_t file_space,
+                                    const void* buf, const std::string& what) {
   if (rank != 0) {
     check(H5Sselect_none(mem_space), what + ": select nothing in memory");
     check(H5Sselect_none(file_space), what + ": select nothing in the file");
@@ -363,8 +410,7 @@ Handle RunFile::Impl::group(const std::string& path_in_file) {
     if (!exists(file, prefix)) create_group(file, prefix, false);
   }
   if (prefix.empty()) prefix = "/";
-  return own(H5Gopen2(file, prefix.c_str(), H5P_DEFAULT), H5Gclose,
-             "open group '" + prefix + "'");
+  return own(H5Gopen2(file, prefix.c_str(), H5P_DEFAULT), H5Gclose, "open group '" + prefix + "'");
 }
 
 void RunFile::Impl::put_attribute(hid_t obj, const std::string& name, hid_t file_type,
@@ -420,17 +466,23 @@ void RunFile::Impl::create_columns(const std::vector<std::pair<std::string, doub
   Handle grp = exists(file, "/time_series")
                    ? own(H5Gopen2(file, "/time_series", H5P_DEFAULT), H5Gclose, "open /time_series")
                    : create_group(file, "/time_series", true);
-  const hsize_t none = 0, unlimited = H5S_UNLIMITED;
   const hsize_t chunk = 1024;  // rows per chunk: one allocation per 1024 appends, 8 KiB each
-  Handle space = own(H5Screate_simple(1, &none, &unlimited), H5Sclose, "create time-series space");
-  Handle dcpl = own(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "create time-series property list");
-  check(H5Pset_chunk(dcpl, 1, &chunk), "set time-series chunking");
-  for (const auto& [name, value] : row) {
-    column_sets.push_back(own(H5Dcreate2(grp, name.c_str(), H5T_IEEE_F64LE, space, H5P_DEFAULT,
-                                         dcpl, H5P_DEFAULT),
-                              H5Dclose, "create /time_series/" + name));
-    columns.push_back(name);
-  }
+  std::vector<Handle> sets;    // kept only once all exist, so a failure leaves no columns
+  for (const auto& [name, value] : row)
+    sets.push_back(create_extendible(grp, name, H5T_IEEE_F64LE, chunk, "/time_series/" + name));
+  column_sets = std::move(sets);
+  for (const auto& [name, value] : row) columns.push_back(name);
+}
+
+// An empty 1-D dataset that grows with H5Dset_extent (which requires chunked storage).
+Handle RunFile::Impl::create_extendible(hid_t grp, const std::string& name, hid_t file_type,
+                                        hsize_t chunk, const std::string& what) const {
+  const hsize_t none = 0, unlimited = H5S_UNLIMITED;
+  Handle space = own(H5Screate_simple(1, &none, &unlimited), H5Sclose, "create space of " + what);
+  Handle dcpl = own(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "create property list of " + what);
+  check(H5Pset_chunk(dcpl, 1, &chunk), "set chunking of " + what);
+  return own(H5Dcreate2(grp, name.c_str(), file_type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
+             H5Dclose, "create " + what);
 }
 
 void RunFile::Impl::append_row(const std::vector<std::pair<std::string, double>>& row) {
@@ -438,17 +490,17 @@ void RunFile::Impl::append_row(const std::vector<std::pair<std::string, double>>
     create_columns(row);
   else
     check_columns(row);
-  const hsize_t one = 1, grown = rows + 1;
+  const hsize_t one = 1, grown = series_rows + 1;
   for (std::size_t i = 0; i < row.size(); ++i) {
     const std::string what = "append to /time_series/" + columns[i];
     check(H5Dset_extent(column_sets[i], &grown), what + ": extend");
     Handle file_space = own(H5Dget_space(column_sets[i]), H5Sclose, what + ": get space");
-    check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, &rows, nullptr, &one, nullptr),
+    check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, &series_rows, nullptr, &one, nullptr),
           what + ": select the new row");
     Handle mem_space = own(H5Screate_simple(1, &one, nullptr), H5Sclose, what + ": memory space");
     write_from_root(column_sets[i], H5T_NATIVE_DOUBLE, mem_space, file_space, &row[i].second, what);
   }
-  rows = grown;
+  series_rows = grown;
 }
 
 // One dataset of `rows.global` x `width` values (1-D when width is 1), this rank's block at
@@ -460,33 +512,37 @@ void RunFile::Impl::write_rows(hid_t grp, const std::string& where, const char* 
   const int ndims = width == 1 ? 1 : 2;
   const hsize_t file_dims[2] = {rows.global, width}, mem_dims[2] = {rows.local, width};
   const hsize_t start[2] = {rows.offset, 0};
-  Handle file_space = own(H5Screate_simple(ndims, file_dims, nullptr), H5Sclose,
-                          "create the dataspace of " + what);
-  Handle dset = own(H5Dcreate2(grp, name, file_type, file_space, H5P_DEFAULT, H5P_DEFAULT,
-                               H5P_DEFAULT),
-                    H5Dclose, "create " + what);
+  Handle file_space =
+      own(H5Screate_simple(ndims, file_dims, nullptr), H5Sclose, "create the dataspace of " + what);
+  Handle dset =
+      own(H5Dcreate2(grp, name, file_type, file_space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+          H5Dclose, "create " + what);
   if (rows.global == 0) return;  // nothing to write, and every rank knows it
   Handle mem_space = own(H5Screate_simple(ndims, mem_dims, nullptr), H5Sclose,
                          "create the memory space of " + what);
-  if (rows.local == 0) {
+  select_block(file_space, mem_space, start, mem_dims, rows.local == 0, what);
+  check(H5Dwrite(dset, mem_type, mem_space, file_space, xfer, non_null(data)), "write " + what);
+}
+
+// This rank's block of the file space, or nothing in either space when the block is empty
+// (the rank still joins the collective write).
+void RunFile::Impl::select_block(hid_t file_space, hid_t mem_space, const hsize_t* start,
+                                 const hsize_t* count, bool empty, const std::string& what) const {
+  if (empty) {
     check(H5Sselect_none(mem_space), "select nothing in memory for " + what);
     check(H5Sselect_none(file_space), "select nothing in " + what);
   } else {
-    check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, start, nullptr, mem_dims, nullptr),
-          "select this rank's rows of " + what);
+    check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, start, nullptr, count, nullptr),
+          "select this rank's block of " + what);
   }
-  static const double no_data = 0;  // HDF5 rejects a null buffer even for an empty selection
-  check(H5Dwrite(dset, mem_type, mem_space, file_space, xfer, data ? data : &no_data),
-        "write " + what);
 }
 
 // Global count and this rank's offset; validates the view on every rank at once, so that a bad
 // view on one rank makes all of them throw instead of leaving the others in a collective call.
 Rows RunFile::Impl::snapshot_rows(const SnapshotView& s) const {
   const std::size_t n = s.id.size();
-  const bool consistent = s.species.size() == n && s.radius.size() == n &&
-                          s.position.size() == n && s.velocity.size() == n &&
-                          s.angular_velocity.size() == n;
+  const bool consistent = s.species.size() == n && s.radius.size() == n && s.position.size() == n &&
+                          s.velocity.size() == n && s.angular_velocity.size() == n;
   std::int64_t local[2] = {static_cast<std::int64_t>(n), consistent ? 0 : 1}, total[2];
   std::int64_t offset = 0;
   MPI_Allreduce(local, total, 2, MPI_INT64_T, MPI_SUM, comm);
@@ -520,12 +576,41 @@ void RunFile::Impl::write_snapshot(long step, double time, const SnapshotView& s
   write_rows(grp, where, "velocity", f64, dbl, s.velocity.data(), r, 3);
   write_rows(grp, where, "angular_velocity", f64, dbl, s.angular_velocity.data(), r, 3);
   grp.reset();
+  grow_vertex_index(r);
 
   // The XDMF index may only name snapshots that are on disk, or a killed run's index would
   // point into a file HDF5 cannot open.
   flush();
   snapshots.push_back({index, time, r.global});
   write_xdmf();
+}
+
+// ParaView's Xdmf3 readers make no cells from an implicit Polyvertex topology, so the default
+// representation would show nothing; the XDMF therefore lists vertex cells 0..N-1 explicitly.
+// One extendible dataset serves every snapshot (each uses its first N entries), grown when a
+// snapshot is larger than all before it.
+void RunFile::Impl::grow_vertex_index(Rows r) {
+  if (r.global <= vertex_count) return;
+  const std::string what = "/xdmf/vertex_index";
+  if (vertex_index.get() < 0) {
+    // Chunks near the first snapshot's size: few chunks for big runs, little waste for small.
+    const hsize_t chunk = std::clamp<hsize_t>(r.global, 1024, 65536);
+    vertex_index = create_extendible(group("/xdmf"), "vertex_index", H5T_STD_I64LE, chunk, what);
+  }
+  check(H5Dset_extent(vertex_index, &r.global), "extend " + what);
+  // Each rank fills the new entries inside its own block, so no rank builds the whole range.
+  const hsize_t lo = std::max(r.offset, vertex_count), hi = r.offset + r.local;
+  const hsize_t n = hi > lo ? hi - lo : 0;
+  std::vector<std::int64_t> index(n);
+  for (hsize_t i = 0; i < n; ++i) index[i] = static_cast<std::int64_t>(lo + i);
+  Handle file_space = own(H5Dget_space(vertex_index), H5Sclose, "get space of " + what);
+  Handle mem_space =
+      own(H5Screate_simple(1, &n, nullptr), H5Sclose, "create memory space of " + what);
+  select_block(file_space, mem_space, &lo, &n, n == 0, what);
+  check(
+      H5Dwrite(vertex_index, H5T_NATIVE_INT64, mem_space, file_space, xfer, non_null(index.data())),
+      "write " + what);
+  vertex_count = r.global;
 }
 
 void RunFile::Impl::write_attributes(const std::string& grp_path,
@@ -568,7 +653,7 @@ void RunFile::Impl::write_xdmf() const {
   int ok = 1;
   if (rank == 0) {
     std::ofstream out(temp, std::ios::trunc);
-    out << xdmf_document(basename_of(path), snapshots);
+    out << xdmf_document(basename_of(path), snapshots, vertex_count);
     out.close();
     ok = out.good() && std::rename(temp.c_str(), target.c_str()) == 0;
   }

@@ -9,6 +9,8 @@
 //   /snapshots/NNNNNNNN        one group per snapshot: attributes step, time, box_length,
 //                              shear_offset; datasets id, species, radius (N), position,
 //                              velocity, angular_velocity (N x 3), rows in rank order
+//   /xdmf/vertex_index         0, 1, ..., N-1 for the largest snapshot: the XDMF index's vertex
+//                              cells (ParaView's Xdmf3 readers make none by themselves)
 //   anything else              through write_attributes / write_array
 //
 // Every member function except path(), xdmf_path() and snapshot_count() is collective over the
@@ -36,7 +38,7 @@ struct SnapshotView {
   std::span<const int> species;
   std::span<const double> radius;
   std::span<const Vec3> position, velocity, angular_velocity;
-  Vec3 box_length;            // written as attributes of the snapshot group
+  Vec3 box_length;  // written as attributes of the snapshot group
   double shear_offset = 0;
 };
 

@@ -30,7 +30,7 @@ struct CoulombSpringTangential {
     if (f2 > t.mu_s * t.mu_s * fn * fn) {
       const double fmag = std::sqrt(f2);
       f = (t.mu_d * fn / fmag) * f;
-      spring = (-1.0 / t.k) * (f + gamma * v_t);
+      spring = t.k > 0 ? (-1.0 / t.k) * (f + gamma * v_t) : Vec3{};
     }
     h.tangential_spring = spring;
     return f;

@@ -58,12 +58,16 @@ class ContactForceKernel {
         const Vec3 rij = xi - p.x[j];
         const double d2 = norm2(rij);
         const double rsum = ri + p.radius[j];
-        ContactHistory& h = nl.history(k);
         if (d2 >= rsum * rsum) {
-          if (!h.is_fresh()) h = ContactHistory{};  // contact broken: history forgotten
+          if (nl.touching(k)) {  // contact broken: its history is forgotten
+            nl.history(k) = ContactHistory{};
+            nl.touching(k) = 0;
+          }
           if (!direct) buffer.force[k] = PairForce{};
           continue;
         }
+        ContactHistory& h = nl.history(k);
+        nl.touching(k) = 1;
         const double dist = std::sqrt(d2);
         ContactInput c;
         c.n = (1.0 / dist) * rij;

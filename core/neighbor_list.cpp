@@ -68,8 +68,26 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
     first_[i + 1] = static_cast<std::uint32_t>(partner_.size());
   }
   history_.assign(partner_.size(), ContactHistory{});
+  touching_.assign(partner_.size(), 0);
   x_at_build_.assign(p.x.begin(), p.x.begin() + n_owned);
   ++rebuilds_;
+}
+
+std::vector<std::uint32_t> NeighborList::spatial_order(const Particles& p, const Vec3& box, double cell_size) {
+  int nc[3];
+  for (int d = 0; d < 3; ++d) nc[d] = std::max(1, static_cast<int>(box[d] / cell_size));
+  auto coord = [&](double x, int d) { return std::clamp(static_cast<int>(x / box[d] * nc[d]), 0, nc[d] - 1); };
+  const std::size_t ncell = static_cast<std::size_t>(nc[0]) * nc[1] * nc[2];
+  std::vector<std::uint32_t> key(p.n_owned), start(ncell + 1, 0);
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    const Vec3& x = p.x[i];
+    key[i] = static_cast<std::uint32_t>((coord(x.z, 2) * nc[1] + coord(x.y, 1)) * nc[0] + coord(x.x, 0));
+    ++start[key[i] + 1];
+  }
+  for (std::size_t c = 0; c < ncell; ++c) start[c + 1] += start[c];
+  std::vector<std::uint32_t> order(p.n_owned);
+  for (std::size_t i = 0; i < p.n_owned; ++i) order[start[key[i]]++] = static_cast<std::uint32_t>(i);
+  return order;
 }
 
 double NeighborList::max_displacement(const Particles& p) const {
@@ -102,7 +120,11 @@ void NeighborList::restore_histories(const Particles& p) {
     for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k) {
       const std::int64_t gid = p.id[partner_[k]];
       for (std::uint32_t h = h0; h < h1; ++h)
-        if (p.history_store[h].partner == gid) { history_[k] = p.history_store[h].history; break; }
+        if (p.history_store[h].partner == gid) {
+          history_[k] = p.history_store[h].history;
+          touching_[k] = 1;
+          break;
+        }
     }
   }
 }

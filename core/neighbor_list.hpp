@@ -33,6 +33,10 @@ class NeighborList {
     return 2.0 * max_displacement(p) + image_drift > skin_;
   }
 
+  // Order of owned particles by cell (z, y, x) of a grid of the given cell size over
+  // [0, L): neighbours in space become neighbours in memory.
+  static std::vector<std::uint32_t> spatial_order(const Particles& p, const Vec3& box, double cell_size);
+
   // Moves the active histories into p.history_* (keyed by partner id), and back.
   void stash_histories(Particles& p) const;
   void restore_histories(const Particles& p);
@@ -44,6 +48,9 @@ class NeighborList {
   std::uint32_t first(std::size_t i) const { return first_[i]; }
   std::uint32_t partner(std::size_t k) const { return partner_[k]; }
   ContactHistory& history(std::size_t k) { return history_[k]; }
+  // 1 while the pair is in contact (its history may be non-zero); lets the kernel skip the
+  // history of the many listed pairs that are not touching.
+  std::uint8_t& touching(std::size_t k) { return touching_[k]; }
   const ContactHistory& history(std::size_t k) const { return history_[k]; }
 
   // For the deterministic threaded gather: the pairs touching particle a (owned or ghost), in
@@ -56,6 +63,7 @@ class NeighborList {
   double skin_;
   std::vector<std::uint32_t> first_, partner_;
   std::vector<ContactHistory> history_;
+  std::vector<std::uint8_t> touching_;
   std::vector<Vec3> x_at_build_;
   std::vector<std::uint32_t> inc_first_, inc_;
   std::size_t rebuilds_ = 0;

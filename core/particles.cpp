@@ -47,4 +47,31 @@ void Particles::resize(std::size_t n) {
 
 void Particles::drop_ghosts() { resize(n_owned); }
 
+namespace {
+template <class T>
+void apply_order(std::vector<T>& a, const std::vector<std::uint32_t>& order) {
+  std::vector<T> out(order.size());
+  for (std::size_t k = 0; k < order.size(); ++k) out[k] = a[order[k]];
+  a.swap(out);
+}
+}  // namespace
+
+void Particles::permute(const std::vector<std::uint32_t>& order) {
+  apply_order(id, order); apply_order(species, order); apply_order(radius, order);
+  apply_order(mass, order); apply_order(inv_mass, order); apply_order(inv_inertia, order);
+  apply_order(x, order); apply_order(v, order); apply_order(w, order);
+  apply_order(f, order); apply_order(t, order);
+  if (history_first.size() != order.size() + 1) return;
+  std::vector<std::uint32_t> first(order.size() + 1, 0);
+  std::vector<StoredHistory> store;
+  store.reserve(history_store.size());
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    for (std::uint32_t h = history_first[order[k]]; h < history_first[order[k] + 1]; ++h)
+      store.push_back(history_store[h]);
+    first[k + 1] = static_cast<std::uint32_t>(store.size());
+  }
+  history_first.swap(first);
+  history_store.swap(store);
+}
+
 }  // namespace rheodem

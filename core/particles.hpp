@@ -35,6 +35,9 @@ struct Particles {
   std::size_t push_copy(std::size_t src);
   void drop_ghosts();
   void resize(std::size_t n);
+  // Reorders the owned particles (no ghosts present): new slot k takes old slot order[k].
+  // Stashed contact histories move with their particles.
+  void permute(const std::vector<std::uint32_t>& order);
 };
 
 double sphere_mass(double radius, double density);

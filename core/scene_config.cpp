@@ -58,8 +58,8 @@ void read_contact(Config& cfg, SceneConfig& s) {
     c.normal.gamma = cfg.require_double("contact.normal_viscosity", Range::non_negative());
     gamma_kg_s = c.damping == DampingMode::constant ? c.normal.gamma : c.normal.gamma * meff;
   }
-  if (cfg.has("contact.listed_normal_viscosity"))
-    cfg.get_double("contact.listed_normal_viscosity", 0, Range::non_negative());  // printed only
+  if (cfg.has("contact.listed_normal_viscosity"))  // printed only; the physics uses the derived value
+    s.derived.listed_normal_viscosity = cfg.require_double("contact.listed_normal_viscosity", Range::non_negative());
   c.normal.k1 = k;
   c.normal.k2max = k * cfg.get_double("contact.unloading_stiffness_ratio", 1.0, Range::at_least(1.0));
   c.normal.kc = k * cfg.get_double("contact.cohesion_stiffness_ratio", 0.0, Range::non_negative());
@@ -196,7 +196,10 @@ std::string describe(const SceneConfig& s) {
     << ", w = " << s.particles.polydispersity << ", rho = " << s.particles.density << "\n";
   o << "contact: k = " << c.normal.k1 << (c.normal.hysteretic() ? " (hysteretic, k2max = " + num(c.normal.k2max) + ")" : " (linear)")
     << ", derived gamma_n = " << s.derived.normal_dashpot_mean << " kg/s for the mean pair"
-    << " (" << (c.damping == DampingMode::constant ? "constant" : "mass-scaled") << " damping)\n";
+    << " (" << (c.damping == DampingMode::constant ? "constant" : "mass-scaled") << " damping)";
+  if (s.derived.listed_normal_viscosity >= 0)
+    o << "; listed (literal) gamma_n = " << s.derived.listed_normal_viscosity << ", not used";
+  o << "\n";
   o << "  t_c(mean pair) = " << s.derived.contact_time_mean << ", t_c(smallest pair, undamped) = "
     << s.derived.contact_time_min << ", implied restitution e = " << s.derived.restitution_mean << "\n";
   o << "  tangential k_t = " << c.tangential.k << ", mu = " << c.tangential.mu_s

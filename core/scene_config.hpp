@@ -26,6 +26,7 @@ struct ContactDerived {
   double contact_time_min = 0;       // undamped t_c of the smallest pair (the dt rule uses it)
   double restitution_mean = 0;       // restitution actually implied for the mean pair
   double normal_dashpot_mean = 0;    // gamma_n in kg/s for the mean pair
+  double listed_normal_viscosity = -1;  // a literal table value, printed for comparison (-1: none)
 };
 
 struct SceneConfig {

@@ -74,6 +74,7 @@ void Simulation::rebuild() {
   nl_.stash_histories(p_);
   p_.drop_ghosts();
   for (std::size_t i = 0; i < p_.n_owned; ++i) cell_.wrap(p_.x[i], p_.v[i]);
+  p_.permute(NeighborList::spatial_order(p_, cell_.length(), halo_width_));
   cell_.start_halo_build();
   halo_.build(p_, cell_, halo_width_);
   nl_.build(p_, domain_lo(), domain_hi());

@@ -1,19 +1,20 @@
 // RunFile: writes a file through the parallel HDF5 driver and reads it back with the plain
 // (serial) C API, comparing values exactly. Meant to run with 1 and with 2 MPI ranks; with 2,
 // the ranks hold different particles and the snapshot datasets must list them in rank order.
-#include "analysis/run_file.hpp"
-
 #include <gtest/gtest.h>
 #include <hdf5.h>
 #include <mpi.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <sstream>
 #include <stdexcept>
+
+#include "analysis/run_file.hpp"
 
 namespace rheodem {
 namespace {
@@ -129,7 +130,9 @@ class Reader {
   Reader(const Reader&) = delete;
   Reader& operator=(const Reader&) = delete;
 
-  bool exists(const std::string& path) const { return H5Lexists(file_, path.c_str(), H5P_DEFAULT) > 0; }
+  bool exists(const std::string& path) const {
+    return H5Lexists(file_, path.c_str(), H5P_DEFAULT) > 0;
+  }
 
   std::vector<hsize_t> dims(const std::string& path) const {
     const hid_t d = open(path), s = H5Dget_space(d);
@@ -155,7 +158,8 @@ class Reader {
 
   std::string read_string(const std::string& path) const {
     const hid_t d = open(path), t = H5Dget_type(d);
-    std::string s = fixed_string(t, [&](void* buf) { return H5Dread(d, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf); });
+    std::string s = fixed_string(
+        t, [&](void* buf) { return H5Dread(d, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf); });
     H5Tclose(t);
     H5Dclose(d);
     return s;
@@ -235,10 +239,14 @@ TEST(RunFile, SnapshotsHoldAllRanksParticlesInRankOrder) {
     const std::vector<Particle> want = global_particles(snap);
     const std::size_t n = want.size();
 
-    EXPECT_EQ(r.attribute<std::int64_t>(g, "step", H5T_NATIVE_INT64), std::vector<std::int64_t>{1000 * snap});
-    EXPECT_EQ(r.attribute<double>(g, "time", H5T_NATIVE_DOUBLE), std::vector<double>{snap_time(snap)});
-    EXPECT_EQ(r.attribute<double>(g, "box_length", H5T_NATIVE_DOUBLE), (std::vector<double>{10, 11, 12.5}));
-    EXPECT_EQ(r.attribute<double>(g, "shear_offset", H5T_NATIVE_DOUBLE), std::vector<double>{0.75 * snap});
+    EXPECT_EQ(r.attribute<std::int64_t>(g, "step", H5T_NATIVE_INT64),
+              std::vector<std::int64_t>{1000 * snap});
+    EXPECT_EQ(r.attribute<double>(g, "time", H5T_NATIVE_DOUBLE),
+              std::vector<double>{snap_time(snap)});
+    EXPECT_EQ(r.attribute<double>(g, "box_length", H5T_NATIVE_DOUBLE),
+              (std::vector<double>{10, 11, 12.5}));
+    EXPECT_EQ(r.attribute<double>(g, "shear_offset", H5T_NATIVE_DOUBLE),
+              std::vector<double>{0.75 * snap});
 
     EXPECT_EQ(r.dims(g + "/id"), std::vector<hsize_t>{n});
     EXPECT_EQ(r.dims(g + "/position"), (std::vector<hsize_t>{n, 3}));
@@ -275,11 +283,18 @@ TEST(RunFile, XdmfIndexNamesEverySnapshot) {
       EXPECT_NE(xdmf.find(std::string("view.h5:/snapshots/") + g + "/" + d), std::string::npos)
           << g << "/" << d;
   }
+  EXPECT_NE(xdmf.find("view.h5:/xdmf/vertex_index"), std::string::npos);
   EXPECT_NE(xdmf.find("CollectionType=\"Temporal\""), std::string::npos);
   EXPECT_NE(xdmf.find("<Time Value=\"0.75\"/>"), std::string::npos);
   // Relative reference only, so the pair of files can be moved together.
   EXPECT_EQ(xdmf.find(g_dir), std::string::npos);
   EXPECT_FALSE(std::filesystem::exists(in_dir("view.xdmf.tmp")));
+
+  // Vertex cells 0..N-1 for the largest snapshot; smaller ones use its first entries.
+  const std::size_t n = std::max(global_particles(0).size(), global_particles(1).size());
+  std::vector<std::int64_t> iota(n);
+  for (std::size_t i = 0; i < n; ++i) iota[i] = static_cast<std::int64_t>(i);
+  EXPECT_EQ(Reader(path).read<std::int64_t>("/xdmf/vertex_index", H5T_NATIVE_INT64), iota);
 }
 
 TEST(RunFile, MismatchedColumnsThrowNamingTheColumn) {
@@ -305,8 +320,10 @@ TEST(RunFile, MismatchedColumnsThrowNamingTheColumn) {
   }
   MPI_Barrier(MPI_COMM_WORLD);
   Reader r(path);
-  EXPECT_EQ(r.read<double>("/time_series/energy", H5T_NATIVE_DOUBLE), (std::vector<double>{1.0, 2.0}));
-  EXPECT_EQ(r.read<double>("/time_series/time", H5T_NATIVE_DOUBLE), (std::vector<double>{0.0, 1.0}));
+  EXPECT_EQ(r.read<double>("/time_series/energy", H5T_NATIVE_DOUBLE),
+            (std::vector<double>{1.0, 2.0}));
+  EXPECT_EQ(r.read<double>("/time_series/time", H5T_NATIVE_DOUBLE),
+            (std::vector<double>{0.0, 1.0}));
 }
 
 TEST(RunFile, AttributesAndArraysCreateGroupsAndReplace) {
@@ -324,8 +341,10 @@ TEST(RunFile, AttributesAndArraysCreateGroupsAndReplace) {
   MPI_Barrier(MPI_COMM_WORLD);
   Reader r(path);
   EXPECT_EQ(r.read_string("/config"), "");
-  EXPECT_EQ(r.attribute<double>("/steady/fit", "viscosity", H5T_NATIVE_DOUBLE), std::vector<double>{3.5});
-  EXPECT_EQ(r.attribute<double>("/steady/fit", "yield", H5T_NATIVE_DOUBLE), std::vector<double>{0.125});
+  EXPECT_EQ(r.attribute<double>("/steady/fit", "viscosity", H5T_NATIVE_DOUBLE),
+            std::vector<double>{3.5});
+  EXPECT_EQ(r.attribute<double>("/steady/fit", "yield", H5T_NATIVE_DOUBLE),
+            std::vector<double>{0.125});
   EXPECT_EQ(r.string_attribute("/steady/fit", "model"), "herschel-bulkley");
   EXPECT_EQ(r.string_attribute("/steady/fit", "note"), "");
   EXPECT_EQ(r.read<double>("/steady/window", H5T_NATIVE_DOUBLE), (std::vector<double>{0.5, -0.25}));
@@ -375,7 +394,8 @@ class RankFailurePrinter : public ::testing::EmptyTestEventListener {
 std::string make_shared_temp_dir() {
   std::string dir;
   if (g_rank == 0) {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "rheodem_run_file_XXXXXX").string();
+    std::string tmpl =
+        (std::filesystem::temp_directory_path() / "rheodem_run_file_XXXXXX").string();
     if (!mkdtemp(tmpl.data())) MPI_Abort(MPI_COMM_WORLD, 1);
     dir = tmpl;
   }
