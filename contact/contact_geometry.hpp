@@ -13,6 +13,10 @@ struct ContactInput {
   double m_eff = 0;    // reduced mass m_i m_j / (m_i + m_j)
   double dt = 0;
   double a_eff() const { return r_i * r_j / (r_i + r_j); }
+  // Lever arms from the centres to the contact point, the middle of the overlap. They add up
+  // to the centre distance, so tangential forces conserve angular momentum exactly.
+  double arm_i() const { return r_i - 0.5 * overlap; }
+  double arm_j() const { return r_j - 0.5 * overlap; }
 };
 
 struct PairForce {

@@ -16,7 +16,7 @@ struct ContactLaw {
 
   // Relative tangential velocity at the contact point (surfaces of i and j).
   static Vec3 tangential_velocity(const ContactInput& c) {
-    const Vec3 v = c.v_rel + cross(c.n, c.r_i * c.w_i + c.r_j * c.w_j);
+    const Vec3 v = c.v_rel + cross(c.n, c.arm_i() * c.w_i + c.arm_j() * c.w_j);
     return v - dot(v, c.n) * c.n;
   }
 
@@ -28,8 +28,8 @@ struct ContactLaw {
       const Vec3 ft = Tangential::force(c, tangential_velocity(c), fn, h, p);
       out.force += ft;
       const Vec3 nxft = cross(c.n, ft);
-      out.torque_i = -c.r_i * nxft;
-      out.torque_j = -c.r_j * nxft;
+      out.torque_i = -c.arm_i() * nxft;
+      out.torque_j = -c.arm_j() * nxft;
     }
     const Vec3 resist = Rolling::torque(c, fn, h, p) + Torsion::torque(c, fn, h, p);
     out.torque_i += resist;

@@ -47,73 +47,105 @@ class ContactForceKernel {
     const std::size_t n_owned = p.n_owned;
     if (sums.wanted) sums.resize(n_owned);
     const bool direct = omp_threads() == 1;
+    const bool want_sums = sums.wanted;
     if (!direct) buffer.force.resize(nl.n_pairs());
+    // Raw pointers: the byte-sized touching flags may alias anything, and would otherwise make
+    // the compiler reload every vector's data pointer after each store.
+    const Vec3* __restrict x = p.x.data();
+    const Vec3* __restrict v = p.v.data();
+    const Vec3* __restrict w = p.w.data();
+    const double* __restrict radius = p.radius.data();
+    const double* __restrict mass = p.mass.data();
+    Vec3* __restrict f = p.f.data();
+    Vec3* __restrict t = p.t.data();
+    const std::uint32_t* __restrict first = nl.first_data();
+    const std::uint32_t* __restrict partner = nl.partner_data();
+    ContactHistory* __restrict history = nl.history_data();
+    std::uint8_t* __restrict touching = nl.touching_data();
+    PairForce* __restrict stored = direct ? nullptr : buffer.force.data();
 
 #pragma omp parallel for schedule(dynamic, 64) if (!direct)
     for (std::size_t i = 0; i < n_owned; ++i) {
-      const Vec3 xi = p.x[i];
-      const double ri = p.radius[i];
-      for (std::uint32_t k = nl.first(i); k < nl.first(i + 1); ++k) {
-        const std::uint32_t j = nl.partner(k);
-        const Vec3 rij = xi - p.x[j];
+      const Vec3 xi = x[i];
+      const double ri = radius[i], mi = mass[i];
+      Vec3 fi{}, ti{};
+      for (std::uint32_t k = first[i]; k < first[i + 1]; ++k) {
+        const std::uint32_t j = partner[k];
+        const Vec3 rij = xi - x[j];
         const double d2 = norm2(rij);
-        const double rsum = ri + p.radius[j];
+        const double rsum = ri + radius[j];
         if (d2 >= rsum * rsum) {
-          if (nl.touching(k)) {  // contact broken: its history is forgotten
-            nl.history(k) = ContactHistory{};
-            nl.touching(k) = 0;
+          if (touching[k]) {  // contact broken: its history is forgotten
+            history[k] = ContactHistory{};
+            touching[k] = 0;
           }
-          if (!direct) buffer.force[k] = PairForce{};
+          if (!direct) stored[k] = PairForce{};
           continue;
         }
-        ContactHistory& h = nl.history(k);
-        nl.touching(k) = 1;
-        const double dist = std::sqrt(d2);
+        touching[k] = 1;
+        const double inv_dist = 1.0 / std::sqrt(d2);
         ContactInput c;
-        c.n = (1.0 / dist) * rij;
-        c.overlap = rsum - dist;
-        c.v_rel = p.v[i] - p.v[j];
-        c.w_i = p.w[i];
-        c.w_j = p.w[j];
+        c.n = inv_dist * rij;
+        c.overlap = rsum - d2 * inv_dist;
+        c.v_rel = v[i] - v[j];
+        c.w_i = w[i];
+        c.w_j = w[j];
         c.r_i = ri;
-        c.r_j = p.radius[j];
-        c.m_eff = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
+        c.r_j = radius[j];
+        c.m_eff = mi * mass[j] / (mi + mass[j]);
         c.dt = dt;
-        const PairForce pf = Law::evaluate(c, h, cp);
+        const PairForce pf = Law::evaluate(c, history[k], cp);
         if (direct) {
-          p.f[i] += pf.force;
-          p.f[j] -= pf.force;
-          p.t[i] += pf.torque_i;
-          p.t[j] += pf.torque_j;
+          // i's own pairs are summed in registers and added as one block; gather() adds the
+          // same block at the same place in pair order, so both paths stay bitwise equal.
+          fi += pf.force;
+          ti += pf.torque_i;
+          f[j] -= pf.force;
+          t[j] += pf.torque_j;
         } else {
-          buffer.force[k] = pf;
+          stored[k] = pf;
         }
-        if (sums.wanted) {
+        if (want_sums) {
           add_outer(sums.virial[i], rij, pf.force);
           ++sums.contacts[i];
           if (j >= n_owned) ++sums.ghost_contacts[i];
         }
+      }
+      if (direct && first[i] != first[i + 1]) {
+        f[i] += fi;
+        t[i] += ti;
       }
     }
     if (!direct) gather(p, nl, buffer);
   }
 
  private:
+  // Adds, for each particle, its pair forces in increasing pair order. The pairs a owns
+  // are consecutive in that order; they are summed into one block first, as the direct path
+  // does, so both paths add the same numbers in the same way.
   static void gather(Particles& p, const NeighborList& nl, const PairForceBuffer& buffer) {
     const std::size_t n = p.size();
 #pragma omp parallel for schedule(static)
     for (std::size_t a = 0; a < n; ++a) {
       Vec3 f = p.f[a], t = p.t[a];
-      for (std::uint32_t q = nl.incidence_first(a); q < nl.incidence_first(a + 1); ++q) {
+      const std::uint32_t end = nl.incidence_first(a + 1);
+      for (std::uint32_t q = nl.incidence_first(a); q < end;) {
         const std::uint32_t code = nl.incidence(q);
-        const PairForce& pf = buffer.force[code >> 1];
         if (code & 1u) {
+          const PairForce& pf = buffer.force[code >> 1];
           f -= pf.force;
           t += pf.torque_j;
-        } else {
-          f += pf.force;
-          t += pf.torque_i;
+          ++q;
+          continue;
         }
+        Vec3 fi{}, ti{};
+        for (; q < end && !(nl.incidence(q) & 1u); ++q) {
+          const PairForce& pf = buffer.force[nl.incidence(q) >> 1];
+          fi += pf.force;
+          ti += pf.torque_i;
+        }
+        f += fi;
+        t += ti;
       }
       p.f[a] = f;
       p.t[a] = t;

@@ -51,6 +51,11 @@ class NeighborList {
   // 1 while the pair is in contact (its history may be non-zero); lets the kernel skip the
   // history of the many listed pairs that are not touching.
   std::uint8_t& touching(std::size_t k) { return touching_[k]; }
+  // Raw access for the force kernel's inner loop.
+  const std::uint32_t* first_data() const { return first_.data(); }
+  const std::uint32_t* partner_data() const { return partner_.data(); }
+  ContactHistory* history_data() { return history_.data(); }
+  std::uint8_t* touching_data() { return touching_.data(); }
   const ContactHistory& history(std::size_t k) const { return history_[k]; }
 
   // For the deterministic threaded gather: the pairs touching particle a (owned or ghost), in

@@ -37,6 +37,7 @@ struct SceneConfig {
   ContactDerived derived;
   double dt = 0;
   double skin = 0;
+  bool velocity_predictor = true;
 
   // simple shear
   std::string shear_mode;     // "stress_controlled" or "constant_volume"

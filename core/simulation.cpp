@@ -109,6 +109,18 @@ void Simulation::kick(double h) {
   }
 }
 
+void Simulation::predict_velocities() {
+  const double h = 0.5 * dt_;
+  v_half_.assign(p_.v.begin(), p_.v.begin() + p_.n_owned);
+  w_half_.assign(p_.w.begin(), p_.w.begin() + p_.n_owned);
+  kick(h);
+}
+
+void Simulation::restore_half_step_velocities() {
+  std::copy(v_half_.begin(), v_half_.end(), p_.v.begin());
+  std::copy(w_half_.begin(), w_half_.end(), p_.w.begin());
+}
+
 void Simulation::drift(double dt) {
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < p_.n_owned; ++i) p_.x[i] += dt * p_.v[i];
@@ -135,11 +147,11 @@ void Simulation::step() {
   drift(dt_);
   cell_.advance(dt_);
   for (auto& c : controls_) c->apply(*this, dt_);
-  if (nl_.needs_rebuild(p_, cell_.image_drift()))
-    rebuild();
-  else
-    halo_.update(p_, cell_);
+  if (nl_.needs_rebuild(p_, cell_.image_drift())) rebuild();
+  if (predict_) predict_velocities();
+  halo_.update(p_, cell_);
   compute_forces(sums_wanted_next_step());
+  if (predict_) restore_half_step_velocities();
   kick(0.5 * dt_);
   time_ += dt_;
   ++step_;

@@ -3,10 +3,16 @@
 //   1. half kick + drift (velocity Verlet, translation and rotation)
 //   2. boundaries move (Lees-Edwards offset, stress control rescales L_y)
 //   3. on a rebuild: wrap particles into the cell, rebuild the halo and the pair list
-//      otherwise: refresh ghost positions and velocities
-//   4. contact forces (OpenMP, deterministic), ghost forces back to their owners
-//   5. half kick
-//   6. observers (time series, snapshots, steady state, ...)
+//   4. predict v(t+dt) for the dashpots, refresh ghost positions and velocities
+//   5. contact forces (OpenMP, deterministic), ghost forces back to their owners
+//   6. half kick
+//   7. observers (time series, snapshots, steady state, ...)
+//
+// Velocity predictor: plain velocity Verlet evaluates velocity-dependent forces (dashpots,
+// friction) with the half-step velocity v(t+dt/2), which makes restitution and contact time
+// only first-order accurate in dt. With the predictor the force sees
+// v(t+dt/2) + dt/2 f(t)/m, an O(dt^2) estimate of v(t+dt), and the collision becomes second
+// order (see tests/test_contact_laws.cpp). LAMMPS uses the plain scheme; it stays available.
 #include <functional>
 #include <memory>
 #include <string>
@@ -65,6 +71,7 @@ class Simulation {
   void clear_controls_and_observers() { controls_.clear(); observers_.clear(); }
   // Shear profile subtracted from velocities in the kinetic stress and energy: v_x = rate*(y - y0).
   void set_streaming_profile(double rate) { streaming_rate_ = rate; }
+  void set_velocity_predictor(bool on) { predict_ = on; }
 
   // --- running ------------------------------------------------------------------------------
   void initialise();  // halo, pair list and forces at t = 0 (called by run if needed)
@@ -99,6 +106,8 @@ class Simulation {
   void rebuild();
   void compute_forces(bool want_sums);
   void kick(double half_dt);
+  void predict_velocities();
+  void restore_half_step_velocities();
   void drift(double dt);
   Vec3 domain_lo() const;
   Vec3 domain_hi() const;
@@ -116,6 +125,8 @@ class Simulation {
   double time_ = 0;
   long step_ = 0;
   bool initialised_ = false;
+  bool predict_ = true;
+  std::vector<Vec3> v_half_, w_half_;
 
   std::function<void(Particles&, NeighborList&, const ContactParams&, double, ContactSums&, PairForceBuffer&)> kernel_;
   std::function<double(const Particles&, const NeighborList&, const ContactParams&)> elastic_energy_;

@@ -11,6 +11,8 @@ rheodem_test(test_contact_laws test_contact_laws.cpp)
 rheodem_test(test_neighbor_list test_neighbor_list.cpp)
 rheodem_test(test_energy test_energy.cpp)
 rheodem_test(test_config test_config.cpp)
+rheodem_test(test_lammps_crosscheck test_lammps_crosscheck.cpp)
+target_compile_definitions(test_lammps_crosscheck PRIVATE RHEODEM_SHARED_BENCH="${CMAKE_SOURCE_DIR}/../shared/bench")
 set_tests_properties(test_config PROPERTIES ENVIRONMENT "RHEODEM_EXE=$<TARGET_FILE:rheodem>;RHEODEM_SOURCE=${CMAKE_SOURCE_DIR}")
 
 add_executable(test_run_file test_run_file.cpp)

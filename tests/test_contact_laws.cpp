@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <ostream>
 #include <type_traits>
 #include <vector>
 
@@ -197,6 +198,8 @@ struct NormalCase {
   double e_bound, tc_bound;  // at t_c/dt = 50: about twice the measured worst error
 };
 
+void PrintTo(const NormalCase& c, std::ostream* os) { *os << "e = " << c.e; }
+
 class NormalCollisionConvergence : public ::testing::TestWithParam<NormalCase> {};
 
 TEST_P(NormalCollisionConvergence, RestitutionAndDurationConverge) {
@@ -212,17 +215,18 @@ TEST_P(NormalCollisionConvergence, RestitutionAndDurationConverge) {
     EXPECT_LT(err[i].e_rel, err[i - 1].e_rel) << "t_c/dt = " << resolutions[i];
     EXPECT_LT(err[i].tc_rel, err[i - 1].tc_rel) << "t_c/dt = " << resolutions[i];
   }
-  // At least first-order convergence from t_c/50 to t_c/100 (the dashpot sees the half-step
-  // velocity of velocity Verlet, so the scheme is first order in e and t_c).
-  EXPECT_LT(err[3].e_rel, 0.6 * err[2].e_rel);
-  EXPECT_LT(err[3].tc_rel, 0.6 * err[2].tc_rel);
+  // Second-order convergence from t_c/50 to t_c/100: the dashpots see the predicted
+  // velocity v(t+dt/2) + dt/2 f(t)/m (Simulation's velocity predictor); with the plain
+  // half-step velocity the scheme would be first order (ratio 0.5).
+  EXPECT_LT(err[3].e_rel, 0.3 * err[2].e_rel);
+  EXPECT_LT(err[3].tc_rel, 0.3 * err[2].tc_rel);
   EXPECT_LT(err[2].e_rel, nc.e_bound);
   EXPECT_LT(err[2].tc_rel, nc.tc_bound);
 }
 
 INSTANTIATE_TEST_SUITE_P(Restitution, NormalCollisionConvergence,
-                         ::testing::Values(NormalCase{0.804, 1.5e-2, 5e-3},
-                                           NormalCase{0.469, 3.5e-2, 1.5e-2}));
+                         ::testing::Values(NormalCase{0.804, 1.0e-3, 3e-4},
+                                           NormalCase{0.469, 3.5e-3, 2.5e-4}));
 
 // =============================================================================================
 // 2. Oblique impact in gross sliding: the Coulomb force mu |f_n| acts throughout, so per sphere
@@ -233,21 +237,35 @@ class SlidingImpact : public ::testing::TestWithParam<double> {};
 
 TEST_P(SlidingImpact, TangentialImpulseIsMuTimesNormalImpulse) {
   const double e = GetParam();
-  constexpr double kMu = 0.3;
-  constexpr double kSlipRatio = 10;  // v_t / v_n: the spring slips from the first step
+  constexpr double kMu = 0.3, kMuStatic = 0.4;  // sliding follows the dynamic coefficient
+  // v_t / v_n: the spring slips from the first step, and each step's spring increment
+  // k_t dt v_slip exceeds (mu_s - mu_d) |f_n|, so the contact never re-sticks.
+  constexpr double kSlipRatio = 50;
   ContactParams cp = linear_params(e);
   cp.tangential.k = 0.286 * cp.normal.k1;
-  cp.tangential.mu_s = cp.tangential.mu_d = kMu;
+  cp.tangential.mu_s = kMuStatic;
+  cp.tangential.mu_d = kMu;
   const double dt = kContactTime / 100;
-  // Slow approach: the line of centres turns by only ~ 2 v_t t_c / d = 2e-4 rad.
-  const double v_n = 1e-5, v_t = kSlipRatio * v_n;
-  const Collision c = collide(head_on_pair(v_n, 3.5 * dt, v_t), cp, dt);
-  ASSERT_TRUE(c.ended);
+  // Slow approach: the line of centres turns by only ~ 2 v_t t_c / d = 5e-4 rad.
+  const double v_n = 5e-6, v_t = kSlipRatio * v_n;
+  // The tensile dashpot force jumps to zero at separation, so a single collision carries a
+  // sawtooth error of up to ~gamma v_sep dt in int|f_n| (+-0.45 % here) depending on where
+  // in a step the contact starts; the mean over start phases removes it.
+  constexpr int kPhases = 8;
+  Vec3 dv_mean[2], dw_mean[2];
+  for (int k = 0; k < kPhases; ++k) {
+    const Collision c = collide(head_on_pair(v_n, (3.0 + k / double(kPhases)) * dt, v_t), cp, dt);
+    ASSERT_TRUE(c.ended);
+    for (std::size_t i : {0u, 1u}) {
+      dv_mean[i] += (1.0 / kPhases) * (c.after.v[i] - c.before.v[i]);
+      dw_mean[i] += (1.0 / kPhases) * (c.after.w[i] - c.before.w[i]);
+    }
+  }
 
   const double ratio = abs_to_signed_normal_impulse(cp.normal.k1, cp.normal.gamma, kPairMass);
   for (std::size_t i : {0u, 1u}) {
-    const Vec3 dv = c.after.v[i] - c.before.v[i];
-    const Vec3 dw = c.after.w[i] - c.before.w[i];
+    const Vec3 dv = dv_mean[i];
+    const Vec3 dw = dw_mean[i];
     const double sign = i == 0 ? 1.0 : -1.0;  // sphere 0 moves +x, +y
     const double dvn = -sign * dv.x;          // magnitude of the normal velocity change
     EXPECT_NEAR(dvn, (1 + e) * v_n, 1e-2 * (1 + e) * v_n);
@@ -256,10 +274,13 @@ TEST_P(SlidingImpact, TangentialImpulseIsMuTimesNormalImpulse) {
     std::printf("[sliding impact e=%.3f] sphere %zu: int|f_n|/int f_n = %.4f  "
                 "dv_t/(mu dv_n) = %.4f  dw_z r/(2.5 mu dv_n) = %.4f\n",
                 e, i, ratio, dvt / (kMu * dvn), -dw.z * kRadius / (2.5 * kMu * dvn));
-    EXPECT_NEAR(dvt, dvt_expected, 2e-3 * dvt_expected);
+    // Phase mean measured within 0.15 % at t_c/dt = 100; the |f_n| excess over f_n is 0.9 %
+    // (e = 0.804) and 7.7 % (e = 0.469).
+    EXPECT_NEAR(dvt, dvt_expected, 4e-3 * dvt_expected);
     // Both spheres spin up about -z: the friction on 0 (along -y) acts at +r x from its centre,
     // that on 1 (along +y) at -r x.
-    EXPECT_NEAR(dw.z, -2.5 * dvt_expected / kRadius, 2e-3 * 2.5 * dvt_expected / kRadius);
+    const double dw_expected = kRadius * kMass * dvt_expected / inertia_of(kRadius);  // r J_t / I
+    EXPECT_NEAR(dw.z, -dw_expected, 4e-3 * dw_expected);
     EXPECT_NEAR(dw.x, 0, 1e-9 * std::abs(dw.z));
     EXPECT_NEAR(dw.y, 0, 1e-9 * std::abs(dw.z));
     EXPECT_NEAR(dv.z, 0, 1e-12 * v_n);
@@ -297,7 +318,8 @@ RollingRun roll(double mu_r, double v0, double t_ref, double t_total) {
   const double sag = kMass * kGravity / cp.normal.k1;  // static overlap
 
   Particles p;
-  p.add(0, kRadius, kDensity, {0, 0, 0}, {v0, 0, 0}, {0, v0 / kRadius, 0});  // rolling along +x
+  // Rolling without slip about the contact point, which lies at mid-overlap (arm r - sag/2).
+  p.add(0, kRadius, kDensity, {0, 0, 0}, {v0, 0, 0}, {0, v0 / (kRadius - 0.5 * sag), 0});
   const Vec3 floor_centre{0, 0, -(R + kRadius - sag)};
   p.add(1, R, kDensity, floor_centre);
   const double dt = kSphereFloorTime / 50;
@@ -568,6 +590,37 @@ TEST(RollingResistanceLaw, OpposesRelativeRollingAndSaturates) {
   c.w_j = 2.0 * c.w_i;
   for (int s = 0; s < 6 * n_elastic; ++s) tq = Law::evaluate(c, h, cp).torque_i;
   EXPECT_NEAR(tq.y, limit, 1e-12 * limit);
+}
+
+// The slip velocity at the contact point comes from the spins: spheres that turn like meshing
+// gears (equal surface speeds at the contact) do not slip; spinning the other way they slip at
+// twice the surface speed, and the friction torques oppose both spins.
+TEST(TangentialLaw, ContactPointSlipFromSpins) {
+  using Law = ContactLaw<LinearNormal, CoulombSpringTangential, NoRolling, NoTorsion>;
+  ContactParams cp;
+  cp.normal.k1 = cp.normal.k2max = 1e4;
+  cp.tangential.k = 0.286e4;
+  cp.tangential.mu_s = cp.tangential.mu_d = 0.5;
+  const double r_i = 0.5, r_j = 0.35, omega = 2.0, dt = 1e-5;
+  ContactInput c = pair_input(1e-3, r_i, r_j, dt);  // n = +x: i sits at +x of j
+  c.w_i = {0, 0, omega};
+  // Gears: both surfaces move at -arm_i omega y at the contact point (mid-overlap).
+  c.w_j = {0, 0, -omega * c.arm_i() / c.arm_j()};
+  ContactHistory h;
+  PairForce pf = Law::evaluate(c, h, cp);
+  EXPECT_NEAR(norm(Law::tangential_velocity(c)), 0, 1e-15);
+  EXPECT_NEAR(norm(pf.torque_i) + norm(pf.torque_j), 0, 1e-15);
+
+  c.w_j = -1.0 * c.w_j;  // now j's surface moves at +r_i omega y: slip of i relative to j
+  h = ContactHistory{};
+  const Vec3 v_t = Law::tangential_velocity(c);
+  EXPECT_NEAR(v_t.y, -2 * c.arm_i() * omega, 1e-14);
+  EXPECT_NEAR(v_t.x, 0, 1e-15);
+  EXPECT_NEAR(v_t.z, 0, 1e-15);
+  pf = Law::evaluate(c, h, cp);
+  EXPECT_NEAR(pf.force.y, cp.tangential.k * dt * 2 * c.arm_i() * omega, 1e-12);  // spring, not slipping
+  EXPECT_LT(dot(pf.torque_i, c.w_i), 0);
+  EXPECT_LT(dot(pf.torque_j, c.w_j), 0);
 }
 
 // The tangential law with a pure Coulomb dashpot (k = 0, gamma > 0, which

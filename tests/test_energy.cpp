@@ -48,12 +48,6 @@ double total_energy(const Simulation& sim) {
   return m.kinetic_energy + m.rotational_energy + m.elastic_energy;
 }
 
-double total_kinetic(const Simulation& sim) {
-  double e = 0;
-  const Particles& p = sim.particles();
-  for (std::size_t i = 0; i < p.n_owned; ++i) e += 0.5 * p.mass[i] * norm2(p.v[i]);
-  return e;
-}
 
 // Largest relative deviation of the total energy from its initial value over `duration`.
 double energy_drift(double dt_over_tc, double duration_tc) {

@@ -10,6 +10,7 @@
 #include "boundaries/periodic_cell.hpp"
 #include "cases/packing.hpp"
 #include "core/neighbor_list.hpp"
+#include "core/simulation.hpp"
 #include "parallel/halo.hpp"
 
 using namespace rheodem;
@@ -136,4 +137,55 @@ TEST(LeesEdwards, CrossingParticleKeepsFluctuationVelocity) {
   EXPECT_NEAR(x.x, 2.0 - 3.7 + 10.0, 1e-12);
   EXPECT_NEAR(v.x - rate * x.y, fluct_before, 1e-12);
   EXPECT_DOUBLE_EQ(v.y, 0.1);
+}
+
+namespace {
+
+// Force on particle `which` (by global id) after one force evaluation.
+Vec3 force_on(Simulation& sim, std::int64_t gid) {
+  sim.initialise();
+  const Particles& p = sim.particles();
+  for (std::size_t i = 0; i < p.n_owned; ++i)
+    if (p.id[i] == gid) return p.f[i];
+  return {};
+}
+
+ContactParams simple_contact() {
+  ContactParams cp;
+  cp.normal.k1 = cp.normal.k2max = 1e4;
+  cp.normal.gamma = 5.0;
+  cp.tangential = {2860, 1.0, 0.5, 0.5};
+  return cp;
+}
+
+}  // namespace
+
+TEST(LeesEdwards, PairAcrossShearedFaceFeelsSameForceAsUnshearedPair) {
+  const Vec3 L{10, 10, 10};
+  const double rate = 0.4, offset = 3.3;
+  // A near the bottom face, B near the top face: B's lower image (iy = -1) sits at
+  // (x_B - offset, y_B - L_y) with velocity v_B - rate * L_y, overlapping A.
+  const Vec3 xa{5.0, 0.3, 5.0}, va{0.1, 0.0, 0.0};
+  const Vec3 image_b{5.4, -0.35, 5.1}, image_vb{-0.2, 0.05, 0.0};
+  Particles sheared;
+  sheared.add(0, 0.5, 1.0, xa, va);
+  sheared.add(1, 0.5, 1.0, image_b + Vec3{offset, L.y, 0}, image_vb + Vec3{rate * L.y, 0, 0});
+  PeriodicCell le(L, {true, true, true});
+  le.enable_lees_edwards(rate, offset);
+  Simulation a(std::move(sheared), le, simple_contact(), 1e-4, 0.1);
+
+  // The same relative geometry and velocity in the middle of an ordinary periodic box.
+  const Vec3 shift{0, 5, 0};
+  Particles plain;
+  plain.add(0, 0.5, 1.0, xa + shift, va);
+  plain.add(1, 0.5, 1.0, image_b + shift, image_vb);
+  Simulation b(std::move(plain), PeriodicCell(L, {true, true, true}), simple_contact(), 1e-4, 0.1);
+
+  const Vec3 fa = force_on(a, 0), fb = force_on(b, 0);
+  ASSERT_GT(norm(fb), 0.0);
+  EXPECT_NEAR(fa.x, fb.x, 1e-12 * norm(fb));
+  EXPECT_NEAR(fa.y, fb.y, 1e-12 * norm(fb));
+  EXPECT_NEAR(fa.z, fb.z, 1e-12 * norm(fb));
+  const Vec3 fa1 = force_on(a, 1);
+  EXPECT_NEAR(norm(fa1 + fa), 0.0, 1e-12 * norm(fb));  // Newton's third law across the face
 }

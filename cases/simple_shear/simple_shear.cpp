@@ -82,6 +82,7 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
   PeriodicCell cell(pk.box, {true, true, true});
   cell.enable_lees_edwards(0.0);
   Simulation sim(std::move(pk.particles), cell, s.contact, s.dt, s.skin);
+  sim.set_velocity_predictor(s.velocity_predictor);
 
   auto t0 = std::chrono::steady_clock::now();
   const bool from_file = !s.particles.start_file.empty();
