@@ -11,6 +11,7 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG -fno-math-errno")
 
 option(RHEODEM_OPENMP "Thread contact forces with OpenMP" ON)
 option(RHEODEM_TESTS "Build the GoogleTest suite" ON)
+option(RHEODEM_BENCH "Build the benchmark programs in bench/" ON)
 option(RHEODEM_NATIVE "Optimise for this machine's CPU (-march=native)" OFF)
 set(RHEODEM_SANITIZE "" CACHE STRING "Sanitizers: address;undefined or thread")
 
@@ -69,6 +70,11 @@ endif()
 
 add_executable(rheodem core/main.cpp)
 target_link_libraries(rheodem PRIVATE rheodem_engine CLI11::CLI11)
+
+if(RHEODEM_BENCH)
+  add_executable(bench_neighbor_cost bench/neighbor_cost.cpp)
+  target_link_libraries(bench_neighbor_cost PRIVATE rheodem_engine)
+endif()
 
 if(RHEODEM_TESTS)
   enable_testing()

@@ -33,6 +33,7 @@ void TimeSeriesObserver::observe(const Simulation& sim) {
       {"elastic_energy", s.m.elastic_energy}, {"potential_energy", s.m.potential_energy},
       {"boundary_work", work_}, {"dissipated_energy", dissipated},
       {"contacts", static_cast<double>(s.m.contacts)}, {"coordination", s.m.coordination},
+      {"coordination_no_rattlers", s.m.coordination_no_rattlers}, {"rattler_fraction", s.m.rattler_fraction},
       {"volume_fraction", s.m.volume_fraction}, {"pressure", s.m.pressure}, {"tau", s.m.tau}, {"mu", s.mu()},
       {"stress_xx", S.m[0][0]}, {"stress_xy", S.m[0][1]}, {"stress_xz", S.m[0][2]},
       {"stress_yx", S.m[1][0]}, {"stress_yy", S.m[1][1]}, {"stress_yz", S.m[1][2]},
@@ -41,6 +42,43 @@ void TimeSeriesObserver::observe(const Simulation& sim) {
       {"shear_offset", c.shear_offset()},
   });
 }
+
+namespace {
+
+// The two halves of a series agree within max(tolerance |mean|, 3 combined standard errors).
+bool halves_agree(const std::vector<double>& x, double tolerance) {
+  const std::size_t h = x.size() / 2;
+  if (h < 8) return false;
+  const MeanError a = block_average(std::span(x).first(h)), b = block_average(std::span(x).subspan(h));
+  const double allowed = std::max(tolerance * std::abs(0.5 * (a.mean + b.mean)), 3.0 * std::hypot(a.error, b.error));
+  return std::abs(a.mean - b.mean) <= allowed;
+}
+
+struct WindowSeries {
+  std::vector<double> p, tau, mu, muyy, phi, C, C4, rat, I, ps, syy;
+};
+
+WindowSeries window_series(const std::vector<SystemSample>& samples, double from, double to, double d,
+                           double rho, double k, double shear_rate) {
+  WindowSeries w;
+  for (const auto& s : samples) {
+    if (s.strain < from || s.strain > to) continue;
+    w.p.push_back(s.m.pressure);
+    w.tau.push_back(s.m.tau);
+    w.mu.push_back(s.mu());
+    w.syy.push_back(s.m.stress.m[1][1]);
+    w.muyy.push_back(s.m.tau / s.m.stress.m[1][1]);
+    w.phi.push_back(s.m.volume_fraction);
+    w.C.push_back(s.m.coordination);
+    w.C4.push_back(s.m.coordination_no_rattlers);
+    w.rat.push_back(s.m.rattler_fraction);
+    w.I.push_back(shear_rate * d / std::sqrt(std::abs(s.m.pressure) / rho));
+    w.ps.push_back(s.m.pressure * d / k);
+  }
+  return w;
+}
+
+}  // namespace
 
 SteadyState detect_steady_state(const std::vector<SystemSample>& samples, double min_strain,
                                 double window, double tolerance, double d, double rho, double k,
@@ -51,37 +89,28 @@ SteadyState detect_steady_state(const std::vector<SystemSample>& samples, double
   const double start = std::max(min_strain, end - window);
   st.window_start_strain = start;
   st.window_end_strain = end;
-  std::vector<double> p, tau, mu, muyy, phi, C, I, ps, syy;
-  for (const auto& s : samples) {
-    if (s.strain < start) continue;
-    p.push_back(s.m.pressure);
-    tau.push_back(s.m.tau);
-    mu.push_back(s.mu());
-    syy.push_back(s.m.stress.m[1][1]);
-    muyy.push_back(s.m.tau / s.m.stress.m[1][1]);
-    phi.push_back(s.m.volume_fraction);
-    C.push_back(s.m.coordination);
-    I.push_back(shear_rate * d / std::sqrt(std::abs(s.m.pressure) / rho));
-    ps.push_back(s.m.pressure * d / k);
+  const WindowSeries w = window_series(samples, start, end, d, rho, k, shear_rate);
+  st.pressure = block_average(w.p); st.tau = block_average(w.tau); st.mu = block_average(w.mu);
+  st.mu_yy = block_average(w.muyy); st.phi = block_average(w.phi); st.C = block_average(w.C);
+  st.C_no_rattlers = block_average(w.C4); st.rattler_fraction = block_average(w.rat);
+  st.I = block_average(w.I); st.p_star = block_average(w.ps); st.sigma_yy = block_average(w.syy);
+
+  // Onset: the first start (in steps of window/20) from which a window of the same length
+  // already passes the test; a measure of the strain needed to reach steady state.
+  for (double s0 = 0; s0 + window <= end + 1e-9; s0 += window / 20) {
+    const WindowSeries o = window_series(samples, s0, s0 + window, d, rho, k, shear_rate);
+    if (halves_agree(o.p, tolerance) && halves_agree(o.mu, tolerance) && halves_agree(o.phi, tolerance)) {
+      st.onset_strain = s0;
+      break;
+    }
   }
-  st.pressure = block_average(p); st.tau = block_average(tau); st.mu = block_average(mu);
-  st.mu_yy = block_average(muyy); st.phi = block_average(phi); st.C = block_average(C);
-  st.I = block_average(I); st.p_star = block_average(ps); st.sigma_yy = block_average(syy);
   if (end - start < 0.99 * window) {
     st.reason = "run too short: window " + std::to_string(end - start) + " < " + std::to_string(window) + " strain";
     return st;
   }
-  auto halves_agree = [&](const std::vector<double>& x, const char* name) {
-    const std::size_t h = x.size() / 2;
-    const MeanError a = block_average(std::span(x).first(h)), b = block_average(std::span(x).subspan(h));
-    const double allowed = std::max(tolerance * std::abs(0.5 * (a.mean + b.mean)),
-                                    3.0 * std::hypot(a.error, b.error));
-    if (std::abs(a.mean - b.mean) <= allowed) return true;
-    st.reason += std::string(st.reason.empty() ? "" : "; ") + name + " drifts between window halves";
-    return false;
-  };
-  const bool ok_p = halves_agree(p, "p"), ok_mu = halves_agree(mu, "mu"), ok_phi = halves_agree(phi, "phi");
-  st.reached = ok_p && ok_mu && ok_phi;
+  for (auto [x, name] : {std::pair{&w.p, "p"}, std::pair{&w.mu, "mu"}, std::pair{&w.phi, "phi"}})
+    if (!halves_agree(*x, tolerance)) st.reason += std::string(st.reason.empty() ? "" : "; ") + name + " drifts between window halves";
+  st.reached = st.reason.empty();
   if (st.reached) st.reason = "halves of the window agree";
   return st;
 }

@@ -38,7 +38,8 @@ class TimeSeriesObserver : public Observer {
 struct SteadyState {
   bool reached = false;
   double window_start_strain = 0, window_end_strain = 0;
-  MeanError I, p_star, mu, mu_yy, phi, C, pressure, tau, sigma_yy;
+  MeanError I, p_star, mu, mu_yy, phi, C, C_no_rattlers, rattler_fraction, pressure, tau, sigma_yy;
+  double onset_strain = -1;  // first strain from which a window of the same length is steady
   std::string reason;
 };
 

@@ -44,9 +44,11 @@ void print_steady(const SimpleShearResult& r) {
   std::printf("steady state %s (%s), window strain %.3g..%.3g, %zu samples\n", s.reached ? "reached" : "NOT reached",
               s.reason.c_str(), s.window_start_strain, s.window_end_strain, s.mu.samples);
   std::printf("  I   = %.5g +- %.2g\n  p*  = %.5g +- %.2g\n  mu  = %.5g +- %.2g  (tau/sigma_yy = %.5g +- %.2g)\n"
-              "  phi = %.5g +- %.2g\n  C   = %.5g +- %.2g\n",
+              "  phi = %.5g +- %.2g\n  C   = %.5g +- %.2g  (without rattlers %.5g +- %.2g, rattlers %.3g)\n",
               s.I.mean, s.I.error, s.p_star.mean, s.p_star.error, s.mu.mean, s.mu.error, s.mu_yy.mean, s.mu_yy.error,
-              s.phi.mean, s.phi.error, s.C.mean, s.C.error);
+              s.phi.mean, s.phi.error, s.C.mean, s.C.error, s.C_no_rattlers.mean, s.C_no_rattlers.error,
+              s.rattler_fraction.mean);
+  std::printf("  steady from strain %.3g on (first window of the same length that passes)\n", s.onset_strain);
   std::printf("cost: preparation %ld steps %.1f s, shear %ld steps %.1f s\n", r.preparation_steps,
               r.preparation_seconds, r.shear_steps, r.shear_seconds);
 }
@@ -57,7 +59,7 @@ int run_command(const std::string& config_path, const std::vector<std::string>& 
   if (!out.empty()) overrides.push_back("output.file=\"" + out + "\"");
   Config cfg = Config::from_file(config_path, overrides);
   const SceneConfig scene = read_scene_config(cfg);
-  if (mpi.rank() == 0) std::cout << describe(scene);
+  if (mpi.rank() == 0) std::cout << describe(scene) << std::flush;
   if (check_only) {
     if (mpi.rank() == 0) std::cout << "\n# resolved config\n" << cfg.resolved_toml() << "\n";
     return 0;

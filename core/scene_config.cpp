@@ -151,7 +151,12 @@ void read_simple_shear(Config& cfg, SceneConfig& s) {
   s.stress_control.contact_time = s.derived.contact_time_mean;
   s.insertion_volume_fraction = cfg.get_double("preparation.insertion_volume_fraction", 0.3, Range::left_open(0.0, 0.45));
   s.compression_tolerance = cfg.get_double("preparation.pressure_tolerance", 0.02, Range::left_open(0.0, 0.5));
-  s.strain = cfg.get_double("run.strain", 5.0, Range::positive());
+  if (cfg.has("run.steps")) {
+    if (cfg.has("run.strain")) exactly_one(cfg, "run.strain", "run.steps");
+    s.strain = static_cast<double>(cfg.get_int("run.steps", 0, 1)) * s.shear_rate * s.dt;
+  } else {
+    s.strain = cfg.get_double("run.strain", 5.0, Range::positive());
+  }
   s.steady_min_strain = cfg.get_double("steady.min_strain", 1.0, Range::non_negative());
   s.steady_window_strain = cfg.get_double("steady.window_strain", 2.0, Range::positive());
   s.steady_tolerance = cfg.get_double("steady.tolerance", 0.02, Range::positive());

@@ -179,9 +179,59 @@ void Simulation::remap_length(int d, double L) {
   cell_.set_length(d, L);
 }
 
+namespace {
+
+// Owned-particle index of particle a (owned, or a ghost whose original is owned here).
+std::size_t original_of(std::size_t a, const Particles& p, const Halo& halo) {
+  return a < p.n_owned ? a : halo.source(a - p.n_owned);
+}
+
+}  // namespace
+
+std::vector<int> Simulation::contact_numbers() const {
+  std::vector<int> z(p_.n_owned, 0);
+  for (std::size_t i = 0; i < p_.n_owned; ++i)
+    for (std::uint32_t k = nl_.first(i); k < nl_.first(i + 1); ++k) {
+      const std::uint32_t j = nl_.partner(k);
+      const double rs = p_.radius[i] + p_.radius[j];
+      if (norm2(p_.x[i] - p_.x[j]) >= rs * rs) continue;
+      ++z[i];
+      ++z[original_of(j, p_, halo_)];
+    }
+  return z;
+}
+
 Measurement Simulation::measure() const {
   Measurement m = measure_stress();
   m.elastic_energy = elastic_energy_(p_, nl_, contact_);
+  // Rattlers: repeatedly drop particles with fewer than 4 contacts and their contacts.
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> links;
+  for (std::size_t i = 0; i < p_.n_owned; ++i)
+    for (std::uint32_t k = nl_.first(i); k < nl_.first(i + 1); ++k) {
+      const std::uint32_t j = nl_.partner(k);
+      const double rs = p_.radius[i] + p_.radius[j];
+      if (norm2(p_.x[i] - p_.x[j]) < rs * rs)
+        links.emplace_back(static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(original_of(j, p_, halo_)));
+    }
+  std::vector<int> z(p_.n_owned, 0);
+  for (auto [a, b] : links) { ++z[a]; ++z[b]; }
+  std::vector<char> rattler(p_.n_owned, 0);
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (std::size_t i = 0; i < p_.n_owned; ++i)
+      if (!rattler[i] && z[i] < 4) { rattler[i] = 1; changed = true; }
+    if (!changed) break;
+    std::fill(z.begin(), z.end(), 0);
+    for (auto [a, b] : links)
+      if (!rattler[a] && !rattler[b]) { ++z[a]; ++z[b]; }
+  }
+  long n_rattlers = 0, z_sum = 0;
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    if (rattler[i]) ++n_rattlers; else z_sum += z[i];
+  }
+  const long n_load = static_cast<long>(p_.n_owned) - n_rattlers;
+  m.coordination_no_rattlers = n_load > 0 ? double(z_sum) / n_load : 0;
+  m.rattler_fraction = p_.n_owned ? double(n_rattlers) / p_.n_owned : 0;
   return m;
 }
 

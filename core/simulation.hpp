@@ -42,6 +42,10 @@ struct Measurement {
   double potential_energy = 0;   // in the body force field
   long contacts = 0;             // physical contacts (pairs), counted once
   double coordination = 0;       // 2 contacts / N
+  // Coordination of the load-bearing network: rattlers (fewer than 4 contacts, removed
+  // repeatedly since removing one can make its neighbours rattlers) are excluded.
+  double coordination_no_rattlers = 0;
+  double rattler_fraction = 0;
   double volume_fraction = 0;
 };
 
@@ -96,6 +100,12 @@ class Simulation {
   Measurement measure() const;
   // Only the stress tensor and pressure (cheap: no elastic energy pass).
   Measurement measure_stress() const;
+  // Contacts per owned particle (both partners counted; image contacts map to the original).
+  std::vector<int> contact_numbers() const;
+  // For bench/: one neighbour-list rebuild, or one force evaluation, in isolation.
+  void rebuild_for_benchmark() { rebuild(); }
+  void forces_for_benchmark() { compute_forces(false); }
+
   // Pressure-related parts only, updated every step when a control needs them.
   const Mat3& last_contact_virial() const { return last_virial_; }
   // Changes box length d to L, moving particles affinely (x_d scaled about 0). Along y in

@@ -102,7 +102,7 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
   series->strain_offset = s.shear_rate * sim.time();
   sim.add_observer(series);
   if (s.snapshot_interval > 0) sim.add_observer(std::make_shared<SnapshotObserver>(file, s.snapshot_interval));
-  const long steps = std::lround(s.strain / (s.shear_rate * s.dt));
+  const long steps = std::lround(s.strain / (s.shear_rate * s.dt));  // run.steps round-trips exactly
   sim.add_observer(std::make_shared<ProgressObserver>("shear", steps, s.quiet));
   t0 = std::chrono::steady_clock::now();
   sim.run(steps);
@@ -120,6 +120,8 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
          {"I", st.I.mean}, {"I_err", st.I.error}, {"p_star", st.p_star.mean}, {"p_star_err", st.p_star.error},
          {"mu", st.mu.mean}, {"mu_err", st.mu.error}, {"mu_yy", st.mu_yy.mean}, {"mu_yy_err", st.mu_yy.error},
          {"phi", st.phi.mean}, {"phi_err", st.phi.error}, {"C", st.C.mean}, {"C_err", st.C.error},
+         {"C_no_rattlers", st.C_no_rattlers.mean}, {"C_no_rattlers_err", st.C_no_rattlers.error},
+         {"rattler_fraction", st.rattler_fraction.mean}, {"onset_strain", st.onset_strain},
          {"pressure", st.pressure.mean}, {"pressure_err", st.pressure.error},
          {"sigma_yy", st.sigma_yy.mean}, {"sigma_yy_err", st.sigma_yy.error},
          {"tau", st.tau.mean}, {"tau_err", st.tau.error}, {"samples", static_cast<double>(st.mu.samples)},
