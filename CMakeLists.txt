@@ -53,6 +53,10 @@ add_library(rheodem_engine STATIC
   core/scene_config.cpp
   core/progress.cpp
   boundaries/periodic_cell.cpp
+  parallel/domain.cpp
+  parallel/exchange.cpp
+  parallel/halo.cpp
+  parallel/migration.cpp
   boundaries/stress_control.cpp
   analysis/run_file.cpp
   analysis/time_series.cpp

@@ -13,28 +13,57 @@ namespace rheodem {
 template <class Normal, class Tangential, class Rolling, class Torsion>
 struct ContactLaw {
   static constexpr bool has_tangential = !std::is_same_v<Tangential, NoTangential>;
+  static constexpr bool has_rolling = !std::is_same_v<Rolling, NoRolling>;
+  static constexpr bool has_torsion = !std::is_same_v<Torsion, NoTorsion>;
 
-  // Relative tangential velocity at the contact point (surfaces of i and j).
+  // The parts' parameters in the form the pair loop uses (hoisted constants, decoded damping
+  // mode); the force kernel builds this once per evaluation.
+  struct Prepared {
+    typename Normal::Prepared normal;
+    typename Tangential::Prepared tangential;
+    typename Rolling::Prepared rolling;
+    typename Torsion::Prepared torsion;
+    explicit Prepared(const ContactParams& p) : normal(p), tangential(p), rolling(p), torsion(p) {}
+  };
+
+  // Relative tangential velocity at the contact point (surfaces of i and j). The rotational
+  // part n x (...) is tangential already, so only v_rel's normal component is removed; that
+  // dot product is the normal approach speed the normal part computes too (shared after
+  // inlining), which keeps one dot product off the critical path.
   static Vec3 tangential_velocity(const ContactInput& c) {
-    const Vec3 v = c.v_rel + cross(c.n, c.arm_i() * c.w_i + c.arm_j() * c.w_j);
-    return v - dot(v, c.n) * c.n;
+    return c.v_rel + cross(c.n, c.arm_i() * c.w_i + c.arm_j() * c.w_j) - dot(c.v_rel, c.n) * c.n;
   }
 
-  static PairForce evaluate(const ContactInput& c, ContactHistory& h, const ContactParams& p) {
-    const double fn = Normal::force(c, h, p);
+  static PairForce evaluate(const ContactInput& c, ContactHistory& h, const Prepared& p) {
+    const double fn = Normal::force(c, h, p.normal);
     PairForce out;
     out.force = fn * c.n;
     if constexpr (has_tangential) {
-      const Vec3 ft = Tangential::force(c, tangential_velocity(c), fn, h, p);
+      const Vec3 ft = Tangential::force(c, tangential_velocity(c), fn, h, p.tangential);
       out.force += ft;
       const Vec3 nxft = cross(c.n, ft);
       out.torque_i = -c.arm_i() * nxft;
       out.torque_j = -c.arm_j() * nxft;
     }
-    const Vec3 resist = Rolling::torque(c, fn, h, p) + Torsion::torque(c, fn, h, p);
-    out.torque_i += resist;
-    out.torque_j -= resist;
+    // Parts that are off are not even called: adding their zero torques would still cost
+    // six additions per pair (x + 0.0 cannot be folded away because of signed zeros).
+    if constexpr (has_rolling || has_torsion) {
+      const Vec3 resist = resistance_torque(c, fn, h, p);
+      out.torque_i += resist;
+      out.torque_j -= resist;
+    }
     return out;
+  }
+  static Vec3 resistance_torque(const ContactInput& c, double fn, ContactHistory& h, const Prepared& p) {
+    if constexpr (has_rolling && has_torsion)
+      return Rolling::torque(c, fn, h, p.rolling) + Torsion::torque(c, fn, h, p.torsion);
+    else if constexpr (has_rolling)
+      return Rolling::torque(c, fn, h, p.rolling);
+    else
+      return Torsion::torque(c, fn, h, p.torsion);
+  }
+  static PairForce evaluate(const ContactInput& c, ContactHistory& h, const ContactParams& p) {
+    return evaluate(c, h, Prepared(p));
   }
 
   static double elastic_energy(const ContactInput& c, const ContactHistory& h, const ContactParams& p) {

@@ -13,12 +13,32 @@ inline double dashpot_coefficient(double gamma, DampingMode mode, double m_eff) 
   return mode == DampingMode::mass_scaled ? gamma * m_eff : gamma;
 }
 
+// A dashpot coefficient with its damping mode decoded once per force evaluation instead of
+// once per pair; gives exactly dashpot_coefficient(gamma, mode, m_eff).
+struct Dashpot {
+  double gamma = 0;
+  bool mass_scaled = false;
+  Dashpot(double g, DampingMode mode) : gamma(g), mass_scaled(mode == DampingMode::mass_scaled) {}
+  double operator()(double m_eff) const { return mass_scaled ? gamma * m_eff : gamma; }
+};
+
+// Each part has a Prepared form of its parameters, built once per force evaluation (see
+// ContactLaw::Prepared): constants such as 1/k are hoisted out of the pair loop there. The
+// overloads taking ContactParams build it on the fly (tests, one-off evaluations).
+
 // Linear spring-dashpot: f_n = k delta + gamma * (approach speed).
 struct LinearNormal {
-  static double force(const ContactInput& c, ContactHistory&, const ContactParams& p) {
+  struct Prepared {
+    double k1;
+    Dashpot gamma;
+    explicit Prepared(const ContactParams& p) : k1(p.normal.k1), gamma(p.normal.gamma, p.damping) {}
+  };
+  static double force(const ContactInput& c, ContactHistory&, const Prepared& p) {
     const double approach = -dot(c.v_rel, c.n);
-    return p.normal.k1 * c.overlap +
-           dashpot_coefficient(p.normal.gamma, p.damping, c.m_eff) * approach;
+    return p.k1 * c.overlap + p.gamma(c.m_eff) * approach;
+  }
+  static double force(const ContactInput& c, ContactHistory& h, const ContactParams& p) {
+    return force(c, h, Prepared(p));
   }
   static double elastic_energy(const ContactInput& c, const ContactHistory&, const ContactParams& p) {
     return 0.5 * p.normal.k1 * c.overlap * c.overlap;
@@ -31,6 +51,11 @@ struct LinearNormal {
 // overlap (1 - k1/k2) delta_max; tension is bounded by the cohesive branch -kc delta.
 struct HystereticNormal {
   struct Branch { double k2, delta0; };
+  struct Prepared {
+    NormalParams normal;
+    Dashpot gamma;
+    explicit Prepared(const ContactParams& p) : normal(p.normal), gamma(p.normal.gamma, p.damping) {}
+  };
 
   static Branch unloading_branch(double max_overlap, double a_eff, const NormalParams& p) {
     const double delta_star = p.k2max / (p.k2max - p.k1) * p.phi_f * 2.0 * a_eff;
@@ -48,11 +73,13 @@ struct HystereticNormal {
     return f;
   }
 
-  static double force(const ContactInput& c, ContactHistory& h, const ContactParams& p) {
+  static double force(const ContactInput& c, ContactHistory& h, const Prepared& p) {
     h.max_overlap = std::max(h.max_overlap, c.overlap);
     const double approach = -dot(c.v_rel, c.n);
-    return spring_force(c.overlap, h.max_overlap, c.a_eff(), p.normal) +
-           dashpot_coefficient(p.normal.gamma, p.damping, c.m_eff) * approach;
+    return spring_force(c.overlap, h.max_overlap, c.a_eff(), p.normal) + p.gamma(c.m_eff) * approach;
+  }
+  static double force(const ContactInput& c, ContactHistory& h, const ContactParams& p) {
+    return force(c, h, Prepared(p));
   }
 
   // Energy recoverable by unloading from the current state (the elastic part).

@@ -8,7 +8,10 @@
 namespace rheodem {
 
 struct NoTangential {
-  static Vec3 force(const ContactInput&, const Vec3&, double, ContactHistory&, const ContactParams&) {
+  struct Prepared {
+    explicit Prepared(const ContactParams&) {}
+  };
+  static Vec3 force(const ContactInput&, const Vec3&, double, ContactHistory&, const Prepared&) {
     return {};
   }
   static double elastic_energy(const ContactHistory&, const ContactParams&) { return 0; }
@@ -19,21 +22,37 @@ struct NoTangential {
 // when the trial force exceeds mu_s |f_n| the force is set to mu_d |f_n| along it and the
 // spring is shortened to be consistent with that force.
 struct CoulombSpringTangential {
+  struct Prepared {
+    double k;
+    Dashpot gamma;
+    double mu_s2;      // mu_s^2: the Coulomb test compares squares, no sqrt for sticking contacts
+    double mu_d;
+    double neg_inv_k;  // -1/k (0 without a spring): the spring after slip, without a division
+    bool has_spring;
+    explicit Prepared(const ContactParams& p)
+        : k(p.tangential.k), gamma(p.tangential.gamma, p.damping),
+          mu_s2(p.tangential.mu_s * p.tangential.mu_s), mu_d(p.tangential.mu_d),
+          neg_inv_k(p.tangential.k > 0 ? -1.0 / p.tangential.k : 0.0), has_spring(p.tangential.k > 0) {}
+  };
+
   static Vec3 force(const ContactInput& c, const Vec3& v_t, double normal_force,
-                    ContactHistory& h, const ContactParams& p) {
-    const TangentialParams& t = p.tangential;
-    const double gamma = dashpot_coefficient(t.gamma, p.damping, c.m_eff);
+                    ContactHistory& h, const Prepared& t) {
+    const double gamma = t.gamma(c.m_eff);
     Vec3 spring = project_to_tangent_plane(h.tangential_spring, c.n) + c.dt * v_t;
     Vec3 f = -t.k * spring - gamma * v_t;
     const double f2 = norm2(f);
     const double fn = std::abs(normal_force);
-    if (f2 > t.mu_s * t.mu_s * fn * fn) {
-      const double fmag = std::sqrt(f2);
-      f = (t.mu_d * fn / fmag) * f;
-      spring = t.k > 0 ? (-1.0 / t.k) * (f + gamma * v_t) : Vec3{};
+    if (f2 > t.mu_s2 * fn * fn) {
+      // mu_d fn / |f| as mu_d fn |f| (1/|f|^2): the sqrt and the division run in parallel.
+      f = (t.mu_d * fn * (std::sqrt(f2) * (1.0 / f2))) * f;
+      spring = t.has_spring ? t.neg_inv_k * (f + gamma * v_t) : Vec3{};
     }
     h.tangential_spring = spring;
     return f;
+  }
+  static Vec3 force(const ContactInput& c, const Vec3& v_t, double normal_force,
+                    ContactHistory& h, const ContactParams& p) {
+    return force(c, v_t, normal_force, h, Prepared(p));
   }
   static double elastic_energy(const ContactHistory& h, const ContactParams& p) {
     return 0.5 * p.tangential.k * norm2(h.tangential_spring);

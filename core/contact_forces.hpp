@@ -44,11 +44,32 @@ class ContactForceKernel {
  public:
   void operator()(Particles& p, NeighborList& nl, const ContactParams& cp, double dt,
                   ContactSums& sums, PairForceBuffer& buffer) const {
-    const std::size_t n_owned = p.n_owned;
-    if (sums.wanted) sums.resize(n_owned);
+    if (sums.wanted) sums.resize(p.n_owned);
     const bool direct = omp_threads() == 1;
-    const bool want_sums = sums.wanted;
     if (!direct) buffer.force.resize(nl.n_pairs());
+    // Both flags are fixed for a whole evaluation: each combination gets its own pair loop,
+    // with no per-pair tests of them.
+    const typename Law::Prepared law(cp);
+    if (direct) {
+      if (sums.wanted) pair_loop<true, true>(p, nl, law, dt, sums, nullptr);
+      else pair_loop<true, false>(p, nl, law, dt, sums, nullptr);
+    } else {
+      if (sums.wanted) pair_loop<false, true>(p, nl, law, dt, sums, buffer.force.data());
+      else pair_loop<false, false>(p, nl, law, dt, sums, buffer.force.data());
+      gather(p, nl, buffer);
+    }
+  }
+
+ private:
+  // direct: one thread, forces accumulated in pair order; otherwise pair forces are stored for
+  // gather(). want_sums: per-particle virial and contact counts.
+  template <bool direct, bool want_sums>
+  static void pair_loop(Particles& p, NeighborList& nl, const typename Law::Prepared& law_params,
+                        double dt, ContactSums& sums, PairForce* __restrict stored) {
+    const std::size_t n_owned = p.n_owned;
+    // A local copy: the compiler can keep the constants in registers, where a reference
+    // would have to be re-read after every store that might alias it.
+    const typename Law::Prepared law = law_params;
     // Raw pointers: the byte-sized touching flags may alias anything, and would otherwise make
     // the compiler reload every vector's data pointer after each store.
     const Vec3* __restrict x = p.x.data();
@@ -62,7 +83,6 @@ class ContactForceKernel {
     const std::uint32_t* __restrict partner = nl.partner_data();
     ContactHistory* __restrict history = nl.history_data();
     std::uint8_t* __restrict touching = nl.touching_data();
-    PairForce* __restrict stored = direct ? nullptr : buffer.force.data();
 
 #pragma omp parallel for schedule(dynamic, 64) if (!direct)
     for (std::size_t i = 0; i < n_owned; ++i) {
@@ -79,14 +99,16 @@ class ContactForceKernel {
             history[k] = ContactHistory{};
             touching[k] = 0;
           }
-          if (!direct) stored[k] = PairForce{};
+          if constexpr (!direct) stored[k] = PairForce{};
           continue;
         }
         touching[k] = 1;
-        const double inv_dist = 1.0 / std::sqrt(d2);
+        // 1/|r| as |r| (1/|r|^2): the sqrt and the division run in parallel, not in series.
+        const double dist = std::sqrt(d2);
+        const double inv_d2 = 1.0 / d2;
         ContactInput c;
-        c.n = inv_dist * rij;
-        c.overlap = rsum - d2 * inv_dist;
+        c.n = (dist * inv_d2) * rij;
+        c.overlap = rsum - dist;
         c.v_rel = v[i] - v[j];
         c.w_i = w[i];
         c.w_j = w[j];
@@ -94,8 +116,8 @@ class ContactForceKernel {
         c.r_j = radius[j];
         c.m_eff = mi * mass[j] / (mi + mass[j]);
         c.dt = dt;
-        const PairForce pf = Law::evaluate(c, history[k], cp);
-        if (direct) {
+        const PairForce pf = Law::evaluate(c, history[k], law);
+        if constexpr (direct) {
           // i's own pairs are summed in registers and added as one block; gather() adds the
           // same block at the same place in pair order, so both paths stay bitwise equal.
           fi += pf.force;
@@ -105,7 +127,7 @@ class ContactForceKernel {
         } else {
           stored[k] = pf;
         }
-        if (want_sums) {
+        if constexpr (want_sums) {
           add_outer(sums.virial[i], rij, pf.force);
           ++sums.contacts[i];
           if (j >= n_owned) ++sums.ghost_contacts[i];
@@ -116,10 +138,8 @@ class ContactForceKernel {
         t[i] += ti;
       }
     }
-    if (!direct) gather(p, nl, buffer);
   }
 
- private:
   // Adds, for each particle, its pair forces in increasing pair order. The pairs a owns
   // are consecutive in that order; they are summed into one block first, as the direct path
   // does, so both paths add the same numbers in the same way.

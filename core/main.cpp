@@ -64,9 +64,11 @@ int run_command(const std::string& config_path, const std::vector<std::string>& 
     if (mpi.rank() == 0) std::cout << "\n# resolved config\n" << cfg.resolved_toml() << "\n";
     return 0;
   }
-  if (mpi.size() > 1) throw std::runtime_error("this build runs scenes on one MPI rank (domain decomposition is not implemented yet)");
+  Domain domain = mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks) : Domain{};
+  if (mpi.rank() == 0 && domain.parallel())
+    std::printf("domain decomposition: %d x %d x %d ranks\n", domain.dims()[0], domain.dims()[1], domain.dims()[2]);
   auto file = std::make_shared<RunFile>(scene.output_file, MPI_COMM_WORLD, cfg.resolved_toml(), build_info(mpi.size()));
-  const SimpleShearResult r = run_simple_shear(scene, file);
+  const SimpleShearResult r = run_simple_shear(scene, file, domain);
   if (mpi.rank() == 0) {
     print_steady(r);
     std::printf("output: %s (ParaView: %s)\n", file->path().c_str(), file->xdmf_path().c_str());

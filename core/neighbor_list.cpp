@@ -73,10 +73,14 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
   ++rebuilds_;
 }
 
-std::vector<std::uint32_t> NeighborList::spatial_order(const Particles& p, const Vec3& box, double cell_size) {
+std::vector<std::uint32_t> NeighborList::spatial_order(const Particles& p, const Vec3& lo, const Vec3& hi,
+                                                       double cell_size) {
   int nc[3];
+  const Vec3 box = hi - lo;
   for (int d = 0; d < 3; ++d) nc[d] = std::max(1, static_cast<int>(box[d] / cell_size));
-  auto coord = [&](double x, int d) { return std::clamp(static_cast<int>(x / box[d] * nc[d]), 0, nc[d] - 1); };
+  auto coord = [&](double x, int d) {
+    return std::clamp(static_cast<int>((x - lo[d]) / box[d] * nc[d]), 0, nc[d] - 1);
+  };
   const std::size_t ncell = static_cast<std::size_t>(nc[0]) * nc[1] * nc[2];
   std::vector<std::uint32_t> key(p.n_owned), start(ncell + 1, 0);
   for (std::size_t i = 0; i < p.n_owned; ++i) {

@@ -34,8 +34,9 @@ class NeighborList {
   }
 
   // Order of owned particles by cell (z, y, x) of a grid of the given cell size over
-  // [0, L): neighbours in space become neighbours in memory.
-  static std::vector<std::uint32_t> spatial_order(const Particles& p, const Vec3& box, double cell_size);
+  // [lo, hi): neighbours in space become neighbours in memory.
+  static std::vector<std::uint32_t> spatial_order(const Particles& p, const Vec3& lo, const Vec3& hi,
+                                                  double cell_size);
 
   // Moves the active histories into p.history_* (keyed by partner id), and back.
   void stash_histories(Particles& p) const;

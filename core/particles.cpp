@@ -61,7 +61,9 @@ void Particles::permute(const std::vector<std::uint32_t>& order) {
   apply_order(mass, order); apply_order(inv_mass, order); apply_order(inv_inertia, order);
   apply_order(x, order); apply_order(v, order); apply_order(w, order);
   apply_order(f, order); apply_order(t, order);
-  if (history_first.size() != order.size() + 1) return;
+  const bool has_history = history_first.size() == n_owned + 1;
+  n_owned = order.size();
+  if (!has_history) return;
   std::vector<std::uint32_t> first(order.size() + 1, 0);
   std::vector<StoredHistory> store;
   store.reserve(history_store.size());

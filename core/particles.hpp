@@ -35,8 +35,8 @@ struct Particles {
   std::size_t push_copy(std::size_t src);
   void drop_ghosts();
   void resize(std::size_t n);
-  // Reorders the owned particles (no ghosts present): new slot k takes old slot order[k].
-  // Stashed contact histories move with their particles.
+  // Reorders or selects the owned particles (no ghosts present): new slot k takes old slot
+  // order[k]; slots not named are dropped. Stashed contact histories move with their particles.
   void permute(const std::vector<std::uint32_t>& order);
 };
 

@@ -1,6 +1,7 @@
 #pragma once
 // The resolved, validated inputs of a scene: physical parameters in, derived quantities
 // (dashpots, contact times, time step, I, p*) computed once here and recorded in the config.
+#include <array>
 #include <cstdint>
 #include <string>
 
@@ -38,6 +39,7 @@ struct SceneConfig {
   double dt = 0;
   double skin = 0;
   bool velocity_predictor = true;
+  std::array<int, 3> ranks{0, 0, 0};  // MPI ranks per axis, 0 = automatic (MPI_Dims_create)
 
   // simple shear
   std::string shear_mode;     // "stress_controlled" or "constant_volume"

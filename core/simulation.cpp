@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "contact/contact_law.hpp"
+#include "parallel/migration.hpp"
 
 namespace rheodem {
 
@@ -31,8 +32,12 @@ double sum_elastic_energy(const Particles& p, const NeighborList& nl, const Cont
 
 }  // namespace
 
-Simulation::Simulation(Particles particles, PeriodicCell cell, ContactParams contact, double dt, double skin)
-    : p_(std::move(particles)), cell_(cell), contact_(contact), nl_(skin), dt_(dt) {
+Simulation::Simulation(Particles particles, PeriodicCell cell, ContactParams contact, double dt, double skin,
+                       Domain domain)
+    : p_(std::move(particles)), cell_(cell), contact_(contact), nl_(skin), domain_(domain), dt_(dt) {
+  // Every rank may be handed the whole scene: each keeps what lies in its sub-box.
+  for (std::size_t i = 0; i < p_.n_owned; ++i) cell_.wrap(p_.x[i], p_.v[i]);
+  keep_owned(p_, domain_, cell_.length());
   select_contact_law(contact_, [&](auto law) {
     using Law = decltype(law);
     kernel_ = ContactForceKernel<Law>{};
@@ -40,6 +45,7 @@ Simulation::Simulation(Particles particles, PeriodicCell cell, ContactParams con
   });
   double r_max = 0;
   for (double r : p_.radius) r_max = std::max(r_max, r);
+  r_max = domain_.max(r_max);
   halo_width_ = 2.0 * r_max + skin;
   for (int d = 0; d < 3; ++d)
     if (cell_.periodic(d) && cell_.length()[d] < 2.0 * halo_width_)
@@ -48,24 +54,24 @@ Simulation::Simulation(Particles particles, PeriodicCell cell, ContactParams con
                                   std::to_string(2.0 * halo_width_) + "): enlarge the box or use fewer, smaller particles");
 }
 
+// The region the pair list covers: this rank's sub-box plus the halo; along open
+// (non-periodic) directions also whatever the particles reach beyond the box.
 Vec3 Simulation::domain_lo() const {
-  Vec3 lo;
+  Vec3 lo = domain_.lo(cell_.length());
   for (int d = 0; d < 3; ++d) {
-    if (cell_.periodic(d)) { lo[d] = -halo_width_; continue; }
-    double m = 0;
-    for (std::size_t a = 0; a < p_.size(); ++a) m = std::min(m, p_.x[a][d]);
-    lo[d] = m - halo_width_;
+    if (!cell_.periodic(d))
+      for (std::size_t a = 0; a < p_.size(); ++a) lo[d] = std::min(lo[d], p_.x[a][d]);
+    lo[d] -= halo_width_;
   }
   return lo;
 }
 
 Vec3 Simulation::domain_hi() const {
-  Vec3 hi;
+  Vec3 hi = domain_.hi(cell_.length());
   for (int d = 0; d < 3; ++d) {
-    if (cell_.periodic(d)) { hi[d] = cell_.length()[d] + halo_width_; continue; }
-    double m = cell_.length()[d];
-    for (std::size_t a = 0; a < p_.size(); ++a) m = std::max(m, p_.x[a][d]);
-    hi[d] = m + halo_width_;
+    if (!cell_.periodic(d))
+      for (std::size_t a = 0; a < p_.size(); ++a) hi[d] = std::max(hi[d], p_.x[a][d]);
+    hi[d] += halo_width_;
   }
   return hi;
 }
@@ -74,9 +80,10 @@ void Simulation::rebuild() {
   nl_.stash_histories(p_);
   p_.drop_ghosts();
   for (std::size_t i = 0; i < p_.n_owned; ++i) cell_.wrap(p_.x[i], p_.v[i]);
-  p_.permute(NeighborList::spatial_order(p_, cell_.length(), halo_width_));
+  migrate(p_, domain_, cell_.length());
+  p_.permute(NeighborList::spatial_order(p_, domain_.lo(cell_.length()), domain_.hi(cell_.length()), halo_width_));
   cell_.start_halo_build();
-  halo_.build(p_, cell_, halo_width_);
+  halo_.build(p_, cell_, domain_, halo_width_);
   nl_.build(p_, domain_lo(), domain_hi());
   nl_.restore_histories(p_);
   if (omp_threads() > 1) nl_.build_incidence(p_.size());
@@ -91,13 +98,14 @@ void Simulation::compute_forces(bool want_sums) {
   }
   sums_.wanted = want_sums;
   kernel_(p_, nl_, contact_, dt_, sums_, buffer_);
-  halo_.reverse_forces(p_, cell_);
+  halo_.reverse_forces(p_, cell_, domain_);
   if (want_sums) {
     Mat3 v;
     long c = 0;
     for (std::size_t i = 0; i < p_.n_owned; ++i) { v += sums_.virial[i]; c += sums_.contacts[i]; }
+    domain_.sum_in_place(&v.m[0][0], 9);
     last_virial_ = v;
-    last_contacts_ = c;
+    last_contacts_ = domain_.sum(c);
   }
 }
 
@@ -147,9 +155,10 @@ void Simulation::step() {
   drift(dt_);
   cell_.advance(dt_);
   for (auto& c : controls_) c->apply(*this, dt_);
-  if (nl_.needs_rebuild(p_, cell_.image_drift())) rebuild();
+  // Every rank must take the same decision: the largest displacement is global.
+  if (2.0 * domain_.max(nl_.max_displacement(p_)) + cell_.image_drift() > nl_.skin()) rebuild();
   if (predict_) predict_velocities();
-  halo_.update(p_, cell_);
+  halo_.update(p_, cell_, domain_);
   compute_forces(sums_wanted_next_step());
   if (predict_) restore_half_step_velocities();
   kick(0.5 * dt_);
@@ -179,59 +188,60 @@ void Simulation::remap_length(int d, double L) {
   cell_.set_length(d, L);
 }
 
-namespace {
-
-// Owned-particle index of particle a (owned, or a ghost whose original is owned here).
-std::size_t original_of(std::size_t a, const Particles& p, const Halo& halo) {
-  return a < p.n_owned ? a : halo.source(a - p.n_owned);
-}
-
-}  // namespace
-
-std::vector<int> Simulation::contact_numbers() const {
-  std::vector<int> z(p_.n_owned, 0);
-  for (std::size_t i = 0; i < p_.n_owned; ++i)
-    for (std::uint32_t k = nl_.first(i); k < nl_.first(i + 1); ++k) {
-      const std::uint32_t j = nl_.partner(k);
-      const double rs = p_.radius[i] + p_.radius[j];
-      if (norm2(p_.x[i] - p_.x[j]) >= rs * rs) continue;
-      ++z[i];
-      ++z[original_of(j, p_, halo_)];
-    }
-  return z;
-}
-
-Measurement Simulation::measure() const {
-  Measurement m = measure_stress();
-  m.elastic_energy = elastic_energy_(p_, nl_, contact_);
-  // Rattlers: repeatedly drop particles with fewer than 4 contacts and their contacts.
+// Contacts as (owned i, any j) pairs of local indices; the pair list holds each once.
+std::vector<std::pair<std::uint32_t, std::uint32_t>> Simulation::contact_links() const {
   std::vector<std::pair<std::uint32_t, std::uint32_t>> links;
   for (std::size_t i = 0; i < p_.n_owned; ++i)
     for (std::uint32_t k = nl_.first(i); k < nl_.first(i + 1); ++k) {
       const std::uint32_t j = nl_.partner(k);
       const double rs = p_.radius[i] + p_.radius[j];
-      if (norm2(p_.x[i] - p_.x[j]) < rs * rs)
-        links.emplace_back(static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(original_of(j, p_, halo_)));
+      if (norm2(p_.x[i] - p_.x[j]) < rs * rs) links.emplace_back(static_cast<std::uint32_t>(i), j);
     }
-  std::vector<int> z(p_.n_owned, 0);
-  for (auto [a, b] : links) { ++z[a]; ++z[b]; }
-  std::vector<char> rattler(p_.n_owned, 0);
-  for (bool changed = true; changed;) {
-    changed = false;
+  return links;
+}
+
+std::vector<double> Simulation::count_contacts(const std::vector<std::pair<std::uint32_t, std::uint32_t>>& links,
+                                               const std::vector<double>& excluded) const {
+  std::vector<double> z(p_.size(), 0.0);
+  for (auto [a, b] : links)
+    if (excluded.empty() || (!excluded[a] && !excluded[b])) { z[a] += 1; z[b] += 1; }
+  halo_.reverse_add(z, domain_);  // a contact with an image counts for the original
+  z.resize(p_.n_owned);
+  return z;
+}
+
+std::vector<int> Simulation::contact_numbers() const {
+  const std::vector<double> z = count_contacts(contact_links(), {});
+  return {z.begin(), z.end()};
+}
+
+Measurement Simulation::measure() const {
+  Measurement m = measure_stress();
+  m.elastic_energy = domain_.sum(elastic_energy_(p_, nl_, contact_));
+  // Rattlers: repeatedly drop particles with fewer than 4 contacts and their contacts. Flags
+  // travel to the ghosts so every rank sees the same network.
+  const auto links = contact_links();
+  std::vector<double> rattler(p_.size(), 0.0);
+  std::vector<double> z = count_contacts(links, {});
+  for (;;) {
+    long changed = 0;
     for (std::size_t i = 0; i < p_.n_owned; ++i)
-      if (!rattler[i] && z[i] < 4) { rattler[i] = 1; changed = true; }
-    if (!changed) break;
-    std::fill(z.begin(), z.end(), 0);
-    for (auto [a, b] : links)
-      if (!rattler[a] && !rattler[b]) { ++z[a]; ++z[b]; }
+      if (!rattler[i] && z[i] < 4) { rattler[i] = 1; ++changed; }
+    if (domain_.sum(changed) == 0) break;
+    halo_.forward_copy(rattler, domain_);
+    z = count_contacts(links, rattler);
   }
-  long n_rattlers = 0, z_sum = 0;
+  long n_rattlers = 0;
+  double z_sum = 0;
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     if (rattler[i]) ++n_rattlers; else z_sum += z[i];
   }
-  const long n_load = static_cast<long>(p_.n_owned) - n_rattlers;
-  m.coordination_no_rattlers = n_load > 0 ? double(z_sum) / n_load : 0;
-  m.rattler_fraction = p_.n_owned ? double(n_rattlers) / p_.n_owned : 0;
+  const long n_all = domain_.sum(static_cast<long>(p_.n_owned));
+  n_rattlers = domain_.sum(n_rattlers);
+  z_sum = domain_.sum(z_sum);
+  const long n_load = n_all - n_rattlers;
+  m.coordination_no_rattlers = n_load > 0 ? z_sum / n_load : 0;
+  m.rattler_fraction = n_all ? double(n_rattlers) / n_all : 0;
   return m;
 }
 
@@ -247,6 +257,12 @@ Measurement Simulation::measure_stress() const {
     mean_v += p_.mass[i] * v;
     mass += p_.mass[i];
   }
+  {
+    double buf[4] = {mean_v.x, mean_v.y, mean_v.z, mass};
+    domain_.sum_in_place(buf, 4);
+    mean_v = {buf[0], buf[1], buf[2]};
+    mass = buf[3];
+  }
   if (mass > 0) mean_v *= 1.0 / mass;
   double solid = 0;
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
@@ -260,6 +276,17 @@ Measurement Simulation::measure_stress() const {
     const double r = p_.radius[i];
     solid += 4.0 / 3.0 * std::numbers::pi * r * r * r;
   }
+  {
+    double buf[13];
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) buf[3 * a + b] = m.kinetic_stress.m[a][b];
+    buf[9] = m.kinetic_energy; buf[10] = m.rotational_energy; buf[11] = m.potential_energy; buf[12] = solid;
+    domain_.sum_in_place(buf, 13);
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) m.kinetic_stress.m[a][b] = buf[3 * a + b];
+    m.kinetic_energy = buf[9]; m.rotational_energy = buf[10]; m.potential_energy = buf[11]; solid = buf[12];
+  }
+  const long n_all = domain_.sum(static_cast<long>(p_.n_owned));
   m.contact_stress = last_virial_;
   m.kinetic_stress *= 1.0 / V;
   m.contact_stress *= 1.0 / V;
@@ -268,7 +295,7 @@ Measurement Simulation::measure_stress() const {
   m.pressure = m.stress.trace() / 3.0;
   m.tau = -m.stress.m[0][1];
   m.contacts = last_contacts_;
-  m.coordination = p_.n_owned ? 2.0 * last_contacts_ / p_.n_owned : 0;
+  m.coordination = n_all ? 2.0 * last_contacts_ / n_all : 0;
   m.volume_fraction = solid / V;
   return m;
 }

@@ -23,6 +23,7 @@
 #include "core/contact_forces.hpp"
 #include "core/neighbor_list.hpp"
 #include "core/particles.hpp"
+#include "parallel/domain.hpp"
 #include "parallel/halo.hpp"
 
 namespace rheodem {
@@ -65,7 +66,9 @@ struct Observer {
 
 class Simulation {
  public:
-  Simulation(Particles particles, PeriodicCell cell, ContactParams contact, double dt, double skin);
+  // `particles` may be the whole scene on every rank: each rank keeps those in its sub-box.
+  Simulation(Particles particles, PeriodicCell cell, ContactParams contact, double dt, double skin,
+             Domain domain = {});
 
   // --- set-up -------------------------------------------------------------------------------
   void set_gravity(const Vec3& g) { gravity_ = g; }
@@ -90,6 +93,8 @@ class Simulation {
   PeriodicCell& cell() { return cell_; }
   const ContactParams& contact() const { return contact_; }
   const NeighborList& neighbors() const { return nl_; }
+  const Domain& domain() const { return domain_; }
+  long global_count() const { return domain_.sum(static_cast<long>(p_.n_owned)); }
   double dt() const { return dt_; }
   double time() const { return time_; }
   long step_count() const { return step_; }
@@ -122,12 +127,16 @@ class Simulation {
   Vec3 domain_lo() const;
   Vec3 domain_hi() const;
   bool sums_wanted_next_step() const;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> contact_links() const;
+  std::vector<double> count_contacts(const std::vector<std::pair<std::uint32_t, std::uint32_t>>& links,
+                                     const std::vector<double>& excluded) const;
 
   Particles p_;
   PeriodicCell cell_;
   ContactParams contact_;
   NeighborList nl_;
   Halo halo_;
+  Domain domain_;
   double dt_;
   double halo_width_ = 0;
   Vec3 gravity_{};

@@ -1,66 +1,183 @@
 #pragma once
-// Halo of ghost particles: every image of an owned particle that lies within `width` of the
-// domain becomes a ghost, whatever kind of periodicity made the image (periodic translation,
-// Lees-Edwards shift, wedge rotation: the Cell decides). One mechanism for all of them.
+// Halo of ghost particles: every image of an owned particle that lies within `width` of some
+// rank's sub-box becomes a ghost there, whatever kind of periodicity made the image (periodic
+// translation, Lees-Edwards shift, wedge rotation: the Cell decides). One mechanism for all of
+// them, and for one rank or many: a serial run is the same code with a single rank.
 //
-// Forward: ghosts take position, velocity and spin from their source through the image map
-// every step. Reverse: forces and torques that the pair kernel put on ghosts (each physical
-// pair is computed once, by the lower global id) go back to the source, in ghost order, so the
-// sum is deterministic.
+// Forward (every step): the owner sends the transformed position, velocity and spin of each
+// image. Reverse: forces and torques that the pair kernel put on ghosts (each physical pair is
+// computed once, at the lower global id) go back to the owner, rotated back into its frame, in
+// a fixed order so the sum is deterministic.
 #include <cstdint>
 #include <vector>
 
 #include "boundaries/image.hpp"
 #include "core/particles.hpp"
+#include "parallel/domain.hpp"
+#include "parallel/exchange.hpp"
 
 namespace rheodem {
 
 class Halo {
  public:
   template <class Cell>
-  void build(Particles& p, const Cell& cell, double width) {
-    p.drop_ghosts();
-    source_.clear();
-    image_.clear();
-    for (std::size_t i = 0; i < p.n_owned; ++i) {
-      cell.for_each_image(p.x[i], width, [&](Image im) {
-        source_.push_back(static_cast<std::uint32_t>(i));
-        image_.push_back(im);
-      });
-    }
-    for (std::size_t g = 0; g < source_.size(); ++g) p.push_copy(source_[g]);
-    update(p, cell);
-  }
-
+  void build(Particles& p, const Cell& cell, const Domain& dom, double width);
   template <class Cell>
-  void update(Particles& p, const Cell& cell) const {
-    const std::size_t n0 = p.n_owned;
-#pragma omp parallel for schedule(static)
-    for (std::size_t g = 0; g < source_.size(); ++g) {
-      const std::size_t s = source_[g];
-      p.x[n0 + g] = cell.image_position(p.x[s], image_[g]);
-      p.v[n0 + g] = cell.image_velocity(p.v[s], image_[g]);
-      p.w[n0 + g] = cell.image_spin(p.w[s], image_[g]);
-    }
-  }
-
+  void update(Particles& p, const Cell& cell, const Domain& dom) const;
   template <class Cell>
-  void reverse_forces(Particles& p, const Cell& cell) const {
-    const std::size_t n0 = p.n_owned;
-    for (std::size_t g = 0; g < source_.size(); ++g) {
-      const std::size_t s = source_[g];
-      p.f[s] += cell.original_frame_vector(p.f[n0 + g], image_[g]);
-      p.t[s] += cell.original_frame_vector(p.t[n0 + g], image_[g]);
-    }
-  }
+  void reverse_forces(Particles& p, const Cell& cell, const Domain& dom) const;
 
-  std::size_t size() const { return source_.size(); }
-  std::uint32_t source(std::size_t g) const { return source_[g]; }
-  Image image(std::size_t g) const { return image_[g]; }
+  // Adds each ghost's value to its original's (values indexed like particles: owned, ghosts).
+  void reverse_add(std::vector<double>& values, const Domain& dom) const;
+  // Copies each original's value to its ghosts.
+  void forward_copy(std::vector<double>& values, const Domain& dom) const;
+
+  std::size_t size() const { return n_ghosts_; }
 
  private:
-  std::vector<std::uint32_t> source_;  // local index of the original (serial; MPI adds ranks)
-  std::vector<Image> image_;
+  struct Entry {
+    std::uint32_t local;  // owned particle on this rank
+    Image image;
+  };
+  static constexpr int kStatic = 6, kState = 9, kForce = 6;  // doubles per ghost in each message
+  std::vector<std::vector<Entry>> send_;  // per destination rank, in send order
+  std::vector<int> recv_first_;           // per source rank: first ghost slot (relative to n_owned)
+  std::vector<int> recv_count_;           // per source rank: ghosts received
+  std::size_t n_ghosts_ = 0;
 };
+
+template <class Cell>
+void Halo::build(Particles& p, const Cell& cell, const Domain& dom, double width) {
+  p.drop_ghosts();
+  const int me = dom.rank(), n_ranks = dom.size();
+  send_.assign(n_ranks, {});
+  const Vec3 box = cell.length();
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    auto route = [&](Image im) {
+      const Vec3 y = cell.image_position(p.x[i], im);
+      dom.for_each_rank_near(y, width, box, [&](int r) {
+        if (im.is_identity() && r == me) return;  // the particle itself
+        send_[r].push_back({static_cast<std::uint32_t>(i), im});
+      });
+    };
+    route(Image{});
+    cell.for_each_image(p.x[i], width, route);
+  }
+  std::vector<std::vector<double>> out(n_ranks);
+  for (int r = 0; r < n_ranks; ++r) {
+    out[r].reserve(send_[r].size() * (kStatic + kState));
+    for (const Entry& e : send_[r]) {
+      const std::size_t i = e.local;
+      out[r].insert(out[r].end(), {pack_int(p.id[i]), pack_int(p.species[i]), p.radius[i], p.mass[i],
+                                   p.inv_mass[i], p.inv_inertia[i]});
+      const Vec3 x = cell.image_position(p.x[i], e.image), v = cell.image_velocity(p.v[i], e.image),
+                 w = cell.image_spin(p.w[i], e.image);
+      out[r].insert(out[r].end(), {x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z});
+    }
+  }
+  const Received in = exchange(dom, out);
+  recv_first_.assign(n_ranks, 0);
+  recv_count_.assign(n_ranks, 0);
+  n_ghosts_ = 0;
+  for (int r = 0; r < n_ranks; ++r) {
+    recv_first_[r] = static_cast<int>(n_ghosts_);
+    recv_count_[r] = in.count[r] / (kStatic + kState);
+    n_ghosts_ += recv_count_[r];
+  }
+  const std::size_t n0 = p.n_owned;
+  p.resize(n0 + n_ghosts_);
+  for (std::size_t g = 0; g < n_ghosts_; ++g) {
+    const double* b = in.data.data() + g * (kStatic + kState);
+    const std::size_t a = n0 + g;
+    p.id[a] = unpack_int(b[0]);
+    p.species[a] = static_cast<int>(unpack_int(b[1]));
+    p.radius[a] = b[2];
+    p.mass[a] = b[3];
+    p.inv_mass[a] = b[4];
+    p.inv_inertia[a] = b[5];
+    p.x[a] = {b[6], b[7], b[8]};
+    p.v[a] = {b[9], b[10], b[11]};
+    p.w[a] = {b[12], b[13], b[14]};
+    p.f[a] = {};
+    p.t[a] = {};
+  }
+}
+
+template <class Cell>
+void Halo::update(Particles& p, const Cell& cell, const Domain& dom) const {
+  const int me = dom.rank(), n_ranks = dom.size();
+  const std::size_t n0 = p.n_owned;
+  // Own images: written in place, no message.
+  {
+    const std::vector<Entry>& self = send_[me];
+    const std::size_t first = n0 + recv_first_[me];
+#pragma omp parallel for schedule(static)
+    for (std::size_t k = 0; k < self.size(); ++k) {
+      const Entry& e = self[k];
+      p.x[first + k] = cell.image_position(p.x[e.local], e.image);
+      p.v[first + k] = cell.image_velocity(p.v[e.local], e.image);
+      p.w[first + k] = cell.image_spin(p.w[e.local], e.image);
+    }
+  }
+  if (!dom.parallel()) return;
+  std::vector<std::vector<double>> out(n_ranks);
+  for (int r = 0; r < n_ranks; ++r) {
+    if (r == me) continue;
+    out[r].reserve(send_[r].size() * kState);
+    for (const Entry& e : send_[r]) {
+      const Vec3 x = cell.image_position(p.x[e.local], e.image), v = cell.image_velocity(p.v[e.local], e.image),
+                 w = cell.image_spin(p.w[e.local], e.image);
+      out[r].insert(out[r].end(), {x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z});
+    }
+  }
+  const Received in = exchange(dom, out);
+  for (int r = 0; r < n_ranks; ++r) {
+    if (r == me) continue;
+    const double* b = in.data.data() + in.offset[r];
+    for (int k = 0; k < recv_count_[r]; ++k, b += kState) {
+      const std::size_t a = n0 + recv_first_[r] + k;
+      p.x[a] = {b[0], b[1], b[2]};
+      p.v[a] = {b[3], b[4], b[5]};
+      p.w[a] = {b[6], b[7], b[8]};
+    }
+  }
+}
+
+template <class Cell>
+void Halo::reverse_forces(Particles& p, const Cell& cell, const Domain& dom) const {
+  const int me = dom.rank(), n_ranks = dom.size();
+  const std::size_t n0 = p.n_owned;
+  std::vector<std::vector<double>> out(n_ranks);
+  Received in;
+  if (dom.parallel()) {
+    for (int r = 0; r < n_ranks; ++r) {
+      if (r == me) continue;
+      for (int k = 0; k < recv_count_[r]; ++k) {
+        const std::size_t a = n0 + recv_first_[r] + k;
+        out[r].insert(out[r].end(), {p.f[a].x, p.f[a].y, p.f[a].z, p.t[a].x, p.t[a].y, p.t[a].z});
+      }
+    }
+    in = exchange(dom, out);
+  }
+  // Added in rank order, then send order: deterministic for a given decomposition.
+  for (int r = 0; r < n_ranks; ++r) {
+    const std::vector<Entry>& list = send_[r];
+    for (std::size_t k = 0; k < list.size(); ++k) {
+      const Entry& e = list[k];
+      Vec3 f, t;
+      if (r == me) {
+        const std::size_t a = n0 + recv_first_[me] + k;
+        f = p.f[a];
+        t = p.t[a];
+      } else {
+        const double* b = in.data.data() + in.offset[r] + k * kForce;
+        f = {b[0], b[1], b[2]};
+        t = {b[3], b[4], b[5]};
+      }
+      p.f[e.local] += cell.original_frame_vector(f, e.image);
+      p.t[e.local] += cell.original_frame_vector(t, e.image);
+    }
+  }
+}
 
 }  // namespace rheodem

@@ -46,7 +46,7 @@ PairSet list_pairs(Particles& p, const PeriodicCell& cell, double skin, int& dup
   for (double r : p.radius) r_max = std::max(r_max, r);
   const double width = 2 * r_max + skin;
   Halo halo;
-  halo.build(p, cell, width);
+  halo.build(p, cell, Domain{}, width);
   NeighborList nl(skin);
   nl.build(p, Vec3{-width, -width, -width}, cell.length() + Vec3{width, width, width});
   PairSet pairs;

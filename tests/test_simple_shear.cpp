@@ -1,12 +1,15 @@
-// Probe (draft): timings and measured values for the simple-shear tests.
+// Simple shear under stress control: the StressControl step response, the linear velocity
+// profile of steady shear (no shear band), the steady-state detector and block averaging on
+// synthetic series, and a short end-to-end scene. Measured values are printed so they can be
+// quoted; bounds carry a note on where they come from.
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <memory>
-#include <numbers>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "analysis/statistics.hpp"
@@ -23,129 +26,449 @@ using namespace rheodem;
 
 namespace {
 
-double now() {
+double wall_seconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-// Dimensionless units: mean diameter d = 1 (w = 2: d in [2/3, 4/3]), rho = 1, k = 1e5.
+// Dimensionless units: mean diameter d = 1 (w = 2: d uniform in [2/3, 4/3]), rho = 1, k = 1e5;
+// the scene's dimensionless state: p* = 0.01, I = 0.01, e = 0.804, mu_p = 0.01, dt = t_c / 50.
 constexpr double kD = 1.0, kRho = 1.0, kK = 1e5, kPStar = 0.01, kI = 0.01;
-constexpr double kP = kPStar * kK / kD;
+constexpr double kP = kPStar * kK / kD;  // target sigma_yy
 
 struct Units {
-  double meff, gamma, tc, dt, rate;
+  double tc = 0, dt = 0, rate = 0;
+  long steps_per_strain = 0;
 };
 
-Units units(double dt_over_tc) {
-  Units u;
-  u.meff = 0.5 * sphere_mass(0.5 * kD, kRho);
-  u.gamma = dashpot_for_restitution(kK, 0.804, u.meff);
-  u.tc = contact_duration(kK, u.gamma, u.meff);
-  u.dt = dt_over_tc * u.tc;
-  u.rate = kI * std::sqrt(kP / kRho) / kD;
+const Units& units() {
+  static const Units u = [] {
+    Units r;
+    const double meff = 0.5 * sphere_mass(0.5 * kD, kRho);
+    r.tc = contact_duration(kK, dashpot_for_restitution(kK, 0.804, meff), meff);
+    r.dt = r.tc / 50;
+    r.rate = kI * std::sqrt(kP / kRho) / kD;  // I = gamma_dot d / sqrt(p / rho)
+    r.steps_per_strain = std::lround(1.0 / (r.rate * r.dt));
+    return r;
+  }();
   return u;
 }
 
-ContactParams contact_params(const Units& u) {
+ContactParams contact_params() {
+  const double meff = 0.5 * sphere_mass(0.5 * kD, kRho);
+  const double gamma = dashpot_for_restitution(kK, 0.804, meff);
   ContactParams cp;
   cp.normal.k1 = cp.normal.k2max = kK;
-  cp.normal.gamma = u.gamma;
-  cp.tangential = {0.286 * kK, 0.286 * u.gamma, 0.01, 0.01};
+  cp.normal.gamma = gamma;
+  cp.tangential = {0.286 * kK, 0.286 * gamma, 0.01, 0.01};
   return cp;
 }
 
-StressControlParams control_params(const Units& u, double target, double gain) {
+StressControlParams control_params(double target, double gain, double max_rate) {
   StressControlParams c;
   c.target = target;
   c.gain_p = gain;
+  c.max_rate = max_rate;
   c.stiffness = kK;
   c.diameter = kD;
-  c.contact_time = u.tc;
+  c.contact_time = units().tc;
   return c;
 }
 
-}  // namespace
-
-struct Prepared { Particles p; Vec3 box; };
+// 400 spheres inserted at phi = 0.35 and compressed isotropically (StressControl isotropic,
+// as in the scene's preparation) to p = kP until quiet. Computed once, shared by the tests.
+struct Prepared {
+  Particles particles;  // owned particles only, no contact histories
+  Vec3 box;
+  long steps = 0;
+};
 
 const Prepared& prepared() {
   static const Prepared prep = [] {
-    const Units u = units(0.02);
-    Packing gas = random_packing(400, 2.0 / 3.0, 4.0 / 3.0, kRho, 0.35, 7);
-    PeriodicCell cell(gas.box, {true, true, true});
-    Simulation sim(std::move(gas.particles), cell, contact_params(u), u.dt, 0.1 * kD);
-    StressControlParams cp = control_params(u, kP, 0.2);
-    cp.max_rate = 0.05 / u.tc;
-    sim.add_control(std::make_unique<StressControl>(cp, StressControl::Mode::isotropic));
-    long steps = 0;
-    int quiet = 0;
-    while (steps < 200000 && quiet < 4) {
-      sim.run(500);
-      steps += 500;
-      const Measurement m = sim.measure_stress();
-      const bool at = std::abs(m.pressure / kP - 1) < 0.02, calm = m.kinetic_stress.trace() / 3 < 0.01 * kP;
-      quiet = at && calm ? quiet + 1 : 0;
-    }
+    const Units& u = units();
+    Packing gas = random_packing(400, 2.0 / 3.0, 4.0 / 3.0, kRho, 0.35, getenv("PSEED") ? atoi(getenv("PSEED")) : 7);
+    Simulation sim(std::move(gas.particles), PeriodicCell(gas.box, {true, true, true}), contact_params(), u.dt,
+                   0.1 * kD);
+    sim.add_control(std::make_unique<StressControl>(control_params(kP, 0.2, 0.05 / u.tc),
+                                                    StressControl::Mode::isotropic));
     Prepared out;
+    int quiet = 0;
+    while (out.steps < 100000 && quiet < 4) {
+      sim.run(500);
+      out.steps += 500;
+      const Measurement m = sim.measure_stress();
+      const bool at_target = std::abs(m.pressure / kP - 1) < 0.02;
+      const bool calm = m.kinetic_stress.trace() / 3 < 0.01 * kP;
+      quiet = at_target && calm ? quiet + 1 : 0;
+    }
     const Particles& q = sim.particles();
-    for (std::size_t i = 0; i < q.n_owned; ++i) out.p.add(q.id[i], q.radius[i], kRho, q.x[i], q.v[i], q.w[i]);
+    for (std::size_t i = 0; i < q.n_owned; ++i) out.particles.add(q.id[i], q.radius[i], kRho, q.x[i], q.v[i], q.w[i]);
     out.box = sim.cell().length();
+    const Measurement m = sim.measure_stress();
+    std::printf("prepared: %zu spheres, %ld compression steps, p/P = %.4f, phi = %.4f, C = %.2f\n",
+                q.n_owned, out.steps, m.pressure / kP, m.volume_fraction, m.coordination);
     return out;
   }();
   return prep;
 }
 
-void probe(double gain, double pre, double post, double mr = 0.1) {
-  const Units u = units(0.02);
-  PeriodicCell cell(prepared().box, {true, true, true});
-  cell.enable_lees_edwards(0.0);
-  Simulation sim(prepared().p, cell, contact_params(u), u.dt, 0.1 * kD);
-  double t0 = now();
-  Particles& p = sim.particles();
-  const double y0 = 0.5 * sim.cell().length().y;
+// A Lees-Edwards simulation of the prepared packing with the affine profile
+// v_x = gamma_dot (y - L_y/2) started (as the scene does), no controls yet.
+std::unique_ptr<Simulation> sheared_simulation() {
+  const Units& u = units();
+  const Prepared& prep = prepared();
+  PeriodicCell cell(prep.box, {true, true, true});
+  cell.enable_lees_edwards(u.rate);
+  auto sim = std::make_unique<Simulation>(prep.particles, cell, contact_params(), u.dt, 0.1 * kD);
+  Particles& p = sim->particles();
+  const double y0 = 0.5 * prep.box.y;
   for (std::size_t i = 0; i < p.n_owned; ++i) p.v[i].x += u.rate * (p.x[i].y - y0);
-  sim.cell().set_shear_rate(u.rate);
-  sim.set_streaming_profile(u.rate);
-  StressControlParams sc = control_params(u, kP, gain);
-  sc.max_rate = mr * u.rate;
-  auto ctl = std::make_unique<StressControl>(sc, StressControl::Mode::yy);
-  StressControl* h = ctl.get();
-  sim.add_control(std::move(ctl));
-  const long per_strain = std::lround(1.0 / (u.rate * u.dt));
-  std::vector<double> syy;
-  auto phase = [&](long n) {
-    for (long s = 0; s < n; ++s) { sim.step(); syy.push_back(sim.measure_stress().stress.m[1][1]); }
-  };
-  phase(pre * per_strain);
-  h->set_target(2 * kP);
-  const std::size_t step_at = syy.size();
-  phase(post * per_strain);
-  std::printf("gain %.3f maxrate %.2f: %.2f s, Ly %.4f\n", gain, mr, now() - t0, sim.cell().length().y);
-  for (long w : {100L, 300L, 1000L, 3000L}) {
-    std::vector<double> rm(syy.size(), NAN);
-    double acc = 0;
-    for (std::size_t i = 0; i < syy.size(); ++i) {
-      acc += syy[i];
-      if (i >= (std::size_t)w) acc -= syy[i - w];
-      if (i + 1 >= (std::size_t)w) rm[i] = acc / w;
-    }
-    double mx_before = -1e30, mn_before = 1e30, mx_after = -1e30;
-    std::size_t settle = 0;
-    for (std::size_t i = step_at / 2; i < step_at; ++i) { mx_before = std::max(mx_before, rm[i]); mn_before = std::min(mn_before, rm[i]); }
-    for (std::size_t i = step_at + w; i < syy.size(); ++i) { mx_after = std::max(mx_after, rm[i]); }
-    for (std::size_t i = step_at + w; i < syy.size(); ++i) if (rm[i] > 1.95 * kP) { settle = i - step_at; break; }
-    std::printf("w %ld: before [%.3f %.3f] P, after max %.3f P, settle(95%%) %zu steps = %.3f strain = %.0f tc\n", w,
-                mn_before / kP, mx_before / kP, mx_after / kP, settle, settle * u.rate * u.dt, settle * u.dt / u.tc);
-  }
-  const int nb = (pre + post) / 0.02;
-  for (int k = 0; k < nb; ++k) {
-    const std::size_t a = k * syy.size() / nb, b = (k + 1) * syy.size() / nb;
-    double m = 0; for (std::size_t i = a; i < b; ++i) m += syy[i]; m /= (b - a);
-    std::printf(" %.3f", m / kP);
-  }
-  std::printf("\n");
+  sim->set_streaming_profile(u.rate);
+  return sim;
 }
 
-TEST(Probe, Gains) {
-  for (double g : {0.1, 0.2, 0.4}) probe(g, 0.4, 0.4, 0.0);
-  probe(0.2, 0.4, 0.4, 1.0);
+// Trailing running mean over `w` samples (NaN until w samples exist).
+std::vector<double> running_mean(const std::vector<double>& x, std::size_t w) {
+  std::vector<double> r(x.size(), NAN);
+  double acc = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    acc += x[i];
+    if (i >= w) acc -= x[i - w];
+    if (i + 1 >= w) r[i] = acc / static_cast<double>(w);
+  }
+  return r;
+}
+
+double mean_of(const std::vector<double>& x, std::size_t a, std::size_t b) {
+  double s = 0;
+  for (std::size_t i = a; i < b; ++i) s += x[i];
+  return s / static_cast<double>(b - a);
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------------------------------
+// 1. Stress control: sigma_yy held at P in steady shear, then a step of the target to 2P.
+// ------------------------------------------------------------------------------------------
+TEST(SimpleShear, StressControlStepResponse) {
+  const double t_start = wall_seconds();
+  const Units& u = units();
+  auto sim = sheared_simulation();
+  // gain 0.4: near the top of the configurable range (0, 0.5]; no rate clamp, so the step
+  // response is the proportional law's own (with max_rate = 0.1 gamma_dot, the scene's default,
+  // the response is a slew-limited ramp over a strain ~0.3 instead).
+  auto control = std::make_unique<StressControl>(control_params(kP, 0.4, 0.0), StressControl::Mode::yy);
+  StressControl* handle = control.get();
+  sim->add_control(std::move(control));
+
+  std::vector<double> syy;
+  auto advance = [&](double strain) {
+    const long n = std::lround(strain * u.steps_per_strain);
+    for (long s = 0; s < n; ++s) {
+      sim->step();
+      syy.push_back(sim->measure_stress().stress.m[1][1]);
+    }
+  };
+  advance(0.3);  // start-up transient of the shear, then hold at P
+  const std::size_t n_pre = syy.size();
+  handle->set_target(2 * kP);
+  advance(0.4);
+  const std::size_t n_all = syy.size();
+
+  // Running mean over 300 steps (~6 t_c): removes contact-scale noise, keeps the controller's
+  // response (its relaxation time is tens of t_c).
+  const std::size_t w = 300;
+  const std::vector<double> rm = running_mean(syy, w);
+  const double step = kP;  // 2P - P
+  const double pre_mean = mean_of(syy, n_pre / 2, n_pre);
+  double pre_band = 0;
+  for (std::size_t i = n_pre / 2; i < n_pre; ++i) pre_band = std::max(pre_band, std::abs(rm[i] - kP));
+  // Settling: the first time the running mean (of post-step samples only) reaches 95% of the step.
+  std::size_t settle = n_all;
+  for (std::size_t i = n_pre + w - 1; i < n_all; ++i)
+    if (rm[i] >= kP + 0.95 * step) { settle = i + 1 - n_pre; break; }
+  double overshoot = -INFINITY, worst_after_settle = 0;
+  for (std::size_t i = n_pre + w - 1; i < n_all; ++i) {
+    overshoot = std::max(overshoot, (rm[i] - 2 * kP) / step);
+    if (i + 1 - n_pre >= settle) worst_after_settle = std::max(worst_after_settle, std::abs(rm[i] - 2 * kP) / step);
+  }
+  const std::size_t last_from = n_pre + (n_all - n_pre) / 2;  // last strain 0.2
+  const double post_mean = mean_of(syy, last_from, n_all);
+  const double settle_strain = static_cast<double>(settle) / u.steps_per_strain;
+
+  std::printf("stress control step P -> 2P (N = 400, gain_p = 0.4, I = %.3g, p* = %.3g):\n", kI, kPStar);
+  std::printf("  before: <sigma_yy>/P = %.4f (strain 0.15-0.3), running-mean band |rm/P - 1| <= %.3f\n",
+              pre_mean / kP, pre_band / kP);
+  std::printf("  after:  settling (95%% of step) %zu steps = strain %.3f = %.0f t_c; overshoot of the %zu-step running "
+              "mean %.3f of the step; max |rm - 2P| after settling %.3f of the step\n",
+              settle, settle_strain, settle * u.dt / u.tc, w, overshoot, worst_after_settle);
+  std::printf("  after:  <sigma_yy>/(2P) = %.4f over the last strain 0.2; L_y = %.4f (prepared %.4f); %.1f s\n",
+              post_mean / (2 * kP), sim->cell().length().y, prepared().box.y, wall_seconds() - t_start);
+
+  // P-control of an integrating plant (the box length) has no steady-state error: the mean
+  // must sit at the target up to the noise of a 400-sphere system (block means over strain
+  // 0.02 scatter by ~3%, so a mean over strain 0.15-0.2 is good to ~1%).
+  EXPECT_NEAR(pre_mean / kP, 1.0, 0.03);
+  EXPECT_NEAR(post_mean / (2 * kP), 1.0, 0.03);
+  // Measured ~0.06 strain (~35 t_c); a sluggish or clamped response would take >= 0.3.
+  EXPECT_LT(settle_strain, 0.15);
+  // Measured overshoot ~0.03 of the step; the running mean itself wanders by ~5% of the level
+  // (10% of the step at 2P). An underdamped controller or a lagging remap rings well above 20%.
+  EXPECT_LT(overshoot, 0.2);
+  EXPECT_LT(worst_after_settle, 0.2);
+}
+
+// ------------------------------------------------------------------------------------------
+// 2. Steady shear at I = 0.01: the mean velocity profile is linear with the imposed rate.
+// ------------------------------------------------------------------------------------------
+TEST(SimpleShear, LinearVelocityProfile) {
+  const double t_start = wall_seconds();
+  const Units& u = units();
+  auto sim = sheared_simulation();
+  sim->add_control(std::make_unique<StressControl>(control_params(kP, 0.4, 0.0), StressControl::Mode::yy));
+  sim->run(std::lround(0.3 * u.steps_per_strain));  // start-up transient
+
+  // Fluctuation u_i = v_x - gamma_dot y_i is unchanged when a particle crosses a Lees-Edwards
+  // face (v_x and y jump together), so bin it by the wrapped y; the mean profile in slab b is
+  // gamma_dot <y>_b + <u>_b. A linear profile with the imposed rate means <u>_b is the same in
+  // every slab.
+  constexpr int kBins = 8;
+  std::vector<double> u_sum(kBins, 0), y_sum(kBins, 0), m_sum(kBins, 0);
+  const long sample_every = 50, samples = std::lround((getenv("PSTRAIN") ? atof(getenv("PSTRAIN")) : 1.0) * u.steps_per_strain) / sample_every;
+  double Ly_mean = 0;
+  for (long s = 0; s < samples; ++s) {
+    if (s % (samples / 4) == 0 && s > 0) {
+      std::printf("  quarter %ld:", s / (samples / 4));
+      double ua = 0; for (int b = 0; b < kBins; ++b) ua += u_sum[b] / m_sum[b] / kBins;
+      for (int b = 0; b < kBins; ++b) std::printf(" %+.3f", (u_sum[b] / m_sum[b] - ua) / (u.rate * sim->cell().length().y));
+      std::printf("\n");
+      std::fill(u_sum.begin(), u_sum.end(), 0.0); std::fill(m_sum.begin(), m_sum.end(), 0.0); std::fill(y_sum.begin(), y_sum.end(), 0.0);
+    }
+    sim->run(sample_every);
+    const Particles& p = sim->particles();
+    const double Ly = sim->cell().length().y;
+    Ly_mean += Ly / samples;
+    for (std::size_t i = 0; i < p.n_owned; ++i) {
+      const double yw = p.x[i].y - Ly * std::floor(p.x[i].y / Ly);
+      const int b = std::min(kBins - 1, static_cast<int>(kBins * yw / Ly));
+      u_sum[b] += p.mass[i] * (p.v[i].x - u.rate * p.x[i].y);
+      y_sum[b] += p.mass[i] * yw;
+      m_sum[b] += p.mass[i];
+    }
+  }
+  std::vector<double> ub(kBins), yb(kBins), vb(kBins);
+  double u_avg = 0;
+  for (int b = 0; b < kBins; ++b) {
+    ub[b] = u_sum[b] / m_sum[b];
+    yb[b] = y_sum[b] / m_sum[b];
+    vb[b] = u.rate * yb[b] + ub[b];
+    u_avg += ub[b] / kBins;
+  }
+  // Fixed slope gamma_dot, y_c fitted: v = gamma_dot (y - y_c) with y_c = -<u>/gamma_dot.
+  const double scale = u.rate * Ly_mean;
+  double dev = 0;
+  for (int b = 0; b < kBins; ++b) dev = std::max(dev, std::abs(ub[b] - u_avg) / scale);
+  // Free least-squares slope of v_b against y_b: the local shear rate in the bulk.
+  double ym = 0, vm = 0;
+  for (int b = 0; b < kBins; ++b) { ym += yb[b] / kBins; vm += vb[b] / kBins; }
+  double sxy = 0, sxx = 0;
+  for (int b = 0; b < kBins; ++b) { sxy += (yb[b] - ym) * (vb[b] - vm); sxx += (yb[b] - ym) * (yb[b] - ym); }
+  const double fitted_rate = sxy / sxx;
+
+  std::printf("velocity profile over strain 1.0 (%ld samples, %d slabs, L_y = %.3f d):\n", samples, kBins, Ly_mean);
+  for (int b = 0; b < kBins; ++b)
+    std::printf("  y/L_y = %.3f  v_x/(gamma_dot L_y) = %+.4f  linear %+.4f  dev %+.4f\n", yb[b] / Ly_mean,
+                vb[b] / scale, (u.rate * yb[b] + u_avg) / scale, (ub[b] - u_avg) / scale);
+  std::printf("  max |v_b - gamma_dot (y_b - y_c)| / (gamma_dot L_y) = %.4f; fitted slope / gamma_dot = %.4f; "
+              "y_c/L_y = %.3f; %.1f s\n",
+              dev, fitted_rate / u.rate, -u_avg / u.rate / Ly_mean, wall_seconds() - t_start);
+
+  // Measured deviation ~(see print); 5% of gamma_dot L_y is far below a shear band (which
+  // concentrates the velocity jump gamma_dot L_y in a few slabs: deviations of tens of %).
+  EXPECT_LT(dev, 0.05);
+  EXPECT_NEAR(fitted_rate / u.rate, 1.0, 0.10);
+}
+
+// ------------------------------------------------------------------------------------------
+// 3. Steady-state detection and block averaging on synthetic series with known statistics.
+// ------------------------------------------------------------------------------------------
+namespace {
+
+// Stationary AR(1) x_{n+1} = a x_n + sqrt(1 - a^2) eta: unit variance, correlation a^lag.
+struct Ar1 {
+  double a, x = 0;
+  std::normal_distribution<double> g{0.0, 1.0};
+  double next(std::mt19937_64& rng) {
+    x = a * x + std::sqrt(1 - a * a) * g(rng);
+    return x;
+  }
+};
+
+// Synthetic time series in strain 0..10 (1000 samples), p, mu, phi around constant means
+// with AR(1) noise; p may carry a linear drift (relative change over the steady window).
+std::vector<SystemSample> synthetic_series(std::uint64_t seed, double p_drift_over_window, double window) {
+  std::mt19937_64 rng(seed);
+  Ar1 np{0.9}, nm{0.9}, nf{0.9}, nc{0.9};
+  for (int i = 0; i < 200; ++i) { np.next(rng); nm.next(rng); nf.next(rng); nc.next(rng); }  // stationary start
+  std::vector<SystemSample> out;
+  const double p0 = 1000, mu0 = 0.1, phi0 = 0.64, end = 10;
+  for (int n = 0; n < 1000; ++n) {
+    SystemSample s;
+    s.strain = 0.01 * (n + 1);
+    s.time = s.strain;  // shear rate 1
+    const double drift = p_drift_over_window * std::max(0.0, s.strain - (end - window)) / window;
+    const double p = p0 * (1 + drift + 0.02 * np.next(rng));
+    const double mu = mu0 * (1 + 0.03 * nm.next(rng));
+    s.m.pressure = p;
+    s.m.stress.m[0][0] = s.m.stress.m[1][1] = s.m.stress.m[2][2] = p;
+    s.m.tau = mu * p;
+    s.m.stress.m[0][1] = s.m.stress.m[1][0] = -s.m.tau;
+    s.m.volume_fraction = phi0 * (1 + 0.002 * nf.next(rng));
+    s.m.coordination = 6 * (1 + 0.01 * nc.next(rng));
+    out.push_back(s);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(SteadyState, StationaryNoiseIsSteady) {
+  // Noise 2% on p with correlation time ~10 samples: halves of an 800-sample window agree to
+  // ~0.6% (1 sigma), well inside the 2% tolerance.
+  int reached = 0;
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    const auto series = synthetic_series(seed, 0.0, 8.0);
+    const SteadyState st = detect_steady_state(series, 2.0, 8.0, 0.02, 1.0, 1.0, 1e5, 1.0);
+    std::printf("seed %llu: reached %d (%s), <p> %.2f +- %.2f, <mu> %.4f +- %.4f, <phi> %.5f, window %.2f-%.2f\n",
+                static_cast<unsigned long long>(seed), st.reached, st.reason.c_str(), st.pressure.mean,
+                st.pressure.error, st.mu.mean, st.mu.error, st.phi.mean, st.window_start_strain,
+                st.window_end_strain);
+    reached += st.reached;
+    EXPECT_NEAR(st.window_start_strain, 2.0, 0.011);
+    EXPECT_NEAR(st.window_end_strain, 10.0, 1e-9);
+    EXPECT_NEAR(st.pressure.mean, 1000, 4 * st.pressure.error);  // mean within 4 standard errors
+    EXPECT_NEAR(st.mu.mean, 0.1, 4 * st.mu.error);
+    EXPECT_NEAR(st.sigma_yy.mean, st.pressure.mean, 1e-9);  // isotropic by construction
+    // I = gamma_dot d / sqrt(p / rho) and p* = p d / k with the arguments given.
+    EXPECT_NEAR(st.I.mean, 1.0 / std::sqrt(1000.0), 1e-3 / std::sqrt(1000.0) * 30);
+    EXPECT_NEAR(st.p_star.mean, st.pressure.mean / 1e5, 1e-12);
+  }
+  EXPECT_EQ(reached, 5);
+}
+
+TEST(SteadyState, DriftingPressureIsNotSteady) {
+  // p rises 10% over the window: the halves differ by 5% > max(2%, 3 standard errors ~2%).
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    const auto series = synthetic_series(seed, 0.10, 8.0);
+    const SteadyState st = detect_steady_state(series, 2.0, 8.0, 0.02, 1.0, 1.0, 1e5, 1.0);
+    std::printf("seed %llu: reached %d, reason '%s'\n", static_cast<unsigned long long>(seed), st.reached,
+                st.reason.c_str());
+    EXPECT_FALSE(st.reached);
+    EXPECT_NE(st.reason.find("p drifts"), std::string::npos) << st.reason;
+    EXPECT_EQ(st.reason.find("mu drifts"), std::string::npos) << st.reason;  // mu = tau/p is stationary
+    EXPECT_EQ(st.reason.find("phi drifts"), std::string::npos) << st.reason;
+  }
+}
+
+TEST(SteadyState, TooShortRunIsNotSteady) {
+  const auto series = synthetic_series(1, 0.0, 8.0);
+  const SteadyState st = detect_steady_state(series, 6.0, 8.0, 0.02, 1.0, 1.0, 1e5, 1.0);
+  EXPECT_FALSE(st.reached);
+  EXPECT_NE(st.reason.find("too short"), std::string::npos) << st.reason;
+}
+
+TEST(Statistics, BlockAverageMatchesAr1StandardError) {
+  // For AR(1) with coefficient a and variance s^2, the standard error of the mean of N samples
+  // is sqrt(s^2 / N (1 + a) / (1 - a)) for N >> 1/(1 - a).
+  const std::size_t N = 1 << 15;
+  for (double a : {0.0, 0.5, 0.9}) {
+    const double analytic = std::sqrt(1.0 / N * (1 + a) / (1 - a));
+    double ratio_sum = 0, worst = 0, z2 = 0;
+    const int series = 20;
+    for (int k = 0; k < series; ++k) {
+      std::mt19937_64 rng(100 + k);
+      Ar1 ar{a};
+      ar.x = std::normal_distribution<double>(0, 1)(rng);  // stationary start
+      std::vector<double> x(N);
+      for (auto& v : x) v = ar.next(rng);
+      const MeanError me = block_average(x);
+      EXPECT_EQ(me.samples, N);
+      const double r = me.error / analytic;
+      ratio_sum += r;
+      worst = std::max(worst, std::abs(r - 1));
+      z2 += me.mean * me.mean / (analytic * analytic);
+    }
+    const double mean_ratio = ratio_sum / series;
+    std::printf("AR(1) a = %.1f: analytic SE %.3e, block_average/analytic: mean %.3f, worst |r - 1| %.3f, "
+                "rms(mean)/SE %.3f\n",
+                a, analytic, mean_ratio, worst, std::sqrt(z2 / series));
+    EXPECT_NEAR(mean_ratio, 1.0, 0.3);
+    EXPECT_LT(worst, 0.6);
+  }
+}
+
+// ------------------------------------------------------------------------------------------
+// 4. End to end: the scene reader and run_simple_shear on a small scene-unit system.
+// ------------------------------------------------------------------------------------------
+TEST(SimpleShear, SmallSceneEndToEnd) {
+  const double t_start = wall_seconds();
+  const char* toml = R"(
+[scene]
+type = "simple_shear"
+seed = 3
+[particles]
+count = 256
+mean_diameter = 2.2
+polydispersity = 2.0
+density = 2000
+[contact]
+stiffness = 1e8
+restitution = 0.804
+friction = 0.01
+rolling_friction = 0
+[time]
+dt_over_tc = 0.02
+[shear]
+mode = "stress_controlled"
+inertial_number = 0.01
+p_star = 0.01
+[run]
+strain = 1.5
+[steady]
+min_strain = 0.4
+window_strain = 1.0
+[output]
+quiet = true
+snapshot_strain = 0
+)";
+  Config cfg = Config::from_string(toml, {}, "test_simple_shear.toml");
+  const SceneConfig scene = read_scene_config(cfg);
+  const SimpleShearResult r = run_simple_shear(scene, nullptr);
+  const SteadyState& st = r.steady;
+  std::printf("scene N = 256: preparation %ld steps (%.1f s), shear %ld steps (%.1f s)\n", r.preparation_steps,
+              r.preparation_seconds, r.shear_steps, r.shear_seconds);
+  std::printf("  steady: reached %d (%s), window strain %.3f-%.3f, %zu samples\n", st.reached, st.reason.c_str(),
+              st.window_start_strain, st.window_end_strain, st.mu.samples);
+  std::printf("  sigma_yy/target %.4f +- %.4f, I %.5f +- %.5f, p* %.5f +- %.5f, p/sigma_yy %.4f\n",
+              st.sigma_yy.mean / scene.pressure, st.sigma_yy.error / scene.pressure, st.I.mean, st.I.error,
+              st.p_star.mean, st.p_star.error, st.pressure.mean / st.sigma_yy.mean);
+  std::printf("  mu %.4f +- %.4f, mu_yy %.4f +- %.4f, phi %.4f +- %.4f, C %.3f +- %.3f; %.1f s\n", st.mu.mean,
+              st.mu.error, st.mu_yy.mean, st.mu_yy.error, st.phi.mean, st.phi.error, st.C.mean, st.C.error,
+              wall_seconds() - t_start);
+
+  EXPECT_NEAR(st.window_end_strain - st.window_start_strain, 1.0, 0.02);
+  // Stress control holds sigma_yy itself; its mean over strain 1 of a 256-sphere system is
+  // good to ~1% (block averaging error printed above).
+  EXPECT_NEAR(st.sigma_yy.mean / scene.pressure, 1.0, 0.02);
+  // I and p* use p = tr(sigma)/3, which differs from sigma_yy by the normal-stress differences
+  // (a few % for nearly frictionless spheres): 10%.
+  EXPECT_NEAR(st.I.mean / scene.inertial_number, 1.0, 0.10);
+  EXPECT_NEAR(st.p_star.mean / scene.p_star, 1.0, 0.10);
+  // Nearly frictionless (mu_p = 0.01) spheres at I = 0.01: mu ~ 0.1 (e.g. Chialvo et al. 2012,
+  // Peyneau & Roux 2008: mu ~ 0.1, phi ~ 0.64-0.66, C ~ 5.5-6 in the quasi-static limit).
+  EXPECT_GT(st.mu.mean, 0.08);
+  EXPECT_LT(st.mu.mean, 0.2);
+  EXPECT_GT(st.phi.mean, 0.60);
+  EXPECT_LT(st.phi.mean, 0.70);
+  EXPECT_GT(st.C.mean, 5.0);
+  EXPECT_LT(st.C.mean, 7.0);
 }

@@ -76,12 +76,12 @@ void start_shear_profile(Simulation& sim, double rate) {
 
 }  // namespace
 
-SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile> file) {
+SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile> file, Domain domain) {
   SimpleShearResult result;
   Packing pk = initial_packing(s);
   PeriodicCell cell(pk.box, {true, true, true});
   cell.enable_lees_edwards(0.0);
-  Simulation sim(std::move(pk.particles), cell, s.contact, s.dt, s.skin);
+  Simulation sim(std::move(pk.particles), cell, s.contact, s.dt, s.skin, domain);
   sim.set_velocity_predictor(s.velocity_predictor);
 
   auto t0 = std::chrono::steady_clock::now();
@@ -103,7 +103,7 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
   sim.add_observer(series);
   if (s.snapshot_interval > 0) sim.add_observer(std::make_shared<SnapshotObserver>(file, s.snapshot_interval));
   const long steps = std::lround(s.strain / (s.shear_rate * s.dt));  // run.steps round-trips exactly
-  sim.add_observer(std::make_shared<ProgressObserver>("shear", steps, s.quiet));
+  sim.add_observer(std::make_shared<ProgressObserver>("shear", steps, s.quiet || domain.rank() != 0));
   t0 = std::chrono::steady_clock::now();
   sim.run(steps);
   result.shear_steps = steps;

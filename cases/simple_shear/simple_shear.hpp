@@ -8,6 +8,7 @@
 #include "analysis/run_file.hpp"
 #include "analysis/time_series.hpp"
 #include "core/scene_config.hpp"
+#include "parallel/domain.hpp"
 
 namespace rheodem {
 
@@ -17,6 +18,7 @@ struct SimpleShearResult {
   double preparation_seconds = 0, shear_seconds = 0;
 };
 
-SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile> file);
+// `domain` decomposes the box over MPI ranks (default: serial).
+SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile> file, Domain domain = {});
 
 }  // namespace rheodem

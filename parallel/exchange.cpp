@@ -1,0 +1,31 @@
+#include "parallel/exchange.hpp"
+
+namespace rheodem {
+
+Received exchange(const Domain& dom, std::vector<std::vector<double>>& send) {
+  Received r;
+  const int n = dom.size();
+  r.count.assign(n, 0);
+  r.offset.assign(n, 0);
+  if (!dom.parallel()) {
+    r.data.swap(send[0]);
+    r.count[0] = static_cast<int>(r.data.size());
+    return r;
+  }
+  std::vector<int> send_count(n), send_offset(n);
+  std::vector<double> flat;
+  for (int k = 0; k < n; ++k) {
+    send_count[k] = static_cast<int>(send[k].size());
+    send_offset[k] = static_cast<int>(flat.size());
+    flat.insert(flat.end(), send[k].begin(), send[k].end());
+  }
+  MPI_Alltoall(send_count.data(), 1, MPI_INT, r.count.data(), 1, MPI_INT, dom.comm());
+  int total = 0;
+  for (int k = 0; k < n; ++k) { r.offset[k] = total; total += r.count[k]; }
+  r.data.resize(total);
+  MPI_Alltoallv(flat.data(), send_count.data(), send_offset.data(), MPI_DOUBLE, r.data.data(), r.count.data(),
+                r.offset.data(), MPI_DOUBLE, dom.comm());
+  return r;
+}
+
+}  // namespace rheodem

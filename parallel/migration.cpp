@@ -1,0 +1,91 @@
+#include "parallel/migration.hpp"
+
+#include "parallel/exchange.hpp"
+
+namespace rheodem {
+
+namespace {
+
+constexpr int kFixed = 22;  // doubles per particle before its histories
+constexpr int kHistory = 9;  // partner id + 8 doubles
+
+void pack(const Particles& p, std::size_t i, std::vector<double>& b) {
+  b.insert(b.end(), {pack_int(p.id[i]), pack_int(p.species[i]), p.radius[i], p.mass[i], p.inv_mass[i],
+                     p.inv_inertia[i], p.x[i].x, p.x[i].y, p.x[i].z, p.v[i].x, p.v[i].y, p.v[i].z, p.w[i].x,
+                     p.w[i].y, p.w[i].z, p.f[i].x, p.f[i].y, p.f[i].z, p.t[i].x, p.t[i].y, p.t[i].z});
+  const bool has = p.history_first.size() == p.n_owned + 1;
+  const std::uint32_t h0 = has ? p.history_first[i] : 0, h1 = has ? p.history_first[i + 1] : 0;
+  b.push_back(pack_int(h1 - h0));
+  for (std::uint32_t h = h0; h < h1; ++h) {
+    const StoredHistory& s = p.history_store[h];
+    const ContactHistory& c = s.history;
+    b.insert(b.end(), {pack_int(s.partner), c.tangential_spring.x, c.tangential_spring.y, c.tangential_spring.z,
+                       c.rolling_spring.x, c.rolling_spring.y, c.rolling_spring.z, c.torsion_spring, c.max_overlap});
+  }
+}
+
+// Unpacks one particle at b, appends it (and its histories) to p; returns doubles consumed.
+std::size_t unpack(const double* b, Particles& p) {
+  const std::size_t a = p.size();
+  p.resize(a + 1);
+  p.id[a] = unpack_int(b[0]);
+  p.species[a] = static_cast<int>(unpack_int(b[1]));
+  p.radius[a] = b[2];
+  p.mass[a] = b[3];
+  p.inv_mass[a] = b[4];
+  p.inv_inertia[a] = b[5];
+  p.x[a] = {b[6], b[7], b[8]};
+  p.v[a] = {b[9], b[10], b[11]};
+  p.w[a] = {b[12], b[13], b[14]};
+  p.f[a] = {b[15], b[16], b[17]};
+  p.t[a] = {b[18], b[19], b[20]};
+  const auto n_hist = unpack_int(b[21]);
+  const double* h = b + kFixed;
+  for (std::int64_t k = 0; k < n_hist; ++k, h += kHistory) {
+    StoredHistory s;
+    s.partner = unpack_int(h[0]);
+    s.history.tangential_spring = {h[1], h[2], h[3]};
+    s.history.rolling_spring = {h[4], h[5], h[6]};
+    s.history.torsion_spring = h[7];
+    s.history.max_overlap = h[8];
+    p.history_store.push_back(s);
+  }
+  p.history_first.push_back(static_cast<std::uint32_t>(p.history_store.size()));
+  return kFixed + n_hist * kHistory;
+}
+
+}  // namespace
+
+std::size_t migrate(Particles& p, const Domain& dom, const Vec3& box) {
+  if (!dom.parallel()) return 0;
+  const bool has_history = p.history_first.size() == p.n_owned + 1;
+  std::vector<std::vector<double>> out(dom.size());
+  std::vector<std::uint32_t> stay;
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    const int r = dom.owner_of(p.x[i], box);
+    if (r == dom.rank())
+      stay.push_back(static_cast<std::uint32_t>(i));
+    else
+      pack(p, i, out[r]);
+  }
+  const std::size_t left = p.n_owned - stay.size();
+  const Received in = exchange(dom, out);
+  if (!has_history) {  // keep the CSR consistent so arrivals can append theirs
+    p.history_first.assign(p.n_owned + 1, 0);
+    p.history_store.clear();
+  }
+  p.permute(stay);  // drops the leavers, keeps the order of the rest
+  for (std::size_t k = 0; k < in.data.size();) k += unpack(in.data.data() + k, p);
+  p.n_owned = p.size();
+  return left;
+}
+
+void keep_owned(Particles& p, const Domain& dom, const Vec3& box) {
+  if (!dom.parallel()) return;
+  std::vector<std::uint32_t> mine;
+  for (std::size_t i = 0; i < p.n_owned; ++i)
+    if (dom.owner_of(p.x[i], box) == dom.rank()) mine.push_back(static_cast<std::uint32_t>(i));
+  p.permute(mine);
+}
+
+}  // namespace rheodem

@@ -1,0 +1,201 @@
+// Domain decomposition must not change the physics: a run on 2 ranks follows the serial
+// trajectory to round-off, with the particle set conserved, histories migrating with their
+// particles and sheared images reaching the right rank. Run with mpirun -np 2.
+#include <gtest/gtest.h>
+#include <mpi.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <random>
+#include <set>
+
+#include "cases/packing.hpp"
+#include "contact/parameter_helpers.hpp"
+#include "core/simulation.hpp"
+
+using namespace rheodem;
+
+namespace {
+
+int world_rank() { int r; MPI_Comm_rank(MPI_COMM_WORLD, &r); return r; }
+int world_size() { int r; MPI_Comm_size(MPI_COMM_WORLD, &r); return r; }
+
+ContactParams frictional() {
+  ContactParams cp;
+  cp.normal.k1 = cp.normal.k2max = 1e5;
+  const double meff = 0.5 * sphere_mass(0.5, 1.0);
+  cp.normal.gamma = dashpot_for_restitution(1e5, 0.8, meff);
+  cp.tangential = {0.286e5, 0.286 * cp.normal.gamma, 0.3, 0.3};
+  return cp;
+}
+
+// Dense, agitated, overlapping polydisperse packing (the same on every rank).
+Packing dense_scene(std::uint64_t seed) {
+  Packing gas = random_packing(600, 2.0 / 3.0, 4.0 / 3.0, 1.0, 0.35, seed);
+  Packing out;
+  out.box = gas.box;
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0.0, 0.3);
+  const double grow = std::cbrt(0.62 / 0.35);
+  for (std::size_t i = 0; i < gas.particles.n_owned; ++i)
+    out.particles.add(gas.particles.id[i], grow * gas.particles.radius[i], 1.0, gas.particles.x[i],
+                      {g(rng), g(rng), g(rng)}, {g(rng), g(rng), g(rng)});
+  return out;
+}
+
+// Positions and velocities of all particles by global id, gathered on every rank.
+std::map<std::int64_t, std::array<double, 6>> gather_state(const Simulation& sim) {
+  const Particles& p = sim.particles();
+  std::vector<double> mine;
+  for (std::size_t i = 0; i < p.n_owned; ++i)
+    mine.insert(mine.end(), {double(p.id[i]), p.x[i].x, p.x[i].y, p.x[i].z, p.v[i].x, p.v[i].y, p.v[i].z});
+  int n = static_cast<int>(mine.size()), size = world_size();
+  std::vector<int> counts(size), offsets(size);
+  const MPI_Comm comm = sim.domain().parallel() ? sim.domain().comm() : MPI_COMM_SELF;
+  if (comm == MPI_COMM_SELF) { counts.assign(1, n); offsets.assign(1, 0); size = 1; }
+  else MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
+  int total = 0;
+  for (int r = 0; r < size; ++r) { offsets[r] = total; total += counts[r]; }
+  std::vector<double> all(total);
+  MPI_Allgatherv(mine.data(), n, MPI_DOUBLE, all.data(), counts.data(), offsets.data(), MPI_DOUBLE, comm);
+  std::map<std::int64_t, std::array<double, 6>> out;
+  for (int k = 0; k < total; k += 7) {
+    const auto id = static_cast<std::int64_t>(all[k]);
+    EXPECT_EQ(out.count(id), 0u) << "particle " << id << " owned twice";
+    out[id] = {all[k + 1], all[k + 2], all[k + 3], all[k + 4], all[k + 5], all[k + 6]};
+  }
+  return out;
+}
+
+double max_position_difference(const std::map<std::int64_t, std::array<double, 6>>& a,
+                               const std::map<std::int64_t, std::array<double, 6>>& b) {
+  double worst = 0;
+  for (const auto& [id, s] : a) {
+    auto it = b.find(id);
+    if (it == b.end()) return INFINITY;
+    for (int d = 0; d < 6; ++d) worst = std::max(worst, std::abs(s[d] - it->second[d]));
+  }
+  return worst;
+}
+
+void compare_with_serial(std::array<int, 3> dims) {
+  const double rate = 1.0, tc = std::numbers::pi * std::sqrt(0.5 * sphere_mass(0.5, 1.0) / 1e5);
+  auto make = [&](Domain dom) {
+    Packing pk = dense_scene(21);
+    PeriodicCell cell(pk.box, {true, true, true});
+    cell.enable_lees_edwards(rate, 0.3 * pk.box.x);
+    for (std::size_t i = 0; i < pk.particles.n_owned; ++i) pk.particles.v[i].x += rate * pk.particles.x[i].y;
+    Simulation sim(std::move(pk.particles), cell, frictional(), tc / 50, 0.1, dom);
+    sim.set_streaming_profile(rate);
+    return sim;
+  };
+  Simulation serial = make(Domain{});
+  Simulation parallel = make(Domain(MPI_COMM_WORLD, dims));
+  const long n = serial.global_count();
+  for (int s = 0; s < 200; ++s) {
+    serial.step();
+    parallel.step();
+    ASSERT_EQ(parallel.global_count(), n) << "step " << s;
+  }
+  EXPECT_GT(serial.neighbors().n_rebuilds(), 3u);
+  const double dx = max_position_difference(gather_state(serial), gather_state(parallel));
+  const Measurement ms = serial.measure(), mp = parallel.measure();
+  if (world_rank() == 0)
+    std::printf("dims %d x %d x %d: max |state difference| after 200 steps %.2e, pressure %.12g vs %.12g\n",
+                dims[0], dims[1], dims[2], dx, ms.pressure, mp.pressure);
+  EXPECT_LT(dx, 1e-10 * serial.cell().length().x);
+  EXPECT_NEAR(mp.pressure / ms.pressure, 1.0, 1e-10);
+  EXPECT_NEAR(mp.tau / ms.tau, 1.0, 1e-10);
+  EXPECT_EQ(mp.contacts, ms.contacts);
+}
+
+}  // namespace
+
+TEST(Parallel, TwoRanksAlongXFollowSerialTrajectory) { compare_with_serial({2, 1, 1}); }
+// Along y the Lees-Edwards faces separate the two ranks: sheared images cross rank boundaries.
+TEST(Parallel, TwoRanksAlongYFollowSerialTrajectory) { compare_with_serial({1, 2, 1}); }
+
+TEST(Parallel, ContactHistoriesMigrateWithTheirParticles) {
+  // A jammed frictional packing (phi 0.68) with spinning grains builds tangential springs in
+  // its persistent contacts; it then drifts along +x through the rank boundaries. If a spring
+  // were lost or duplicated when its particle changes rank, the forces, and within a few
+  // steps the trajectory, would differ from the serial run by far more than round-off.
+  const double tc = std::numbers::pi * std::sqrt(0.5 * sphere_mass(0.5, 1.0) / 1e5);
+  auto make = [&](Domain dom) {
+    Packing gas = random_packing(500, 2.0 / 3.0, 4.0 / 3.0, 1.0, 0.34, 5);
+    Particles p;
+    const double grow = std::cbrt(0.68 / 0.34);
+    for (std::size_t i = 0; i < gas.particles.n_owned; ++i)
+      p.add(gas.particles.id[i], grow * gas.particles.radius[i], 1.0, gas.particles.x[i], {10.0, 0, 0},
+            {0, 0, 40.0 * ((gas.particles.id[i] % 3) - 1.0)});
+    return Simulation(std::move(p), PeriodicCell(gas.box, {true, true, true}), frictional(), tc / 50, 0.1, dom);
+  };
+  Simulation serial = make(Domain{});
+  Simulation parallel = make(Domain(MPI_COMM_WORLD, {2, 1, 1}));
+  auto owned_ids = [&] {
+    const Particles& q = parallel.particles();
+    return std::set<std::int64_t>(q.id.begin(), q.id.begin() + q.n_owned);
+  };
+  const std::set<std::int64_t> before = owned_ids();
+  for (int s = 0; s < 600; ++s) {  // drift 0.6 along x: ~15 % of the grains change rank
+    serial.step();
+    parallel.step();
+  }
+  const std::set<std::int64_t> after = owned_ids();
+  long moved = 0;
+  for (std::int64_t id : before) moved += after.count(id) == 0;
+  MPI_Allreduce(MPI_IN_PLACE, &moved, 1, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
+  const Measurement ms = serial.measure();
+  const double diff = max_position_difference(gather_state(serial), gather_state(parallel));
+  if (world_rank() == 0)
+    std::printf("jammed drifting packing: %ld rank changes, %ld contacts, elastic energy %.4g, max |difference| %.2e\n",
+                moved, ms.contacts, ms.elastic_energy, diff);
+  EXPECT_GT(moved, 50);
+  EXPECT_GT(ms.contacts, 1000);  // persistent contacts carry springs through the migrations
+  EXPECT_LT(diff, 1e-10);
+}
+
+TEST(Parallel, ParticleCrossingShearedFaceAndRankBoundaryArrivesOnce) {
+  const Vec3 L{10, 10, 10};
+  const double rate = 0.5, offset = 6.5;
+  auto make = [&](Domain dom) {
+    Particles p;
+    // Near the top face, fast upwards: next rebuild wraps it to the bottom, x shifted by
+    // -offset (into the other x half) and v_x reduced by rate * L_y.
+    p.add(7, 0.5, 1.0, {2.0, 9.9, 5.0}, {0.3, 40.0, 0.0});
+    p.add(8, 0.5, 1.0, {7.0, 3.0, 2.0}, {0.0, 0.0, 0.0});
+    PeriodicCell cell(L, {true, true, true});
+    cell.enable_lees_edwards(rate, offset);
+    return Simulation(std::move(p), cell, frictional(), 1e-3, 0.05, dom);
+  };
+  for (std::array<int, 3> dims : {std::array<int, 3>{2, 1, 1}, std::array<int, 3>{1, 2, 1}}) {
+    Simulation serial = make(Domain{});
+    Simulation parallel = make(Domain(MPI_COMM_WORLD, dims));
+    for (int s = 0; s < 10; ++s) {
+      serial.step();
+      parallel.step();
+      ASSERT_EQ(parallel.global_count(), 2);
+    }
+    const auto a = gather_state(serial), b = gather_state(parallel);
+    ASSERT_EQ(b.size(), 2u);
+    const auto& q = b.at(7);
+    EXPECT_LT(q[1], 1.0) << "wrapped to the bottom";
+    EXPECT_NEAR(q[3], 0.3 - rate * L.y, 1e-12) << "velocity jump";
+    EXPECT_GE(q[0], 0.0);
+    EXPECT_LT(q[0], L.x);
+    EXPECT_GT(q[0], 4.0) << "x shifted by the offset (-6.5) at the crossing, from 2.0 into [4, 6]";
+    EXPECT_LT(q[0], 6.0);
+    EXPECT_LT(max_position_difference(a, b), 1e-12);
+  }
+}
+
+int main(int argc, char** argv) {
+  MPI_Init(&argc, &argv);
+  ::testing::InitGoogleTest(&argc, argv);
+  const int rc = RUN_ALL_TESTS();
+  int worst = rc;
+  MPI_Allreduce(&rc, &worst, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+  MPI_Finalize();
+  return worst;
+}
