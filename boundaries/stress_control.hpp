@@ -7,10 +7,12 @@
 //   L(t + dt) = L(t) * (1 + clamp(rate, -max_rate, max_rate) * dt)
 // sigma_target d / k = p* is the relative overlap, so (p*/t_c) is the strain rate at which
 // contacts change their force by the target itself in one contact time: with that scale one
-// dimensionless gain works across p*. Stability: the box responds with
-// d sigma / d strain ~ B ~ k/d, so the relaxation time is ~ t_c / (gain_p * p* B d / k p*),
-// i.e. ~ t_c / gain_p; gain_p << 1 keeps it many contact times long (stable, measurement
-// noise averaged), gain_p >~ 0.5 approaches the contact time and oscillates.
+// dimensionless gain works across p*. The box responds with d sigma / d strain = B ~ k/d, so
+// the relaxation time is ~ t_c / (gain_p B d / k), independent of p*.
+// Measured (tests/test_simple_shear.cpp, bench/stress_control_gains): gains 0.005 to 10 are
+// stable at p* = 0.01, I = 0.01; a P -> 2P step settles in ~40 t_c at gain 0.4 with ~3 %
+// overshoot; an integral gain of 0.05 overshoots by ~23 %, so the default has none. Default
+// gain 0.2; the rate limit (default |L'/L| <= gamma_dot) only bounds the start-up transient.
 #include <array>
 
 #include "core/simulation.hpp"
@@ -19,7 +21,7 @@ namespace rheodem {
 
 struct StressControlParams {
   double target = 0;         // target stress (compressive positive)
-  double gain_p = 0.02;      // proportional gain (dimensionless)
+  double gain_p = 0.2;       // proportional gain (dimensionless)
   double gain_i = 0.0;       // integral gain (dimensionless)
   double max_rate = 0;       // limit on |L'/L| (1/time); 0 = no limit
   double stiffness = 0;      // k (loading)

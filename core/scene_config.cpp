@@ -145,9 +145,9 @@ void read_simple_shear(Config& cfg, SceneConfig& s) {
   if (s.shear_mode == "constant_volume" && s.volume_fraction == 0 && s.particles.start_file.empty())
     throw ConfigError("config key 'shear.volume_fraction' is required for shear.mode = \"constant_volume\" (a value in (0, 0.74])");
   s.stress_control.target = s.pressure;
-  s.stress_control.gain_p = cfg.get_double("stress_control.gain", 0.02, Range::left_open(0.0, 0.5));
+  s.stress_control.gain_p = cfg.get_double("stress_control.gain", 0.2, Range::left_open(0.0, 10.0));
   s.stress_control.gain_i = cfg.get_double("stress_control.integral_gain", 0.0, Range::closed(0.0, 0.1));
-  s.stress_control.max_rate = s.shear_rate * cfg.get_double("stress_control.max_rate_over_shear_rate", 0.1, Range::positive());
+  s.stress_control.max_rate = s.shear_rate * cfg.get_double("stress_control.max_rate_over_shear_rate", 1.0, Range::positive());
   s.stress_control.stiffness = k;
   s.stress_control.diameter = d;
   s.stress_control.contact_time = s.derived.contact_time_mean;

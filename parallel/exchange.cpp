@@ -2,7 +2,9 @@
 
 namespace rheodem {
 
-Received exchange(const Domain& dom, std::vector<std::vector<double>>& send) {
+namespace {
+
+Received alltoallv(const Domain& dom, std::vector<std::vector<double>>& send, const std::vector<int>* known) {
   Received r;
   const int n = dom.size();
   r.count.assign(n, 0);
@@ -19,13 +21,24 @@ Received exchange(const Domain& dom, std::vector<std::vector<double>>& send) {
     send_offset[k] = static_cast<int>(flat.size());
     flat.insert(flat.end(), send[k].begin(), send[k].end());
   }
-  MPI_Alltoall(send_count.data(), 1, MPI_INT, r.count.data(), 1, MPI_INT, dom.comm());
+  if (known)
+    r.count = *known;
+  else
+    MPI_Alltoall(send_count.data(), 1, MPI_INT, r.count.data(), 1, MPI_INT, dom.comm());
   int total = 0;
   for (int k = 0; k < n; ++k) { r.offset[k] = total; total += r.count[k]; }
   r.data.resize(total);
   MPI_Alltoallv(flat.data(), send_count.data(), send_offset.data(), MPI_DOUBLE, r.data.data(), r.count.data(),
                 r.offset.data(), MPI_DOUBLE, dom.comm());
   return r;
+}
+
+}  // namespace
+
+Received exchange(const Domain& dom, std::vector<std::vector<double>>& send) { return alltoallv(dom, send, nullptr); }
+
+Received exchange_known(const Domain& dom, std::vector<std::vector<double>>& send, const std::vector<int>& recv_count) {
+  return alltoallv(dom, send, &recv_count);
 }
 
 }  // namespace rheodem

@@ -16,6 +16,9 @@ struct Received {
 };
 
 Received exchange(const Domain& dom, std::vector<std::vector<double>>& send);
+// The same when every rank already knows how much it receives from each rank (halo refreshes
+// between rebuilds): no count exchange, only the data.
+Received exchange_known(const Domain& dom, std::vector<std::vector<double>>& send, const std::vector<int>& recv_count);
 
 inline double pack_int(std::int64_t v) { return std::bit_cast<double>(v); }
 inline std::int64_t unpack_int(double v) { return std::bit_cast<std::int64_t>(v); }

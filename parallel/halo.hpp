@@ -130,7 +130,9 @@ void Halo::update(Particles& p, const Cell& cell, const Domain& dom) const {
       out[r].insert(out[r].end(), {x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z});
     }
   }
-  const Received in = exchange(dom, out);
+  std::vector<int> expect(n_ranks);
+  for (int r = 0; r < n_ranks; ++r) expect[r] = r == me ? 0 : recv_count_[r] * kState;
+  const Received in = exchange_known(dom, out, expect);
   for (int r = 0; r < n_ranks; ++r) {
     if (r == me) continue;
     const double* b = in.data.data() + in.offset[r];
@@ -157,7 +159,9 @@ void Halo::reverse_forces(Particles& p, const Cell& cell, const Domain& dom) con
         out[r].insert(out[r].end(), {p.f[a].x, p.f[a].y, p.f[a].z, p.t[a].x, p.t[a].y, p.t[a].z});
       }
     }
-    in = exchange(dom, out);
+    std::vector<int> expect(n_ranks);
+    for (int r = 0; r < n_ranks; ++r) expect[r] = r == me ? 0 : static_cast<int>(send_[r].size()) * kForce;
+    in = exchange_known(dom, out, expect);
   }
   // Added in rank order, then send order: deterministic for a given decomposition.
   for (int r = 0; r < n_ranks; ++r) {

@@ -100,7 +100,7 @@ TEST(Config, EveryBadInputNamesKeyValueAndAllowed) {
       {"cohesion without hysteresis", {"contact.cohesion_stiffness_ratio=0.2"}, {"contact.cohesion_stiffness_ratio", "hysteretic"}},
       {"friction without spring", {"contact.tangential_stiffness_ratio=0"}, {"contact.tangential_stiffness_ratio"}},
       {"window longer than run", {"steady.window_strain=10"}, {"steady.window_strain", "run.strain"}},
-      {"stress gain too large", {"stress_control.gain=5"}, {"stress_control.gain", "5"}},
+      {"stress gain too large", {"stress_control.gain=50"}, {"stress_control.gain", "50"}},
       {"skin too large", {"neighbor.skin_over_diameter=3"}, {"neighbor.skin_over_diameter"}},
       {"negative strain", {"run.strain=-1"}, {"run.strain"}},
       {"insertion too dense", {"preparation.insertion_volume_fraction=0.6"}, {"preparation.insertion_volume_fraction"}},

@@ -101,7 +101,7 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
   auto series = std::make_shared<TimeSeriesObserver>(file, s.time_series_interval);
   series->strain_offset = s.shear_rate * sim.time();
   sim.add_observer(series);
-  if (s.snapshot_interval > 0) sim.add_observer(std::make_shared<SnapshotObserver>(file, s.snapshot_interval));
+  if (file && s.snapshot_interval > 0) sim.add_observer(std::make_shared<SnapshotObserver>(file, s.snapshot_interval));
   const long steps = std::lround(s.strain / (s.shear_rate * s.dt));  // run.steps round-trips exactly
   sim.add_observer(std::make_shared<ProgressObserver>("shear", steps, s.quiet || domain.rank() != 0));
   t0 = std::chrono::steady_clock::now();
@@ -123,7 +123,7 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
          {"C_no_rattlers", st.C_no_rattlers.mean}, {"C_no_rattlers_err", st.C_no_rattlers.error},
          {"rattler_fraction", st.rattler_fraction.mean}, {"onset_strain", st.onset_strain},
          {"pressure", st.pressure.mean}, {"pressure_err", st.pressure.error},
-         {"sigma_yy", st.sigma_yy.mean}, {"sigma_yy_err", st.sigma_yy.error},
+         {"sigma_yy", st.sigma_yy.mean}, {"sigma_yy_err", st.sigma_yy.error}, {"sigma_yy_target", s.pressure},
          {"tau", st.tau.mean}, {"tau_err", st.tau.error}, {"samples", static_cast<double>(st.mu.samples)},
          {"preparation_steps", static_cast<double>(result.preparation_steps)},
          {"shear_steps", static_cast<double>(result.shear_steps)},
