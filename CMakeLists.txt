@@ -78,6 +78,8 @@ target_link_libraries(rheodem PRIVATE rheodem_engine CLI11::CLI11)
 if(RHEODEM_BENCH)
   add_executable(bench_neighbor_cost bench/neighbor_cost.cpp)
   target_link_libraries(bench_neighbor_cost PRIVATE rheodem_engine)
+  add_executable(bench_scaling bench/scaling.cpp)
+  target_link_libraries(bench_scaling PRIVATE rheodem_engine)
 endif()
 
 if(RHEODEM_TESTS)

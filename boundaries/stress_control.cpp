@@ -12,7 +12,7 @@ void StressControl::apply(Simulation& sim, double dt) {
   last_error_ = e;
   integral_ += e * dt;
   const double scale = p_.target * p_.diameter / p_.stiffness / p_.contact_time;
-  double rate = (p_.gain_p * e + p_.gain_i * integral_ / p_.contact_time) * scale;
+  double rate = (p_.gain_p * e + p_.gain_i * integral_ / p_.contact_time) * scale + p_.gain_shear * e * p_.shear_rate;
   if (p_.max_rate > 0) rate = std::clamp(rate, -p_.max_rate, p_.max_rate);
   const double factor = 1.0 + rate * dt;
   if (mode_ == Mode::yy) {

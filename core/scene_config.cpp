@@ -147,6 +147,8 @@ void read_simple_shear(Config& cfg, SceneConfig& s) {
   s.stress_control.target = s.pressure;
   s.stress_control.gain_p = cfg.get_double("stress_control.gain", 0.2, Range::left_open(0.0, 10.0));
   s.stress_control.gain_i = cfg.get_double("stress_control.integral_gain", 0.0, Range::closed(0.0, 0.1));
+  s.stress_control.gain_shear = cfg.get_double("stress_control.shear_rate_gain", 1.0, Range::closed(0.0, 10.0));
+  s.stress_control.shear_rate = s.shear_rate;
   s.stress_control.max_rate = s.shear_rate * cfg.get_double("stress_control.max_rate_over_shear_rate", 1.0, Range::positive());
   s.stress_control.stiffness = k;
   s.stress_control.diameter = d;

@@ -1,5 +1,7 @@
 #include "cases/simple_shear/simple_shear.hpp"
 
+#include <sys/resource.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -113,6 +115,9 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
                                       s.steady_tolerance, s.particles.mean_diameter, s.particles.density,
                                       s.contact.normal.k1, s.shear_rate);
   const SteadyState& st = result.steady;
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  const double memory = domain.sum(ru.ru_maxrss * 1024.0);  // peak resident memory, all ranks
   if (file) {
     file->write_attributes("/steady",
         {{"reached", st.reached ? 1.0 : 0.0}, {"window_start_strain", st.window_start_strain},
@@ -127,7 +132,8 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
          {"tau", st.tau.mean}, {"tau_err", st.tau.error}, {"samples", static_cast<double>(st.mu.samples)},
          {"preparation_steps", static_cast<double>(result.preparation_steps)},
          {"shear_steps", static_cast<double>(result.shear_steps)},
-         {"preparation_seconds", result.preparation_seconds}, {"shear_seconds", result.shear_seconds}},
+         {"preparation_seconds", result.preparation_seconds}, {"shear_seconds", result.shear_seconds},
+         {"peak_memory_bytes_all_ranks", memory}},
         {{"reason", st.reason}});
     file->flush();
   }
