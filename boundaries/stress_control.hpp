@@ -16,9 +16,10 @@
 // gain 0.2; the rate limit (default |L'/L| <= gamma_dot) only bounds the start-up transient.
 // In the collisional regime (I >~ 0.1) the stress no longer comes from contact stiffness but
 // from collisions, d sigma / d strain << k/d, and the stiffness-scaled term alone responds far
-// too slowly (sigma_yy was 47 % above target at I = 0.3, 0.4 % with gain_shear = 1); the
-// shear-rate term gives the box a
-// response on the time scale of the flow itself, 1/gamma_dot, and is negligible at low I.
+// too slowly (sigma_yy was 47 % above target at I = 0.3, 0.4 % with gain_shear = 1). The
+// shear-rate term responds on the time scale of the flow itself, 1/gamma_dot, and is
+// negligible at low I. With the defaults, sigma_yy holds its target within 1 % (within the
+// standard error) from I = 1e-4 to 0.3 and p* = 0.0025 to 0.1 (docs/results.md).
 #include <array>
 
 #include "core/simulation.hpp"

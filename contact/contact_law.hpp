@@ -26,22 +26,31 @@ struct ContactLaw {
     explicit Prepared(const ContactParams& p) : normal(p), tangential(p), rolling(p), torsion(p) {}
   };
 
+  // Whether the kernel may evaluate two contacts at once (all parts written for any real type;
+  // see contact_geometry.hpp). Laws with a scalar-only part take one contact at a time.
+  static constexpr bool lanes = RHEODEM_LANES && Normal::lanes && Tangential::lanes &&
+                                Rolling::lanes && Torsion::lanes;
+
   // Relative tangential velocity at the contact point (surfaces of i and j). The rotational
   // part n x (...) is tangential already, so only v_rel's normal component is removed; that
   // dot product is the normal approach speed the normal part computes too (shared after
   // inlining), which keeps one dot product off the critical path.
-  static Vec3 tangential_velocity(const ContactInput& c) {
+  template <class R>
+  RHEODEM_INLINE static VecOf<R> tangential_velocity(const ContactInputT<R>& c) {
     return c.v_rel + cross(c.n, c.arm_i() * c.w_i + c.arm_j() * c.w_j) - dot(c.v_rel, c.n) * c.n;
   }
 
-  static PairForce evaluate(const ContactInput& c, ContactHistory& h, const Prepared& p) {
-    const double fn = Normal::force(c, h, p.normal);
-    PairForce out;
+  // One contact (R = double, History = ContactHistory) or two (R = Lanes, with the kernel's
+  // per-lane copy of the history fields that lane-capable parts use).
+  template <class R, class History>
+  RHEODEM_INLINE static PairForceT<R> evaluate(const ContactInputT<R>& c, History& h, const Prepared& p) {
+    const R fn = Normal::force(c, h, p.normal);
+    PairForceT<R> out;
     out.force = fn * c.n;
     if constexpr (has_tangential) {
-      const Vec3 ft = Tangential::force(c, tangential_velocity(c), fn, h, p.tangential);
+      const VecOf<R> ft = Tangential::force(c, tangential_velocity(c), fn, h, p.tangential);
       out.force += ft;
-      const Vec3 nxft = cross(c.n, ft);
+      const VecOf<R> nxft = cross(c.n, ft);
       out.torque_i = -c.arm_i() * nxft;
       out.torque_j = -c.arm_j() * nxft;
     }

@@ -19,22 +19,27 @@ struct Dashpot {
   double gamma = 0;
   bool mass_scaled = false;
   Dashpot(double g, DampingMode mode) : gamma(g), mass_scaled(mode == DampingMode::mass_scaled) {}
-  double operator()(double m_eff) const { return mass_scaled ? gamma * m_eff : gamma; }
+  template <class R>
+  R operator()(const R& m_eff) const { return mass_scaled ? gamma * m_eff : splat<R>(gamma); }
 };
 
 // Each part has a Prepared form of its parameters, built once per force evaluation (see
 // ContactLaw::Prepared): constants such as 1/k are hoisted out of the pair loop there. The
 // overloads taking ContactParams build it on the fly (tests, one-off evaluations).
+// `lanes`: the part is written for any real type (contact_geometry.hpp), so the kernel may
+// evaluate two contacts at once; the others take one ContactInput at a time.
 
 // Linear spring-dashpot: f_n = k delta + gamma * (approach speed).
 struct LinearNormal {
+  static constexpr bool lanes = true;
   struct Prepared {
     double k1;
     Dashpot gamma;
     explicit Prepared(const ContactParams& p) : k1(p.normal.k1), gamma(p.normal.gamma, p.damping) {}
   };
-  static double force(const ContactInput& c, ContactHistory&, const Prepared& p) {
-    const double approach = -dot(c.v_rel, c.n);
+  template <class R, class History>
+  RHEODEM_INLINE static R force(const ContactInputT<R>& c, History&, const Prepared& p) {
+    const R approach = -dot(c.v_rel, c.n);
     return p.k1 * c.overlap + p.gamma(c.m_eff) * approach;
   }
   static double force(const ContactInput& c, ContactHistory& h, const ContactParams& p) {
@@ -50,6 +55,7 @@ struct LinearNormal {
 // k2 growing linearly with the maximal overlap from k1 to k2max, and delta0 the plastic
 // overlap (1 - k1/k2) delta_max; tension is bounded by the cohesive branch -kc delta.
 struct HystereticNormal {
+  static constexpr bool lanes = false;
   struct Branch { double k2, delta0; };
   struct Prepared {
     NormalParams normal;

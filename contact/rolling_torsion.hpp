@@ -11,17 +11,17 @@ namespace rheodem {
 
 // The No* parts are recognised by ContactLaw (is_same) and not evaluated at all.
 struct NoRolling {
+  static constexpr bool lanes = true;
   struct Prepared {
     explicit Prepared(const ContactParams&) {}
   };
-  static Vec3 torque(const ContactInput&, double, ContactHistory&, const Prepared&) { return {}; }
   static double elastic_energy(const ContactHistory&, const ContactParams&) { return 0; }
 };
 struct NoTorsion {
+  static constexpr bool lanes = true;
   struct Prepared {
     explicit Prepared(const ContactParams&) {}
   };
-  static Vec3 torque(const ContactInput&, double, ContactHistory&, const Prepared&) { return {}; }
   static double elastic_energy(const ContactHistory&, const ContactParams&) { return 0; }
 };
 
@@ -37,6 +37,7 @@ struct PreparedResistance {
 };
 
 struct RollingSpring {
+  static constexpr bool lanes = false;
   struct Prepared : PreparedResistance {
     explicit Prepared(const ContactParams& p) : PreparedResistance(p.rolling, p.damping) {}
   };
@@ -61,6 +62,7 @@ struct RollingSpring {
 };
 
 struct TorsionSpring {
+  static constexpr bool lanes = false;
   struct Prepared : PreparedResistance {
     explicit Prepared(const ContactParams& p) : PreparedResistance(p.torsion, p.damping) {}
   };

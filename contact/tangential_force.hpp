@@ -8,12 +8,10 @@
 namespace rheodem {
 
 struct NoTangential {
+  static constexpr bool lanes = true;
   struct Prepared {
     explicit Prepared(const ContactParams&) {}
   };
-  static Vec3 force(const ContactInput&, const Vec3&, double, ContactHistory&, const Prepared&) {
-    return {};
-  }
   static double elastic_energy(const ContactHistory&, const ContactParams&) { return 0; }
 };
 
@@ -22,6 +20,7 @@ struct NoTangential {
 // when the trial force exceeds mu_s |f_n| the force is set to mu_d |f_n| along it and the
 // spring is shortened to be consistent with that force.
 struct CoulombSpringTangential {
+  static constexpr bool lanes = true;
   struct Prepared {
     double k;
     Dashpot gamma;
@@ -35,17 +34,25 @@ struct CoulombSpringTangential {
           neg_inv_k(p.tangential.k > 0 ? -1.0 / p.tangential.k : 0.0), has_spring(p.tangential.k > 0) {}
   };
 
-  static Vec3 force(const ContactInput& c, const Vec3& v_t, double normal_force,
-                    ContactHistory& h, const Prepared& t) {
-    const double gamma = t.gamma(c.m_eff);
-    Vec3 spring = project_to_tangent_plane(h.tangential_spring, c.n) + c.dt * v_t;
-    Vec3 f = -t.k * spring - gamma * v_t;
-    const double f2 = norm2(f);
-    const double fn = std::abs(normal_force);
-    if (f2 > t.mu_s2 * fn * fn) {
+  // Written for one contact (R = double) or two (R = Lanes): the slip update is computed when
+  // any lane slips and chosen per lane, which for one contact is just the branch.
+  template <class R, class History>
+  RHEODEM_INLINE static VecOf<R> force(const ContactInputT<R>& c, const VecOf<R>& v_t, const R& normal_force,
+                        History& h, const Prepared& t) {
+    const R gamma = t.gamma(c.m_eff);
+    VecOf<R> spring = project_to_tangent_plane<R>(h.tangential_spring, c.n) + c.dt * v_t;
+    VecOf<R> f = -t.k * spring - gamma * v_t;
+    const R f2 = norm2(f);
+    const R fn = magnitude(normal_force);
+    const MaskOf<R> slip = f2 > t.mu_s2 * fn * fn;
+    if (any(slip)) {
       // mu_d fn / |f| as mu_d fn |f| (1/|f|^2): the sqrt and the division run in parallel.
-      f = (t.mu_d * fn * (std::sqrt(f2) * (1.0 / f2))) * f;
-      spring = t.has_spring ? t.neg_inv_k * (f + gamma * v_t) : Vec3{};
+      // (A sticking lane divides by 1 instead of a possibly zero |f|^2; its result is dropped.)
+      const R f2_slip = select(slip, f2, splat<R>(1.0));
+      const VecOf<R> f_slip = (t.mu_d * fn * (square_root(f2_slip) * (1.0 / f2_slip))) * f;
+      const VecOf<R> spring_slip = t.has_spring ? t.neg_inv_k * (f_slip + gamma * v_t) : VecOf<R>{};
+      f = select(slip, f_slip, f);
+      spring = select(slip, spring_slip, spring);
     }
     h.tangential_spring = spring;
     return f;

@@ -1,10 +1,22 @@
 #pragma once
 // The pair force kernel, compiled once per contact law (see contact/contact_law.hpp).
 //
-// Determinism: with one thread, forces are accumulated directly in pair order. With several
-// threads, each pair force is stored, then every particle gathers its pair forces in the same
-// increasing pair order. Both paths add the same numbers in the same order, so the result is
-// bitwise identical for any OMP_NUM_THREADS.
+// Two passes over each block of owned particles:
+//  1. every listed pair: distance test, touching flag, history of a broken contact cleared;
+//     the pairs in contact are appended to a short list. This pass has no data-dependent
+//     branch: about a third of the listed pairs are not in contact, in no predictable order,
+//     and a mispredicted branch there used to cost more than the whole distance test.
+//  2. the contacts of that list through the contact law, two at a time where the law allows
+//     it (ContactLaw::lanes): the law's long chain of dependent sqrt, division and products
+//     then serves two contacts, which is what bounds this kernel (latency, not instruction
+//     count). A contact's result does not depend on which contact shares its lanes.
+//
+// Determinism: with one thread, each contact's force is added at once to i and j, in pair
+// order. With several threads, each pair force is stored, then every particle gathers its pair
+// forces in the same increasing pair order. Both paths add the same numbers in the same order,
+// so the result is bitwise identical for any OMP_NUM_THREADS.
+#include <algorithm>
+#include <cstdint>
 #include <vector>
 
 #include "contact/contact_law.hpp"
@@ -61,111 +73,188 @@ class ContactForceKernel {
   }
 
  private:
+  using Prepared = typename Law::Prepared;
+  // One contact per evaluation, or two in lanes.
+  using Real = std::conditional_t<Law::lanes, Lanes, double>;
+  static constexpr int kWidth = LaneTypes<Real>::width;
+  // Owned particles per block: the contact list of a block (about 100 entries) stays in L1.
+  static constexpr std::size_t kBlock = 32;
+
+  // A pair that pass 1 found in contact.
+  struct Contact {
+    Vec3 rij;   // x_i - x_j
+    double d2;  // |rij|^2
+    std::uint32_t k, i, j;  // pair, owner, partner
+  };
+
+  // The particle and pair arrays the passes use. Raw __restrict pointers: the byte-sized
+  // touching flags may alias anything, and would otherwise make the compiler reload every
+  // vector's data pointer after each store.
+  struct Arrays {
+    const Vec3* __restrict x;
+    const Vec3* __restrict v;
+    const Vec3* __restrict w;
+    const double* __restrict radius;
+    const double* __restrict mass;
+    Vec3* __restrict f;
+    Vec3* __restrict t;
+    const std::uint32_t* __restrict first;
+    const std::uint32_t* __restrict partner;
+    ContactHistory* __restrict history;
+    std::uint8_t* __restrict touching;
+    PairForce* __restrict stored;  // multi-threaded path: the force of every listed pair
+    std::size_t n_owned;
+  };
+
   // direct: one thread, forces accumulated in pair order; otherwise pair forces are stored for
   // gather(). want_sums: per-particle virial and contact counts.
   template <bool direct, bool want_sums>
-  static void pair_loop(Particles& p, NeighborList& nl, const typename Law::Prepared& law_params,
-                        double dt, ContactSums& sums, PairForce* __restrict stored) {
-    const std::size_t n_owned = p.n_owned;
+  static void pair_loop(Particles& p, NeighborList& nl, const Prepared& law_params, double dt,
+                        ContactSums& sums, PairForce* stored) {
     // A local copy: the compiler can keep the constants in registers, where a reference
     // would have to be re-read after every store that might alias it.
-    const typename Law::Prepared law = law_params;
-    // Raw pointers: the byte-sized touching flags may alias anything, and would otherwise make
-    // the compiler reload every vector's data pointer after each store.
-    const Vec3* __restrict x = p.x.data();
-    const Vec3* __restrict v = p.v.data();
-    const Vec3* __restrict w = p.w.data();
-    const double* __restrict radius = p.radius.data();
-    const double* __restrict mass = p.mass.data();
-    Vec3* __restrict f = p.f.data();
-    Vec3* __restrict t = p.t.data();
-    const std::uint32_t* __restrict first = nl.first_data();
-    const std::uint32_t* __restrict partner = nl.partner_data();
-    ContactHistory* __restrict history = nl.history_data();
-    std::uint8_t* __restrict touching = nl.touching_data();
-
-#pragma omp parallel for schedule(dynamic, 64) if (!direct)
-    for (std::size_t i = 0; i < n_owned; ++i) {
-      const Vec3 xi = x[i];
-      const double ri = radius[i], mi = mass[i];
-      Vec3 fi{}, ti{};
-      for (std::uint32_t k = first[i]; k < first[i + 1]; ++k) {
-        const std::uint32_t j = partner[k];
-        const Vec3 rij = xi - x[j];
-        const double d2 = norm2(rij);
-        const double rsum = ri + radius[j];
-        if (d2 >= rsum * rsum) {
-          if (touching[k]) {  // contact broken: its history is forgotten
-            history[k] = ContactHistory{};
-            touching[k] = 0;
-          }
-          if constexpr (!direct) stored[k] = PairForce{};
-          continue;
-        }
-        touching[k] = 1;
-        // 1/|r| as |r| (1/|r|^2): the sqrt and the division run in parallel, not in series.
-        const double dist = std::sqrt(d2);
-        const double inv_d2 = 1.0 / d2;
-        ContactInput c;
-        c.n = (dist * inv_d2) * rij;
-        c.overlap = rsum - dist;
-        c.v_rel = v[i] - v[j];
-        c.w_i = w[i];
-        c.w_j = w[j];
-        c.r_i = ri;
-        c.r_j = radius[j];
-        c.m_eff = mi * mass[j] / (mi + mass[j]);
-        c.dt = dt;
-        const PairForce pf = Law::evaluate(c, history[k], law);
-        if constexpr (direct) {
-          // i's own pairs are summed in registers and added as one block; gather() adds the
-          // same block at the same place in pair order, so both paths stay bitwise equal.
-          fi += pf.force;
-          ti += pf.torque_i;
-          f[j] -= pf.force;
-          t[j] += pf.torque_j;
-        } else {
-          stored[k] = pf;
-        }
-        if constexpr (want_sums) {
-          add_outer(sums.virial[i], rij, pf.force);
-          ++sums.contacts[i];
-          if (j >= n_owned) ++sums.ghost_contacts[i];
-        }
-      }
-      if (direct && first[i] != first[i + 1]) {
-        f[i] += fi;
-        t[i] += ti;
+    const Prepared law = law_params;
+    const Arrays a{p.x.data(), p.v.data(), p.w.data(), p.radius.data(), p.mass.data(),
+                   p.f.data(), p.t.data(), nl.first_data(), nl.partner_data(), nl.history_data(),
+                   nl.touching_data(), stored, p.n_owned};
+    const std::size_t n_blocks = (a.n_owned + kBlock - 1) / kBlock;
+#pragma omp parallel if (!direct)
+    {
+      std::vector<Contact> list;  // per thread, grown to the largest block
+#pragma omp for schedule(dynamic, 2)
+      for (std::size_t b = 0; b < n_blocks; ++b) {
+        const std::size_t i0 = b * kBlock, i1 = std::min(a.n_owned, i0 + kBlock);
+        const std::size_t n_pairs = a.first[i1] - a.first[i0];
+        if (list.size() < n_pairs) list.resize(n_pairs);
+        const std::uint32_t n_contacts = find_contacts<direct>(a, i0, i1, list.data());
+        evaluate_contacts<direct, want_sums>(a, law, dt, sums, list.data(), n_contacts);
       }
     }
   }
 
-  // Adds, for each particle, its pair forces in increasing pair order. The pairs a owns
-  // are consecutive in that order; they are summed into one block first, as the direct path
-  // does, so both paths add the same numbers in the same way.
+  // Pass 1 over the pairs of owned particles [i0, i1): returns how many are in contact, listed
+  // in pair order in `found`.
+  template <bool direct>
+  RHEODEM_INLINE static std::uint32_t find_contacts(const Arrays a, std::size_t i0, std::size_t i1,
+                                     Contact* __restrict found) {
+    std::uint32_t n = 0;
+    for (std::size_t i = i0; i < i1; ++i) {
+      const Vec3 xi = a.x[i];
+      const double ri = a.radius[i];
+      const std::uint32_t k_end = a.first[i + 1];
+      for (std::uint32_t k = a.first[i]; k < k_end; ++k) {
+        const std::uint32_t j = a.partner[k];
+        const Vec3 rij = xi - a.x[j];
+        const double d2 = norm2(rij);
+        const double rsum = ri + a.radius[j];
+        const std::uint32_t in_contact = !(d2 >= rsum * rsum);
+        const std::uint32_t was_touching = a.touching[k];
+        a.touching[k] = static_cast<std::uint8_t>(in_contact);
+        // Branch-free append: always written, kept only if in contact. (Field by field: an
+        // aggregate is assembled on the stack and copied with wider loads than its stores,
+        // which stalls store forwarding.)
+        Contact& entry = found[n];
+        entry.rij = rij;
+        entry.d2 = d2;
+        entry.k = k;
+        entry.i = static_cast<std::uint32_t>(i);
+        entry.j = j;
+        n += in_contact;
+        // A broken contact forgets its history. (An integer comparison, not `was && !in`, which
+        // would branch on the unpredictable touching flag.) Rare, so well predicted.
+        if (was_touching > in_contact) a.history[k] = ContactHistory{};
+        if constexpr (!direct) a.stored[k] = PairForce{};  // contacts overwrite it in pass 2
+      }
+    }
+    return n;
+  }
+
+  // The fields of ContactHistory that lane-capable parts use, for two contacts.
+  struct LaneHistory {
+    VecOf<Real> tangential_spring;
+  };
+
+  // Pass 2: the listed contacts through the law, kWidth at a time.
+  template <bool direct, bool want_sums>
+  RHEODEM_INLINE static void evaluate_contacts(const Arrays a, const Prepared& law, double dt, ContactSums& sums,
+                                const Contact* __restrict found, std::uint32_t n_contacts) {
+    using R = Real;
+    for (std::uint32_t c = 0; c < n_contacts; c += kWidth) {
+      // The contact of each lane; a last lane without one repeats the previous contact, and
+      // its results are dropped.
+      const int n_lanes = static_cast<int>(std::min<std::uint32_t>(kWidth, n_contacts - c));
+      const Contact* lc[kWidth];
+      for (int l = 0; l < kWidth; ++l) lc[l] = &found[std::min<std::uint32_t>(c + l, n_contacts - 1)];
+
+      const VecOf<R> rij = gather_vec_lanes<R>([&](int l) { return lc[l]->rij; });
+      const R d2 = gather_lanes<R>([&](int l) { return lc[l]->d2; });
+      // 1/|r| as |r| (1/|r|^2): the sqrt and the division run in parallel, not in series.
+      const R dist = square_root(d2);
+      const R inv_d2 = 1.0 / d2;
+      ContactInputT<R> in;
+      in.n = (dist * inv_d2) * rij;
+      in.r_i = gather_lanes<R>([&](int l) { return a.radius[lc[l]->i]; });
+      in.r_j = gather_lanes<R>([&](int l) { return a.radius[lc[l]->j]; });
+      in.overlap = (in.r_i + in.r_j) - dist;
+      in.v_rel = gather_vec_lanes<R>([&](int l) { return a.v[lc[l]->i]; }) -
+                 gather_vec_lanes<R>([&](int l) { return a.v[lc[l]->j]; });
+      in.w_i = gather_vec_lanes<R>([&](int l) { return a.w[lc[l]->i]; });
+      in.w_j = gather_vec_lanes<R>([&](int l) { return a.w[lc[l]->j]; });
+      const R m_i = gather_lanes<R>([&](int l) { return a.mass[lc[l]->i]; });
+      const R m_j = gather_lanes<R>([&](int l) { return a.mass[lc[l]->j]; });
+      in.m_eff = m_i * m_j / (m_i + m_j);
+      in.dt = dt;
+
+      PairForceT<R> pf;
+      if constexpr (kWidth == 1) {
+        pf = Law::evaluate(in, a.history[lc[0]->k], law);
+      } else {
+        // Lane-capable laws change only the tangential spring of the history.
+        LaneHistory h;
+        if constexpr (Law::has_tangential)
+          h.tangential_spring = gather_vec_lanes<R>([&](int l) { return a.history[lc[l]->k].tangential_spring; });
+        pf = Law::evaluate(in, h, law);
+        if constexpr (Law::has_tangential)
+          for (int l = 0; l < n_lanes; ++l) a.history[lc[l]->k].tangential_spring = lane(h.tangential_spring, l);
+      }
+
+      for (int l = 0; l < n_lanes; ++l) {
+        const Contact& cl = *lc[l];
+        const Vec3 force = lane(pf.force, l);
+        if constexpr (direct) {
+          a.f[cl.i] += force;
+          a.t[cl.i] += lane(pf.torque_i, l);
+          a.f[cl.j] -= force;
+          a.t[cl.j] += lane(pf.torque_j, l);
+        } else {
+          a.stored[cl.k] = {force, lane(pf.torque_i, l), lane(pf.torque_j, l)};
+        }
+        if constexpr (want_sums) {
+          add_outer(sums.virial[cl.i], cl.rij, force);
+          ++sums.contacts[cl.i];
+          if (cl.j >= a.n_owned) ++sums.ghost_contacts[cl.i];
+        }
+      }
+    }
+  }
+
+  // Adds, for each particle, its pair forces in increasing pair order, as the direct path does.
   static void gather(Particles& p, const NeighborList& nl, const PairForceBuffer& buffer) {
     const std::size_t n = p.size();
 #pragma omp parallel for schedule(static)
     for (std::size_t a = 0; a < n; ++a) {
       Vec3 f = p.f[a], t = p.t[a];
       const std::uint32_t end = nl.incidence_first(a + 1);
-      for (std::uint32_t q = nl.incidence_first(a); q < end;) {
+      for (std::uint32_t q = nl.incidence_first(a); q < end; ++q) {
         const std::uint32_t code = nl.incidence(q);
-        if (code & 1u) {
-          const PairForce& pf = buffer.force[code >> 1];
+        const PairForce& pf = buffer.force[code >> 1];
+        if (code & 1u) {  // a is the partner j
           f -= pf.force;
           t += pf.torque_j;
-          ++q;
-          continue;
+        } else {
+          f += pf.force;
+          t += pf.torque_i;
         }
-        Vec3 fi{}, ti{};
-        for (; q < end && !(nl.incidence(q) & 1u); ++q) {
-          const PairForce& pf = buffer.force[nl.incidence(q) >> 1];
-          fi += pf.force;
-          ti += pf.torque_i;
-        }
-        f += fi;
-        t += ti;
       }
       p.f[a] = f;
       p.t[a] = t;
