@@ -96,21 +96,16 @@ R splat(double a) {
   else return R{a, a};
 }
 
-// Packs get(lane) of each lane (get returns a double, or a Vec3 for the vector form), and
-// takes lane l apart again.
-template <class R, class Get>
-R gather_lanes(Get get) {
-  if constexpr (std::is_same_v<R, double>) return get(0);
-  else return R{get(0), get(1)};
+// Packs a into lane 0 and b into lane 1 (one contact: a alone), and takes lane l apart again.
+template <class R>
+R pack(double a, [[maybe_unused]] double b) {
+  if constexpr (std::is_same_v<R, double>) return a;
+  else return R{a, b};
 }
-template <class R, class Get>
-VecOf<R> gather_vec_lanes(Get get) {
-  if constexpr (std::is_same_v<R, double>) {
-    return get(0);
-  } else {
-    const Vec3 a = get(0), b = get(1);
-    return {R{a.x, b.x}, R{a.y, b.y}, R{a.z, b.z}};
-  }
+template <class R>
+VecOf<R> pack(const Vec3& a, [[maybe_unused]] const Vec3& b) {
+  if constexpr (std::is_same_v<R, double>) return a;
+  else return {R{a.x, b.x}, R{a.y, b.y}, R{a.z, b.z}};
 }
 inline double lane(double a, int) { return a; }
 inline const Vec3& lane(const Vec3& a, int) { return a; }
@@ -162,7 +157,8 @@ RHEODEM_INLINE VecOf<R> project_to_tangent_plane(const VecOf<R>& spring, const V
   const R e = dot(spring, n);
   const VecOf<R> s = spring - e * n;
   const R q = e * e * inv_len2;
-  R scale = 1.0 + q * (0.5 + q * (0.375 + q * 0.3125));
+  // (1 + q/2) + q^2 (3/8 + 5q/16): two products deep instead of Horner's three.
+  R scale = (1.0 + 0.5 * q) + (q * q) * (0.375 + 0.3125 * q);
   const MaskOf<R> large = q >= 1e-4;
   if (any(large)) {
     const R s2 = norm2(s);

@@ -12,6 +12,7 @@ namespace rheodem {
 
 template <class Normal, class Tangential, class Rolling, class Torsion>
 struct ContactLaw {
+  struct Nothing {};
   static constexpr bool has_tangential = !std::is_same_v<Tangential, NoTangential>;
   static constexpr bool has_rolling = !std::is_same_v<Rolling, NoRolling>;
   static constexpr bool has_torsion = !std::is_same_v<Torsion, NoTorsion>;
@@ -40,28 +41,56 @@ struct ContactLaw {
     return c.v_rel + cross(c.n, c.arm_i() * c.w_i + c.arm_j() * c.w_j) - dot(c.v_rel, c.n) * c.n;
   }
 
+  // A contact between the two stages of its evaluation.
+  template <class R>
+  struct Started {
+    VecOf<R> n;
+    R fn{};  // signed normal force
+    R arm_i{}, arm_j{};
+    typename Tangential::template Trial<R> tangential;
+    // rolling and torsion torque on i (those parts take one contact at a time)
+    [[no_unique_address]] std::conditional_t<has_rolling || has_torsion, Vec3, Nothing> resist;
+  };
+
   // One contact (R = double, History = ContactHistory) or two (R = Lanes, with the kernel's
-  // per-lane copy of the history fields that lane-capable parts use).
+  // per-lane copy of the history fields that lane-capable parts use), in two stages: start()
+  // is everything up to the Coulomb test, finish() the rest. The force kernel runs start()
+  // for a block of contacts before finishing them, so that the slip sqrt and division, at the
+  // end of a long chain of dependent operations, overlap with other contacts' work instead of
+  // holding up every contact in turn. evaluate() is both at once.
   template <class R, class History>
-  RHEODEM_INLINE static PairForceT<R> evaluate(const ContactInputT<R>& c, History& h, const Prepared& p) {
-    const R fn = Normal::force(c, h, p.normal);
+  RHEODEM_INLINE static Started<R> start(const ContactInputT<R>& c, History& h, const Prepared& p) {
+    Started<R> s;
+    s.n = c.n;
+    s.fn = Normal::force(c, h, p.normal);
+    s.arm_i = c.arm_i();
+    s.arm_j = c.arm_j();
+    if constexpr (has_tangential) s.tangential = Tangential::trial(c, tangential_velocity(c), s.fn, h, p.tangential);
+    if constexpr (has_rolling || has_torsion) s.resist = resistance_torque(c, s.fn, h, p);
+    return s;
+  }
+  template <class R, class History>
+  RHEODEM_INLINE static PairForceT<R> finish(const Started<R>& s, History& h, const Prepared& p) {
     PairForceT<R> out;
-    out.force = fn * c.n;
+    out.force = s.fn * s.n;
     if constexpr (has_tangential) {
-      const VecOf<R> ft = Tangential::force(c, tangential_velocity(c), fn, h, p.tangential);
+      const VecOf<R> ft = Tangential::finish(s.tangential, h, p.tangential);
       out.force += ft;
-      const VecOf<R> nxft = cross(c.n, ft);
-      out.torque_i = -c.arm_i() * nxft;
-      out.torque_j = -c.arm_j() * nxft;
+      const VecOf<R> nxft = cross(s.n, ft);
+      out.torque_i = -s.arm_i * nxft;
+      out.torque_j = -s.arm_j * nxft;
     }
     // Parts that are off are not even called: adding their zero torques would still cost
     // six additions per pair (x + 0.0 cannot be folded away because of signed zeros).
     if constexpr (has_rolling || has_torsion) {
-      const Vec3 resist = resistance_torque(c, fn, h, p);
-      out.torque_i += resist;
-      out.torque_j -= resist;
+      out.torque_i += s.resist;
+      out.torque_j -= s.resist;
     }
     return out;
+  }
+  template <class R, class History>
+  RHEODEM_INLINE static PairForceT<R> evaluate(const ContactInputT<R>& c, History& h, const Prepared& p) {
+    return finish(start(c, h, p), h, p);
   }
   static Vec3 resistance_torque(const ContactInput& c, double fn, ContactHistory& h, const Prepared& p) {
     if constexpr (has_rolling && has_torsion)

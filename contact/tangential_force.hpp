@@ -12,6 +12,7 @@ struct NoTangential {
   struct Prepared {
     explicit Prepared(const ContactParams&) {}
   };
+  template <class R> struct Trial {};
   static double elastic_energy(const ContactHistory&, const ContactParams&) { return 0; }
 };
 
@@ -34,28 +35,60 @@ struct CoulombSpringTangential {
           neg_inv_k(p.tangential.k > 0 ? -1.0 / p.tangential.k : 0.0), has_spring(p.tangential.k > 0) {}
   };
 
+  // In two stages, so that the force kernel can run the first for a block of contacts before
+  // the second (see ContactLaw::start): trial() turns and advances the spring and makes the
+  // Coulomb test; finish() cuts a slipping contact back to mu_d |f_n| and stores the spring.
   // Written for one contact (R = double) or two (R = Lanes): the slip update is computed when
   // any lane slips and chosen per lane, which for one contact is just the branch.
+  template <class R>
+  struct Trial {
+    VecOf<R> f;        // trial force
+    VecOf<R> spring;   // the spring turned and advanced by v_t dt, kept while sticking
+    VecOf<R> damping;  // gamma v_t
+    R slip_scale{};    // mu_d |f_n| / |f|, where slipping
+    MaskOf<R> slip{};  // |f| > mu_s |f_n|
+  };
+
   template <class R, class History>
-  RHEODEM_INLINE static VecOf<R> force(const ContactInputT<R>& c, const VecOf<R>& v_t, const R& normal_force,
-                        History& h, const Prepared& t) {
+  RHEODEM_INLINE static Trial<R> trial(const ContactInputT<R>& c, const VecOf<R>& v_t, const R& normal_force,
+                                       History& h, const Prepared& t) {
+    Trial<R> tr;
     const R gamma = t.gamma(c.m_eff);
-    VecOf<R> spring = project_to_tangent_plane<R>(h.tangential_spring, c.n) + c.dt * v_t;
-    VecOf<R> f = -t.k * spring - gamma * v_t;
-    const R f2 = norm2(f);
+    const VecOf<R> turned = project_to_tangent_plane<R>(h.tangential_spring, c.n);
+    tr.spring = turned + c.dt * v_t;
+    // The trial force -k spring - gamma v_t, as -k turned - (k dt + gamma) v_t: equal up to
+    // round-off, and one operation shorter on the critical path (spring is not waited for).
+    tr.f = -t.k * turned - (t.k * c.dt + gamma) * v_t;
+    tr.damping = gamma * v_t;
+    const R f2 = norm2(tr.f);
     const R fn = magnitude(normal_force);
-    const MaskOf<R> slip = f2 > t.mu_s2 * fn * fn;
-    if (any(slip)) {
+    tr.slip = f2 > t.mu_s2 * fn * fn;
+    if (any(tr.slip)) {
       // mu_d fn / |f| as mu_d fn |f| (1/|f|^2): the sqrt and the division run in parallel.
       // (A sticking lane divides by 1 instead of a possibly zero |f|^2; its result is dropped.)
-      const R f2_slip = select(slip, f2, splat<R>(1.0));
-      const VecOf<R> f_slip = (t.mu_d * fn * (square_root(f2_slip) * (1.0 / f2_slip))) * f;
-      const VecOf<R> spring_slip = t.has_spring ? t.neg_inv_k * (f_slip + gamma * v_t) : VecOf<R>{};
-      f = select(slip, f_slip, f);
-      spring = select(slip, spring_slip, spring);
+      const R f2_slip = select(tr.slip, f2, splat<R>(1.0));
+      tr.slip_scale = t.mu_d * fn * (square_root(f2_slip) * (1.0 / f2_slip));
+    }
+    return tr;
+  }
+
+  template <class R, class History>
+  RHEODEM_INLINE static VecOf<R> finish(const Trial<R>& tr, History& h, const Prepared& t) {
+    VecOf<R> f = tr.f, spring = tr.spring;
+    if (any(tr.slip)) {
+      const VecOf<R> f_slip = tr.slip_scale * f;
+      const VecOf<R> spring_slip = t.has_spring ? t.neg_inv_k * (f_slip + tr.damping) : VecOf<R>{};
+      f = select(tr.slip, f_slip, f);
+      spring = select(tr.slip, spring_slip, spring);
     }
     h.tangential_spring = spring;
     return f;
+  }
+
+  template <class R, class History>
+  RHEODEM_INLINE static VecOf<R> force(const ContactInputT<R>& c, const VecOf<R>& v_t, const R& normal_force,
+                                       History& h, const Prepared& t) {
+    return finish(trial(c, v_t, normal_force, h, t), h, t);
   }
   static Vec3 force(const ContactInput& c, const Vec3& v_t, double normal_force,
                     ContactHistory& h, const ContactParams& p) {

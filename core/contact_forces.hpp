@@ -120,14 +120,15 @@ class ContactForceKernel {
     const std::size_t n_blocks = (a.n_owned + kBlock - 1) / kBlock;
 #pragma omp parallel if (!direct)
     {
-      std::vector<Contact> list;  // per thread, grown to the largest block
+      std::vector<Contact> list;      // per thread, grown to the largest block
+      std::vector<Started> started;   // idem
 #pragma omp for schedule(dynamic, 2)
       for (std::size_t b = 0; b < n_blocks; ++b) {
         const std::size_t i0 = b * kBlock, i1 = std::min(a.n_owned, i0 + kBlock);
         const std::size_t n_pairs = a.first[i1] - a.first[i0];
         if (list.size() < n_pairs) list.resize(n_pairs);
         const std::uint32_t n_contacts = find_contacts<direct>(a, i0, i1, list.data());
-        evaluate_contacts<direct, want_sums>(a, law, dt, sums, list.data(), n_contacts);
+        evaluate_contacts<direct, want_sums>(a, law, dt, sums, list.data(), n_contacts, started);
       }
     }
   }
@@ -135,35 +136,49 @@ class ContactForceKernel {
   // Pass 1 over the pairs of owned particles [i0, i1): returns how many are in contact, listed
   // in pair order in `found`.
   template <bool direct>
-  RHEODEM_INLINE static std::uint32_t find_contacts(const Arrays a, std::size_t i0, std::size_t i1,
-                                     Contact* __restrict found) {
+  RHEODEM_INLINE static std::uint32_t find_contacts(const Arrays& a, std::size_t i0, std::size_t i1,
+                                                    Contact* __restrict found) {
+    // Local copies: __restrict is not honoured on struct members, and without it every
+    // pointer would be reloaded after each store to the byte-sized touching flags.
+    const Vec3* __restrict x = a.x;
+    const double* __restrict radius = a.radius;
+    const std::uint32_t* __restrict first = a.first;
+    const std::uint32_t* __restrict partner = a.partner;
+    std::uint8_t* __restrict touching = a.touching;
+    ContactHistory* __restrict history = a.history;
+    PairForce* __restrict stored = a.stored;
     std::uint32_t n = 0;
     for (std::size_t i = i0; i < i1; ++i) {
-      const Vec3 xi = a.x[i];
-      const double ri = a.radius[i];
-      const std::uint32_t k_end = a.first[i + 1];
-      for (std::uint32_t k = a.first[i]; k < k_end; ++k) {
-        const std::uint32_t j = a.partner[k];
-        const Vec3 rij = xi - a.x[j];
+      const Vec3 xi = x[i];
+      const double ri = radius[i];
+      const std::uint32_t k_end = first[i + 1];
+      for (std::uint32_t k = first[i]; k < k_end; ++k) {
+        const std::uint32_t j = partner[k];
+        const Vec3 rij = xi - x[j];
         const double d2 = norm2(rij);
-        const double rsum = ri + a.radius[j];
+        const double rsum = ri + radius[j];
         const std::uint32_t in_contact = !(d2 >= rsum * rsum);
-        const std::uint32_t was_touching = a.touching[k];
-        a.touching[k] = static_cast<std::uint8_t>(in_contact);
-        // Branch-free append: always written, kept only if in contact. (Field by field: an
-        // aggregate is assembled on the stack and copied with wider loads than its stores,
+        const std::uint32_t was_touching = touching[k];
+        // Branch-free append: always written, kept only if in contact. (Field by field: GCC
+        // assembles aggregates on the stack and copies them with wider loads than the stores,
         // which stalls store forwarding.)
         Contact& entry = found[n];
-        entry.rij = rij;
+        entry.rij.x = rij.x;
+        entry.rij.y = rij.y;
+        entry.rij.z = rij.z;
         entry.d2 = d2;
         entry.k = k;
         entry.i = static_cast<std::uint32_t>(i);
         entry.j = j;
         n += in_contact;
-        // A broken contact forgets its history. (An integer comparison, not `was && !in`, which
-        // would branch on the unpredictable touching flag.) Rare, so well predicted.
-        if (was_touching > in_contact) a.history[k] = ContactHistory{};
-        if constexpr (!direct) a.stored[k] = PairForce{};  // contacts overwrite it in pass 2
+        // Contacts made or broken are rare, so this branch is well predicted (a test of
+        // `was && !in` would branch on the unpredictable flag itself). A broken contact
+        // forgets its history.
+        if (was_touching != in_contact) {
+          touching[k] = static_cast<std::uint8_t>(in_contact);
+          if (!in_contact) history[k] = ContactHistory{};
+        }
+        if constexpr (!direct) stored[k] = PairForce{};  // contacts overwrite it in pass 2
       }
     }
     return n;
@@ -173,67 +188,97 @@ class ContactForceKernel {
   struct LaneHistory {
     VecOf<Real> tangential_spring;
   };
+  using Started = typename Law::template Started<Real>;
 
-  // Pass 2: the listed contacts through the law, kWidth at a time.
-  template <bool direct, bool want_sums>
-  RHEODEM_INLINE static void evaluate_contacts(const Arrays a, const Prepared& law, double dt, ContactSums& sums,
-                                const Contact* __restrict found, std::uint32_t n_contacts) {
+  // The law's input for the contacts of lanes 0 and 1 (one contact: A alone).
+  RHEODEM_INLINE static ContactInputT<Real> contact_input(const Arrays& a, const Contact& A, const Contact& B,
+                                                          double dt) {
     using R = Real;
-    for (std::uint32_t c = 0; c < n_contacts; c += kWidth) {
-      // The contact of each lane; a last lane without one repeats the previous contact, and
-      // its results are dropped.
-      const int n_lanes = static_cast<int>(std::min<std::uint32_t>(kWidth, n_contacts - c));
-      const Contact* lc[kWidth];
-      for (int l = 0; l < kWidth; ++l) lc[l] = &found[std::min<std::uint32_t>(c + l, n_contacts - 1)];
+    const Vec3* __restrict v = a.v;
+    const Vec3* __restrict w = a.w;
+    const double* __restrict radius = a.radius;
+    const double* __restrict mass = a.mass;
+    const VecOf<R> rij = pack<R>(A.rij, B.rij);
+    const R d2 = pack<R>(A.d2, B.d2);
+    // 1/|r| as |r| (1/|r|^2): the sqrt and the division run in parallel, not in series.
+    const R dist = square_root(d2);
+    const R inv_d2 = 1.0 / d2;
+    ContactInputT<R> in;
+    in.n = (dist * inv_d2) * rij;
+    in.r_i = pack<R>(radius[A.i], radius[B.i]);
+    in.r_j = pack<R>(radius[A.j], radius[B.j]);
+    in.overlap = (in.r_i + in.r_j) - dist;
+    in.v_rel = pack<R>(v[A.i], v[B.i]) - pack<R>(v[A.j], v[B.j]);
+    in.w_i = pack<R>(w[A.i], w[B.i]);
+    in.w_j = pack<R>(w[A.j], w[B.j]);
+    const R m_i = pack<R>(mass[A.i], mass[B.i]), m_j = pack<R>(mass[A.j], mass[B.j]);
+    in.m_eff = m_i * m_j / (m_i + m_j);
+    in.dt = dt;
+    return in;
+  }
 
-      const VecOf<R> rij = gather_vec_lanes<R>([&](int l) { return lc[l]->rij; });
-      const R d2 = gather_lanes<R>([&](int l) { return lc[l]->d2; });
-      // 1/|r| as |r| (1/|r|^2): the sqrt and the division run in parallel, not in series.
-      const R dist = square_root(d2);
-      const R inv_d2 = 1.0 / d2;
-      ContactInputT<R> in;
-      in.n = (dist * inv_d2) * rij;
-      in.r_i = gather_lanes<R>([&](int l) { return a.radius[lc[l]->i]; });
-      in.r_j = gather_lanes<R>([&](int l) { return a.radius[lc[l]->j]; });
-      in.overlap = (in.r_i + in.r_j) - dist;
-      in.v_rel = gather_vec_lanes<R>([&](int l) { return a.v[lc[l]->i]; }) -
-                 gather_vec_lanes<R>([&](int l) { return a.v[lc[l]->j]; });
-      in.w_i = gather_vec_lanes<R>([&](int l) { return a.w[lc[l]->i]; });
-      in.w_j = gather_vec_lanes<R>([&](int l) { return a.w[lc[l]->j]; });
-      const R m_i = gather_lanes<R>([&](int l) { return a.mass[lc[l]->i]; });
-      const R m_j = gather_lanes<R>([&](int l) { return a.mass[lc[l]->j]; });
-      in.m_eff = m_i * m_j / (m_i + m_j);
-      in.dt = dt;
+  // Adds (direct) or stores one contact's force and its sums.
+  template <bool direct, bool want_sums>
+  RHEODEM_INLINE static void add_contact(const Arrays& a, ContactSums& sums, const Contact& e,
+                                         const Vec3& force, const Vec3& torque_i, const Vec3& torque_j) {
+    if constexpr (direct) {
+      Vec3* __restrict f = a.f;
+      Vec3* __restrict t = a.t;
+      f[e.i] += force;
+      t[e.i] += torque_i;
+      f[e.j] -= force;
+      t[e.j] += torque_j;
+    } else {
+      a.stored[e.k] = {force, torque_i, torque_j};
+    }
+    if constexpr (want_sums) {
+      add_outer(sums.virial[e.i], e.rij, force);
+      ++sums.contacts[e.i];
+      if (e.j >= a.n_owned) ++sums.ghost_contacts[e.i];
+    }
+  }
 
-      PairForceT<R> pf;
-      if constexpr (kWidth == 1) {
-        pf = Law::evaluate(in, a.history[lc[0]->k], law);
-      } else {
-        // Lane-capable laws change only the tangential spring of the history.
+  // Pass 2: the listed contacts through the law, kWidth at a time. A last lane without a
+  // contact repeats the previous one; its results are dropped.
+  template <bool direct, bool want_sums>
+  RHEODEM_INLINE static void evaluate_contacts(const Arrays& a, const Prepared& law, double dt,
+                                               ContactSums& sums, const Contact* __restrict found,
+                                               std::uint32_t n_contacts, std::vector<Started>& started) {
+    ContactHistory* __restrict history = a.history;
+    if constexpr (kWidth == 1) {
+      for (std::uint32_t c = 0; c < n_contacts; ++c) {
+        const Contact& A = found[c];
+        const PairForce pf = Law::evaluate(contact_input(a, A, A, dt), history[A.k], law);
+        add_contact<direct, want_sums>(a, sums, A, pf.force, pf.torque_i, pf.torque_j);
+      }
+    } else {
+      // Two loops: start() for all the block's contacts, then finish() (see ContactLaw::start).
+      const std::uint32_t n_groups = (n_contacts + kWidth - 1) / kWidth;
+      if (started.size() < n_groups) started.resize(n_groups);
+      Started* __restrict s = started.data();
+      for (std::uint32_t q = 0; q < n_groups; ++q) {
+        const std::uint32_t c = q * kWidth;
+        const Contact& A = found[c];
+        const Contact& B = found[c + 1 < n_contacts ? c + 1 : c];
         LaneHistory h;
         if constexpr (Law::has_tangential)
-          h.tangential_spring = gather_vec_lanes<R>([&](int l) { return a.history[lc[l]->k].tangential_spring; });
-        pf = Law::evaluate(in, h, law);
-        if constexpr (Law::has_tangential)
-          for (int l = 0; l < n_lanes; ++l) a.history[lc[l]->k].tangential_spring = lane(h.tangential_spring, l);
+          h.tangential_spring = pack<Real>(history[A.k].tangential_spring, history[B.k].tangential_spring);
+        s[q] = Law::start(contact_input(a, A, B, dt), h, law);
       }
-
-      for (int l = 0; l < n_lanes; ++l) {
-        const Contact& cl = *lc[l];
-        const Vec3 force = lane(pf.force, l);
-        if constexpr (direct) {
-          a.f[cl.i] += force;
-          a.t[cl.i] += lane(pf.torque_i, l);
-          a.f[cl.j] -= force;
-          a.t[cl.j] += lane(pf.torque_j, l);
-        } else {
-          a.stored[cl.k] = {force, lane(pf.torque_i, l), lane(pf.torque_j, l)};
+      for (std::uint32_t q = 0; q < n_groups; ++q) {
+        const std::uint32_t c = q * kWidth;
+        const bool has_b = c + 1 < n_contacts;
+        const Contact& A = found[c];
+        const Contact& B = found[has_b ? c + 1 : c];
+        LaneHistory h;  // finish() stores the new spring in it (lane-capable laws change only that)
+        const PairForceT<Real> pf = Law::finish(s[q], h, law);
+        if constexpr (Law::has_tangential) {
+          history[A.k].tangential_spring = lane(h.tangential_spring, 0);
+          if (has_b) history[B.k].tangential_spring = lane(h.tangential_spring, 1);
         }
-        if constexpr (want_sums) {
-          add_outer(sums.virial[cl.i], cl.rij, force);
-          ++sums.contacts[cl.i];
-          if (cl.j >= a.n_owned) ++sums.ghost_contacts[cl.i];
-        }
+        add_contact<direct, want_sums>(a, sums, A, lane(pf.force, 0), lane(pf.torque_i, 0), lane(pf.torque_j, 0));
+        if (has_b)
+          add_contact<direct, want_sums>(a, sums, B, lane(pf.force, 1), lane(pf.torque_i, 1), lane(pf.torque_j, 1));
       }
     }
   }
