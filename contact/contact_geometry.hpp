@@ -17,11 +17,14 @@
 #include "core/vec3.hpp"
 
 // GCC and Clang vector extensions: plain arithmetic on pairs of doubles (SSE2 on x86-64,
-// NEON on arm64); other compilers evaluate one contact at a time.
+// NEON on arm64); other compilers evaluate one contact at a time. -DRHEODEM_LANES=0 forces
+// that too (the results are the same, bit for bit).
+#ifndef RHEODEM_LANES
 #if defined(__GNUC__)
 #define RHEODEM_LANES 1
 #else
 #define RHEODEM_LANES 0
+#endif
 #endif
 
 // The pair loop relies on the whole law being inlined into it (its values then stay in

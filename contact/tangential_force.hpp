@@ -45,7 +45,8 @@ struct CoulombSpringTangential {
     VecOf<R> f;        // trial force
     VecOf<R> spring;   // the spring turned and advanced by v_t dt, kept while sticking
     VecOf<R> damping;  // gamma v_t
-    R slip_scale{};    // mu_d |f_n| / |f|, where slipping
+    R f2{};            // |f|^2
+    R limit{};         // mu_d |f_n|
     MaskOf<R> slip{};  // |f| > mu_s |f_n|
   };
 
@@ -60,15 +61,10 @@ struct CoulombSpringTangential {
     // round-off, and one operation shorter on the critical path (spring is not waited for).
     tr.f = -t.k * turned - (t.k * c.dt + gamma) * v_t;
     tr.damping = gamma * v_t;
-    const R f2 = norm2(tr.f);
+    tr.f2 = norm2(tr.f);
     const R fn = magnitude(normal_force);
-    tr.slip = f2 > t.mu_s2 * fn * fn;
-    if (any(tr.slip)) {
-      // mu_d fn / |f| as mu_d fn |f| (1/|f|^2): the sqrt and the division run in parallel.
-      // (A sticking lane divides by 1 instead of a possibly zero |f|^2; its result is dropped.)
-      const R f2_slip = select(tr.slip, f2, splat<R>(1.0));
-      tr.slip_scale = t.mu_d * fn * (square_root(f2_slip) * (1.0 / f2_slip));
-    }
+    tr.slip = tr.f2 > t.mu_s2 * fn * fn;
+    tr.limit = t.mu_d * fn;
     return tr;
   }
 
@@ -76,7 +72,10 @@ struct CoulombSpringTangential {
   RHEODEM_INLINE static VecOf<R> finish(const Trial<R>& tr, History& h, const Prepared& t) {
     VecOf<R> f = tr.f, spring = tr.spring;
     if (any(tr.slip)) {
-      const VecOf<R> f_slip = tr.slip_scale * f;
+      // mu_d fn / |f| as mu_d fn |f| (1/|f|^2): the sqrt and the division run in parallel.
+      // (A sticking lane divides by 1 instead of a possibly zero |f|^2; its result is dropped.)
+      const R f2_slip = select(tr.slip, tr.f2, splat<R>(1.0));
+      const VecOf<R> f_slip = (tr.limit * (square_root(f2_slip) * (1.0 / f2_slip))) * f;
       const VecOf<R> spring_slip = t.has_spring ? t.neg_inv_k * (f_slip + tr.damping) : VecOf<R>{};
       f = select(tr.slip, f_slip, f);
       spring = select(tr.slip, spring_slip, spring);

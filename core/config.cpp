@@ -8,14 +8,14 @@
 
 namespace rheodem {
 
-namespace {
-
-std::string format_number(double v) {
+std::string format_number(double v, int digits) {
   std::ostringstream s;
-  s.precision(12);
+  s.precision(digits);
   s << v;
   return s.str();
 }
+
+namespace {
 
 std::vector<std::string> split_key(const std::string& key) {
   std::vector<std::string> parts;

@@ -16,6 +16,9 @@
 
 namespace rheodem {
 
+// A number as error messages and summaries print it.
+std::string format_number(double v, int digits = 12);
+
 struct ConfigError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };

@@ -63,11 +63,11 @@ class ContactForceKernel {
     // with no per-pair tests of them.
     const typename Law::Prepared law(cp);
     if (direct) {
-      if (sums.wanted) pair_loop<true, true>(p, nl, law, dt, sums, nullptr);
-      else pair_loop<true, false>(p, nl, law, dt, sums, nullptr);
+      if (sums.wanted) run<true, true>(p, nl, law, dt, sums, nullptr);
+      else run<true, false>(p, nl, law, dt, sums, nullptr);
     } else {
-      if (sums.wanted) pair_loop<false, true>(p, nl, law, dt, sums, buffer.force.data());
-      else pair_loop<false, false>(p, nl, law, dt, sums, buffer.force.data());
+      if (sums.wanted) run<false, true>(p, nl, law, dt, sums, buffer.force.data());
+      else run<false, false>(p, nl, law, dt, sums, buffer.force.data());
       gather(p, nl, buffer);
     }
   }
@@ -80,11 +80,13 @@ class ContactForceKernel {
   // Owned particles per block: the contact list of a block (about 100 entries) stays in L1.
   static constexpr std::size_t kBlock = 32;
 
+  using Started = typename Law::template Started<Real>;  // a contact between the law's two stages
+
   // A pair that pass 1 found in contact.
   struct Contact {
     Vec3 rij;   // x_i - x_j
     double d2;  // |rij|^2
-    std::uint32_t k, i, j;  // pair, owner, partner
+    std::uint32_t i, j, k;  // owner, partner, pair
   };
 
   // The particle and pair arrays the passes use. Raw __restrict pointers: the byte-sized
@@ -106,11 +108,44 @@ class ContactForceKernel {
     std::size_t n_owned;
   };
 
+  // The one-thread pair loop is compiled twice on x86-64 builds without AVX: as is (SSE2),
+  // and with the VEX encoding of the same instructions, taken when the processor has AVX.
+  // The three-operand form saves the register copies that SSE2's two-operand form needs (a
+  // fifth of this loop's instructions): about 6% of the kernel's time. Same operations, so
+  // bitwise the same results (no FMA: that would change the rounding). The threaded path
+  // stays SSE2: its OpenMP region is outlined before any inlining could retarget it.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__AVX__)
+  template <bool want_sums>
+  [[gnu::target("avx")]] static void pair_loop_avx(Particles& p, NeighborList& nl, const Prepared& law,
+                                                   double dt, ContactSums& sums) {
+    pair_loop<true, want_sums>(p, nl, law, dt, sums, nullptr);
+  }
+  template <bool direct, bool want_sums>
+  static void run(Particles& p, NeighborList& nl, const Prepared& law, double dt, ContactSums& sums,
+                  PairForce* stored) {
+    static const bool avx = __builtin_cpu_supports("avx");
+    if (direct && avx) pair_loop_avx<want_sums>(p, nl, law, dt, sums);
+    else pair_loop<direct, want_sums>(p, nl, law, dt, sums, stored);
+  }
+#else
+  template <bool direct, bool want_sums>
+  static void run(Particles& p, NeighborList& nl, const Prepared& law, double dt, ContactSums& sums,
+                  PairForce* stored) {
+    pair_loop<direct, want_sums>(p, nl, law, dt, sums, stored);
+  }
+#endif
+
+  // Per-thread scratch, grown to the largest block.
+  struct Scratch {
+    std::vector<Contact> list;
+    std::vector<Started> started;
+  };
+
   // direct: one thread, forces accumulated in pair order; otherwise pair forces are stored for
   // gather(). want_sums: per-particle virial and contact counts.
   template <bool direct, bool want_sums>
-  static void pair_loop(Particles& p, NeighborList& nl, const Prepared& law_params, double dt,
-                        ContactSums& sums, PairForce* stored) {
+  RHEODEM_INLINE static void pair_loop(Particles& p, NeighborList& nl, const Prepared& law_params, double dt,
+                                       ContactSums& sums, PairForce* stored) {
     // A local copy: the compiler can keep the constants in registers, where a reference
     // would have to be re-read after every store that might alias it.
     const Prepared law = law_params;
@@ -118,19 +153,28 @@ class ContactForceKernel {
                    p.f.data(), p.t.data(), nl.first_data(), nl.partner_data(), nl.history_data(),
                    nl.touching_data(), stored, p.n_owned};
     const std::size_t n_blocks = (a.n_owned + kBlock - 1) / kBlock;
-#pragma omp parallel if (!direct)
-    {
-      std::vector<Contact> list;      // per thread, grown to the largest block
-      std::vector<Started> started;   // idem
+    if constexpr (direct) {
+      Scratch scratch;
+      for (std::size_t b = 0; b < n_blocks; ++b) block<direct, want_sums>(a, law, dt, sums, b, scratch);
+    } else {
+#pragma omp parallel
+      {
+        Scratch scratch;
 #pragma omp for schedule(dynamic, 2)
-      for (std::size_t b = 0; b < n_blocks; ++b) {
-        const std::size_t i0 = b * kBlock, i1 = std::min(a.n_owned, i0 + kBlock);
-        const std::size_t n_pairs = a.first[i1] - a.first[i0];
-        if (list.size() < n_pairs) list.resize(n_pairs);
-        const std::uint32_t n_contacts = find_contacts<direct>(a, i0, i1, list.data());
-        evaluate_contacts<direct, want_sums>(a, law, dt, sums, list.data(), n_contacts, started);
+        for (std::size_t b = 0; b < n_blocks; ++b) block<direct, want_sums>(a, law, dt, sums, b, scratch);
       }
     }
+  }
+
+  // Both passes over block b of owned particles.
+  template <bool direct, bool want_sums>
+  RHEODEM_INLINE static void block(const Arrays& a, const Prepared& law, double dt, ContactSums& sums,
+                                   std::size_t b, Scratch& scratch) {
+    const std::size_t i0 = b * kBlock, i1 = std::min(a.n_owned, i0 + kBlock);
+    const std::size_t n_pairs = a.first[i1] - a.first[i0];
+    if (scratch.list.size() < n_pairs) scratch.list.resize(n_pairs);
+    const std::uint32_t n_contacts = find_contacts<direct>(a, i0, i1, scratch.list.data());
+    evaluate_contacts<direct, want_sums>(a, law, dt, sums, scratch.list.data(), n_contacts, scratch.started);
   }
 
   // Pass 1 over the pairs of owned particles [i0, i1): returns how many are in contact, listed
@@ -167,9 +211,9 @@ class ContactForceKernel {
         entry.rij.y = rij.y;
         entry.rij.z = rij.z;
         entry.d2 = d2;
-        entry.k = k;
         entry.i = static_cast<std::uint32_t>(i);
         entry.j = j;
+        entry.k = k;
         n += in_contact;
         // Contacts made or broken are rare, so this branch is well predicted (a test of
         // `was && !in` would branch on the unpredictable flag itself). A broken contact
@@ -188,8 +232,6 @@ class ContactForceKernel {
   struct LaneHistory {
     VecOf<Real> tangential_spring;
   };
-  using Started = typename Law::template Started<Real>;
-
   // The law's input for the contacts of lanes 0 and 1 (one contact: A alone).
   RHEODEM_INLINE static ContactInputT<Real> contact_input(const Arrays& a, const Contact& A, const Contact& B,
                                                           double dt) {

@@ -11,12 +11,7 @@ namespace rheodem {
 
 namespace {
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
+std::string num(double v) { return format_number(v, 6); }
 
 // Exactly one of two alternative keys; returns which one was given (0 or 1).
 int exactly_one(Config& cfg, const std::string& a, const std::string& b) {
