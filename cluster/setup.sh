@@ -30,7 +30,9 @@ cmake --build "$build" -j "$jobs"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 if [ "$mode" = test ]; then
   cd "$build"
-  OMP_NUM_THREADS=${OMP_NUM_THREADS:-2} ctest --output-on-failure -j 1
+  # One thread per test process: the thread-count test sets its own 2 threads, and idle OpenMP
+  # teams on a loaded 2-core machine make tiny systems crawl.
+  OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} ctest --output-on-failure -j 1
 else
   "$build"/rheodem run cases/simple_shear/default.toml -o "${OUT:-simple_shear.h5}"
 fi
