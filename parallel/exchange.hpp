@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/particles.hpp"
 #include "parallel/domain.hpp"
 
 namespace rheodem {
@@ -22,5 +23,28 @@ Received exchange_known(const Domain& dom, std::vector<std::vector<double>>& sen
 
 inline double pack_int(std::int64_t v) { return std::bit_cast<double>(v); }
 inline std::int64_t unpack_int(double v) { return std::bit_cast<std::int64_t>(v); }
+
+// One particle on the wire, as ghosts and migrants both send it: id, species, radius, mass,
+// inverse mass, inverse inertia, then position, velocity and spin (already mapped by the
+// sender's image, for ghosts).
+constexpr int kParticleDoubles = 15;
+
+inline void pack_particle(const Particles& p, std::size_t i, const Vec3& x, const Vec3& v, const Vec3& w,
+                          std::vector<double>& out) {
+  out.insert(out.end(), {pack_int(p.id[i]), pack_int(p.species[i]), p.radius[i], p.mass[i], p.inv_mass[i],
+                         p.inv_inertia[i], x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z});
+}
+
+inline void unpack_particle(const double* b, Particles& p, std::size_t a) {
+  p.id[a] = unpack_int(b[0]);
+  p.species[a] = static_cast<int>(unpack_int(b[1]));
+  p.radius[a] = b[2];
+  p.mass[a] = b[3];
+  p.inv_mass[a] = b[4];
+  p.inv_inertia[a] = b[5];
+  p.x[a] = {b[6], b[7], b[8]};
+  p.v[a] = {b[9], b[10], b[11]};
+  p.w[a] = {b[12], b[13], b[14]};
+}
 
 }  // namespace rheodem

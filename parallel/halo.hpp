@@ -39,7 +39,7 @@ class Halo {
     std::uint32_t local;  // owned particle on this rank
     Image image;
   };
-  static constexpr int kStatic = 6, kState = 9, kForce = 6;  // doubles per ghost in each message
+  static constexpr int kState = 9, kForce = 6;  // doubles per ghost in refreshes and force returns
   std::vector<std::vector<Entry>> send_;  // per destination rank, in send order
   std::vector<int> recv_first_;           // per source rank: first ghost slot (relative to n_owned)
   std::vector<int> recv_count_;           // per source rank: ghosts received
@@ -65,14 +65,11 @@ void Halo::build(Particles& p, const Cell& cell, const Domain& dom, double width
   }
   std::vector<std::vector<double>> out(n_ranks);
   for (int r = 0; r < n_ranks; ++r) {
-    out[r].reserve(send_[r].size() * (kStatic + kState));
+    out[r].reserve(send_[r].size() * kParticleDoubles);
     for (const Entry& e : send_[r]) {
       const std::size_t i = e.local;
-      out[r].insert(out[r].end(), {pack_int(p.id[i]), pack_int(p.species[i]), p.radius[i], p.mass[i],
-                                   p.inv_mass[i], p.inv_inertia[i]});
-      const Vec3 x = cell.image_position(p.x[i], e.image), v = cell.image_velocity(p.v[i], e.image),
-                 w = cell.image_spin(p.w[i], e.image);
-      out[r].insert(out[r].end(), {x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z});
+      pack_particle(p, i, cell.image_position(p.x[i], e.image), cell.image_velocity(p.v[i], e.image),
+                    cell.image_spin(p.w[i], e.image), out[r]);
     }
   }
   const Received in = exchange(dom, out);
@@ -81,23 +78,14 @@ void Halo::build(Particles& p, const Cell& cell, const Domain& dom, double width
   n_ghosts_ = 0;
   for (int r = 0; r < n_ranks; ++r) {
     recv_first_[r] = static_cast<int>(n_ghosts_);
-    recv_count_[r] = in.count[r] / (kStatic + kState);
+    recv_count_[r] = in.count[r] / kParticleDoubles;
     n_ghosts_ += recv_count_[r];
   }
   const std::size_t n0 = p.n_owned;
   p.resize(n0 + n_ghosts_);
   for (std::size_t g = 0; g < n_ghosts_; ++g) {
-    const double* b = in.data.data() + g * (kStatic + kState);
     const std::size_t a = n0 + g;
-    p.id[a] = unpack_int(b[0]);
-    p.species[a] = static_cast<int>(unpack_int(b[1]));
-    p.radius[a] = b[2];
-    p.mass[a] = b[3];
-    p.inv_mass[a] = b[4];
-    p.inv_inertia[a] = b[5];
-    p.x[a] = {b[6], b[7], b[8]};
-    p.v[a] = {b[9], b[10], b[11]};
-    p.w[a] = {b[12], b[13], b[14]};
+    unpack_particle(in.data.data() + g * kParticleDoubles, p, a);
     p.f[a] = {};
     p.t[a] = {};
   }

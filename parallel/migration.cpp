@@ -6,13 +6,12 @@ namespace rheodem {
 
 namespace {
 
-constexpr int kFixed = 22;  // doubles per particle before its histories
+constexpr int kFixed = kParticleDoubles + 7;  // + force, torque, history count: before the histories
 constexpr int kHistory = 9;  // partner id + 8 doubles
 
 void pack(const Particles& p, std::size_t i, std::vector<double>& b) {
-  b.insert(b.end(), {pack_int(p.id[i]), pack_int(p.species[i]), p.radius[i], p.mass[i], p.inv_mass[i],
-                     p.inv_inertia[i], p.x[i].x, p.x[i].y, p.x[i].z, p.v[i].x, p.v[i].y, p.v[i].z, p.w[i].x,
-                     p.w[i].y, p.w[i].z, p.f[i].x, p.f[i].y, p.f[i].z, p.t[i].x, p.t[i].y, p.t[i].z});
+  pack_particle(p, i, p.x[i], p.v[i], p.w[i], b);
+  b.insert(b.end(), {p.f[i].x, p.f[i].y, p.f[i].z, p.t[i].x, p.t[i].y, p.t[i].z});
   const bool has = p.history_first.size() == p.n_owned + 1;
   const std::uint32_t h0 = has ? p.history_first[i] : 0, h1 = has ? p.history_first[i + 1] : 0;
   b.push_back(pack_int(h1 - h0));
@@ -28,15 +27,7 @@ void pack(const Particles& p, std::size_t i, std::vector<double>& b) {
 std::size_t unpack(const double* b, Particles& p) {
   const std::size_t a = p.size();
   p.resize(a + 1);
-  p.id[a] = unpack_int(b[0]);
-  p.species[a] = static_cast<int>(unpack_int(b[1]));
-  p.radius[a] = b[2];
-  p.mass[a] = b[3];
-  p.inv_mass[a] = b[4];
-  p.inv_inertia[a] = b[5];
-  p.x[a] = {b[6], b[7], b[8]};
-  p.v[a] = {b[9], b[10], b[11]};
-  p.w[a] = {b[12], b[13], b[14]};
+  unpack_particle(b, p, a);
   p.f[a] = {b[15], b[16], b[17]};
   p.t[a] = {b[18], b[19], b[20]};
   const auto n_hist = unpack_int(b[21]);
