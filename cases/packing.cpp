@@ -12,15 +12,39 @@
 
 namespace rheodem {
 
+namespace {
+Packing insert_at_random(const std::vector<double>& radius, double density, double phi, std::mt19937_64& rng);
+}
+
 Packing random_packing(std::int64_t count, double d_min, double d_max, double density, double phi,
                        std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   std::vector<double> radius(count);
-  double solid = 0;
-  for (auto& r : radius) {
-    r = 0.5 * (d_min + (d_max - d_min) * unit(rng));
+  for (auto& r : radius) r = 0.5 * (d_min + (d_max - d_min) * unit(rng));
+  return insert_at_random(radius, density, phi, rng);  // positions continue the same stream
+}
+
+std::vector<double> bidisperse_radii(std::int64_t count, std::int64_t n_large, double d_small, double d_large) {
+  std::vector<double> r(count, 0.5 * d_small);
+  std::fill(r.begin(), r.begin() + n_large, 0.5 * d_large);
+  return r;
+}
+
+Packing random_packing(const std::vector<double>& radius, double density, double phi, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  return insert_at_random(radius, density, phi, rng);
+}
+
+namespace {
+
+Packing insert_at_random(const std::vector<double>& radius, double density, double phi, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const auto count = static_cast<std::int64_t>(radius.size());
+  double solid = 0, d_max = 0;
+  for (double r : radius) {
     solid += 4.0 / 3.0 * std::numbers::pi * r * r * r;
+    d_max = std::max(d_max, 2 * r);
   }
   // Insert large particles first: they are the hardest to place.
   std::vector<std::int64_t> order(count);
@@ -67,6 +91,8 @@ Packing random_packing(std::int64_t count, double d_min, double d_max, double de
   for (std::int64_t i = 0; i < count; ++i) out.particles.add(i, radius[i], density, pos[i]);
   return out;
 }
+
+}  // namespace
 
 Packing read_start_file(const std::string& path, double density) {
   std::ifstream in(path);

@@ -32,6 +32,7 @@ struct Range {
   static Range non_negative() { return {0, std::numeric_limits<double>::infinity(), false, false}; }
   static Range closed(double a, double b) { return {a, b, false, false}; }
   static Range left_open(double a, double b) { return {a, b, true, false}; }
+  static Range open(double a, double b) { return {a, b, true, true}; }
   static Range at_least(double a) { return {a, std::numeric_limits<double>::infinity(), false, false}; }
   bool contains(double v) const;
   std::string describe() const;

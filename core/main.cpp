@@ -60,6 +60,8 @@ int run_command(const std::string& config_path, const std::vector<std::string>& 
   Config cfg = Config::from_file(config_path, overrides);
   const SceneConfig scene = read_scene_config(cfg);
   if (mpi.rank() == 0) std::cout << describe(scene) << std::flush;
+  if (mpi.rank() == 0)
+    for (const auto& w : scene.warnings) std::fprintf(stderr, "rheodem: warning: %s\n", w.c_str());
   if (check_only) {
     if (mpi.rank() == 0) std::cout << "\n# resolved config\n" << cfg.resolved_toml() << "\n";
     return 0;

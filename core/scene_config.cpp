@@ -26,7 +26,20 @@ ParticleInputs read_particles(Config& cfg) {
   p.start_file = cfg.get_string("particles.start_file", "");
   p.count = cfg.get_int("particles.count", 4096, 2, 1LL << 40);
   p.mean_diameter = cfg.get_double("particles.mean_diameter", 2.2, Range::positive());
-  p.polydispersity = cfg.get_double("particles.polydispersity", 2.0, Range::closed(1.0, 10.0));
+  p.distribution = cfg.get_choice("particles.distribution", "uniform", {"uniform", "bidisperse"});
+  if (p.distribution == "uniform") {
+    p.polydispersity = cfg.get_double("particles.polydispersity", 2.0, Range::closed(1.0, 10.0));
+  } else {
+    if (cfg.has("particles.polydispersity"))
+      throw ConfigError("config key 'particles.polydispersity' applies to distribution = \"uniform\"; a bidisperse "
+                        "mixture is set by 'particles.size_ratio' and 'particles.large_volume_share'");
+    p.size_ratio = cfg.get_double("particles.size_ratio", 2.0, Range::closed(1.0, 10.0));
+    p.large_volume_share = cfg.get_double("particles.large_volume_share", 0.5, Range::open(0.0, 1.0));
+    // n_l d_l^3 / (n_l d_l^3 + n_s d_s^3) = share  =>  n_l / n_s = share / (1 - share) / ratio^3
+    const double per_small = p.large_volume_share / (1.0 - p.large_volume_share) / std::pow(p.size_ratio, 3);
+    p.large_count = std::max<std::int64_t>(1, std::llround(double(p.count) * per_small / (1.0 + per_small)));
+    cfg.record_derived("large_particle_count", double(p.large_count));
+  }
   p.density = cfg.get_double("particles.density", 2000, Range::positive());
   return p;
 }
@@ -97,12 +110,19 @@ void read_time(Config& cfg, SceneConfig& s) {
   const double tc = s.derived.contact_time_mean;
   const bool allow = cfg.get_bool("time.allow_large_dt", false);
   if (cfg.has("time.dt") && cfg.has("time.dt_over_tc")) exactly_one(cfg, "time.dt", "time.dt_over_tc");
-  s.dt = cfg.has("time.dt") ? cfg.require_double("time.dt", Range::positive())
-                            : tc * cfg.get_double("time.dt_over_tc", 0.02, Range::left_open(0.0, 1.0));
   const double tmin = s.derived.contact_time_min;
   const double meff_min = 0.5 * sphere_mass(0.5 * s.particles.d_min(), s.particles.density);
   const double gmin = dashpot_coefficient(s.contact.normal.gamma, s.contact.damping, meff_min);
   const double dashpot_limit = gmin > 0 ? 0.2 * meff_min / gmin : INFINITY;  // explicit dashpot: dt << 2 m/gamma
+  if (cfg.has("time.dt")) {
+    s.dt = cfg.require_double("time.dt", Range::positive());
+  } else if (cfg.has("time.dt_over_tc")) {
+    s.dt = tc * cfg.require_double("time.dt_over_tc", Range::left_open(0.0, 1.0));
+  } else {
+    // Default: t_c/50 of the mean pair, unless a limit below binds (a nearly overdamped dashpot,
+    // e -> 0, or a very small smallest particle): then the limit itself.
+    s.dt = std::min({0.02 * tc, tmin / 10, dashpot_limit});
+  }
   if ((s.dt > tmin / 10 || s.dt > dashpot_limit) && !allow)
     throw ConfigError("time step dt = " + num(s.dt) + " is too large: it must be <= t_c/10 = " + num(tmin / 10) +
                       " (undamped contact time of the smallest pair) and <= 0.2 m_eff/gamma_n = " +
@@ -163,6 +183,13 @@ void read_simple_shear(Config& cfg, SceneConfig& s) {
     throw ConfigError("config: 'steady.min_strain' + 'steady.window_strain' = " +
                       num(s.steady_min_strain + s.steady_window_strain) + " exceeds 'run.strain' = " + num(s.strain) +
                       ": the run would end before a steady window could be averaged");
+  // The fitted forms are first-order expansions valid for I < 0.5 and p* < 0.1 (MISSION.md).
+  if (s.p_star > 0.1)
+    s.warnings.push_back("p* = " + num(s.p_star) + " is above 0.1, outside the validity of the rheology model " +
+                         "(overlaps exceed ~10% of a diameter): results are not comparable with the fits");
+  if (s.inertial_number >= 0.5)
+    s.warnings.push_back("I = " + num(s.inertial_number) + " is at or above 0.5, outside the validity of the " +
+                         "rheology model (dilute, collisional flow)");
   cfg.record_derived("pressure", s.pressure);
   cfg.record_derived("p_star", s.p_star);
   cfg.record_derived("shear_rate", s.shear_rate);
@@ -199,6 +226,9 @@ std::string describe(const SceneConfig& s) {
   const ContactParams& c = s.contact;
   o << "scene " << s.type << ": N = " << s.particles.count << ", d = " << s.particles.mean_diameter
     << ", w = " << s.particles.polydispersity << ", rho = " << s.particles.density << "\n";
+  if (s.particles.distribution == "bidisperse")
+    o << "  bidisperse: " << s.particles.large_count << " of d = " << s.particles.d_max() << ", "
+      << s.particles.count - s.particles.large_count << " of d = " << s.particles.d_min() << "\n";
   o << "contact: k = " << c.normal.k1 << (c.normal.hysteretic() ? " (hysteretic, k2max = " + num(c.normal.k2max) + ")" : " (linear)")
     << ", derived gamma_n = " << s.derived.normal_dashpot_mean << " kg/s for the mean pair"
     << " (" << (c.damping == DampingMode::constant ? "constant" : "mass-scaled") << " damping)";
@@ -215,6 +245,7 @@ std::string describe(const SceneConfig& s) {
   if (s.type == "simple_shear")
     o << "shear: " << s.shear_mode << ", gamma_dot = " << s.shear_rate << ", I = " << s.inertial_number
       << ", p = " << s.pressure << ", p* = " << s.p_star << ", strain " << s.strain << "\n";
+  for (const auto& w : s.warnings) o << "WARNING: " << w << "\n";
   return o.str();
 }
 

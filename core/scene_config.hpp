@@ -4,6 +4,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "boundaries/stress_control.hpp"
 #include "contact/contact_parameters.hpp"
@@ -13,12 +14,23 @@ namespace rheodem {
 
 struct ParticleInputs {
   std::int64_t count = 0;
-  double mean_diameter = 0;
-  double polydispersity = 1;  // w = r_max / r_min, diameters uniform in [d_min, w d_min]
+  double mean_diameter = 0;   // number mean
+  // "uniform": diameters uniform in [d_min, w d_min], w = polydispersity = r_max / r_min.
+  // "bidisperse": large_count spheres of d_max = size_ratio d_min, the rest of d_min, with
+  // large_count set by the large spheres' share of the solid volume.
+  std::string distribution = "uniform";
+  double polydispersity = 1;
+  double size_ratio = 1;
+  double large_volume_share = 0.5;
+  std::int64_t large_count = 0;
   double density = 0;
   std::string start_file;     // optional: "id x y z radius vx vy vz" rows (see shared/bench)
-  double d_min() const { return 2.0 * mean_diameter / (1.0 + polydispersity); }
-  double d_max() const { return polydispersity * d_min(); }
+  double d_min() const {
+    if (distribution == "uniform") return 2.0 * mean_diameter / (1.0 + polydispersity);
+    const double f_large = double(large_count) / double(count);
+    return mean_diameter / (1.0 - f_large + f_large * size_ratio);
+  }
+  double d_max() const { return (distribution == "uniform" ? polydispersity : size_ratio) * d_min(); }
 };
 
 struct ContactDerived {
@@ -61,6 +73,9 @@ struct SceneConfig {
   std::int64_t time_series_interval = 0;  // steps
   std::int64_t snapshot_interval = 0;     // steps; 0: none
   bool quiet = false;
+
+  // Inputs that run but lie outside the range the rheology model (MISSION.md) is valid for.
+  std::vector<std::string> warnings;
 };
 
 // Reads and validates everything the scene needs; throws ConfigError naming key, value and

@@ -178,6 +178,12 @@ void Simulation::run(long n_steps, const std::function<bool()>& stop) {
 }
 
 void Simulation::remap_length(int d, double L) {
+  // Images reach one box length: a box thinner than two halo widths would need second images.
+  if (cell_.periodic(d) && L < 2.0 * halo_width_)
+    throw std::runtime_error("box length along " + std::string(1, "xyz"[d]) + " shrank to " + std::to_string(L) +
+                             ", below twice the interaction range plus skin (" + std::to_string(2.0 * halo_width_) +
+                             "), at step " + std::to_string(step_) + ": the box is too thin for its largest particles;"
+                             " use more particles or a less anisotropic start");
   const double scale = L / cell_.length()[d];
   const double rate = d == 1 ? streaming_rate_ : 0.0;
   for (std::size_t i = 0; i < p_.n_owned; ++i) {

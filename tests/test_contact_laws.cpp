@@ -27,6 +27,8 @@
 #include "contact/parameter_helpers.hpp"
 #include "core/particles.hpp"
 #include "core/simulation.hpp"
+#include "core/config.hpp"
+#include "core/scene_config.hpp"
 
 using namespace rheodem;
 
@@ -783,4 +785,33 @@ TEST(Conservation, FrictionalCollisionConservesMomenta) {
   // r_i, r_j the torque balance misses delta n x f_t per contact (relative error ~ mu delta / d).
   EXPECT_LT(err.angular, 1e-12) << "contact torques use lever arms r_i, r_j instead of arms "
                                    "that sum to |x_i - x_j| (see contact_law.hpp)";
+}
+
+// =============================================================================================
+// Hard case e -> 0: a nearly critically damped dashpot. The scene's default time step obeys
+// the explicit-dashpot limit dt <= 0.2 m_eff / gamma_n as well as t_c/50, and at that step the
+// collision keeps its tiny restitution and loses energy monotonically.
+// =============================================================================================
+
+TEST(NormalCollision, NearlyOverdampedContactAtTheSceneTimeStep) {
+  for (double e : {0.01, 0.001}) {
+    Config cfg = Config::from_string("[particles]\ncount = 64\nmean_diameter = 1\npolydispersity = 1\ndensity = 1\n"
+                                     "[contact]\nstiffness = 1e4\nfriction = 0\nrestitution = " + format_number(e) +
+                                     "\n[run]\nstrain = 4\n", {}, "overdamped.toml");
+    const SceneConfig s = read_scene_config(cfg);
+    const double meff = kPairMass, gamma = s.contact.normal.gamma;
+    EXPECT_LE(s.dt, 0.2 * meff / gamma * (1 + 1e-12));
+    EXPECT_LE(s.dt, 0.02 * s.derived.contact_time_mean * (1 + 1e-12));
+    const double e_exact = restitution(s.contact.normal.k1, gamma, meff);
+    const Collision c = collide(head_on_pair(5e-3, 3.3 * s.dt), s.contact, s.dt);
+    ASSERT_TRUE(c.ended);
+    const double e_meas = -relative_normal_speed(c.after) / relative_normal_speed(c.before);
+    std::printf("[overdamped] e = %.3g: dt/t_c = %.4f, measured e = %.3g (exact %.3g)\n", e,
+                s.dt / s.derived.contact_time_mean, e_meas, e_exact);
+    // For e -> 0 the relative error of e means nothing; the absolute one (a fraction of the
+    // approach speed) is what matters: the e = 0.804 collision at t_c/50 is off by 4.1e-4.
+    // Measured: 4e-4 (e = 0.01, dt = t_c/50), 2.6e-4 (e = 0.001, dt = t_c/69 set by the dashpot limit).
+    EXPECT_NEAR(e_meas, e_exact, 5e-4);
+    EXPECT_GE(e_meas, 0.0);
+  }
 }

@@ -190,6 +190,37 @@ TEST(Parallel, ParticleCrossingShearedFaceAndRankBoundaryArrivesOnce) {
   }
 }
 
+TEST(Parallel, RankWithEmptySubDomainFollowsSerialTrajectory) {
+  // A dense frictional cluster in the lower x half of a large box; rank 1's sub-box [L/2, L)
+  // holds no particle at the start (and only a few ghosts' worth of space is ever reached).
+  const double tc = std::numbers::pi * std::sqrt(0.5 * sphere_mass(0.5, 1.0) / 1e5);
+  auto make = [&](Domain dom) {
+    Packing pk = dense_scene(9);
+    Particles p;
+    for (std::size_t i = 0; i < pk.particles.n_owned; ++i)
+      p.add(pk.particles.id[i], pk.particles.radius[i], 1.0, pk.particles.x[i], pk.particles.v[i], pk.particles.w[i]);
+    const Vec3 box{3.0 * pk.box.x, pk.box.y, pk.box.z};  // the cluster fills x in [0, L/3)
+    return Simulation(std::move(p), PeriodicCell(box, {false, true, true}), frictional(), tc / 50, 0.1, dom);
+  };
+  Simulation serial = make(Domain{});
+  Simulation parallel = make(Domain(MPI_COMM_WORLD, {2, 1, 1}));
+  long owned = static_cast<long>(parallel.particles().n_owned);
+  if (world_rank() == 1) EXPECT_EQ(owned, 0) << "rank 1 should start empty";
+  const long n = serial.global_count();
+  for (int s = 0; s < 200; ++s) {
+    serial.step();
+    parallel.step();
+    ASSERT_EQ(parallel.global_count(), n) << "step " << s;
+  }
+  const double diff = max_position_difference(gather_state(serial), gather_state(parallel));
+  const Measurement ms = serial.measure(), mp = parallel.measure();
+  if (world_rank() == 0)
+    std::printf("empty rank: max |state difference| after 200 steps %.2e, %ld contacts\n", diff, ms.contacts);
+  EXPECT_LT(diff, 1e-10);
+  EXPECT_EQ(mp.contacts, ms.contacts);
+  EXPECT_NEAR(mp.elastic_energy / ms.elastic_energy, 1.0, 1e-10);
+}
+
 int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);
   ::testing::InitGoogleTest(&argc, argv);

@@ -21,7 +21,11 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }
 
 Packing initial_packing(const SceneConfig& s) {
-  if (!s.particles.start_file.empty()) return read_start_file(s.particles.start_file, s.particles.density);
+  const ParticleInputs& pi = s.particles;
+  if (!pi.start_file.empty()) return read_start_file(pi.start_file, pi.density);
+  if (pi.distribution == "bidisperse")
+    return random_packing(bidisperse_radii(pi.count, pi.large_count, pi.d_min(), pi.d_max()), pi.density,
+                          s.insertion_volume_fraction, s.seed);
   return random_packing(s.particles.count, s.particles.d_min(), s.particles.d_max(), s.particles.density,
                         s.insertion_volume_fraction, s.seed);
 }
