@@ -25,9 +25,18 @@ void TimeSeriesObserver::observe(const Simulation& sim) {
   last_time_ = s.time;
   const double dissipated = work_ - (e_mech - e0_);
   samples_.push_back(s);
-  if (!file_) return;
+  const auto row = row_of(sim, s, dissipated);
+  if (columns_.empty())
+    for (const auto& c : row) columns_.push_back(c.first);
+  for (const auto& c : row) rows_.push_back(c.second);
+  if (file_) file_->append_time_series(row);
+}
+
+std::vector<std::pair<std::string, double>> TimeSeriesObserver::row_of(const Simulation& sim, const SystemSample& s,
+                                                                       double dissipated) const {
+  const PeriodicCell& c = sim.cell();
   const Mat3& S = s.m.stress;
-  file_->append_time_series({
+  return {
       {"time", s.time}, {"step", static_cast<double>(sim.step_count())}, {"strain", s.strain},
       {"kinetic_energy", s.m.kinetic_energy}, {"rotational_energy", s.m.rotational_energy},
       {"elastic_energy", s.m.elastic_energy}, {"potential_energy", s.m.potential_energy},
@@ -40,7 +49,86 @@ void TimeSeriesObserver::observe(const Simulation& sim) {
       {"stress_zx", S.m[2][0]}, {"stress_zy", S.m[2][1]}, {"stress_zz", S.m[2][2]},
       {"box_x", c.length().x}, {"box_y", c.length().y}, {"box_z", c.length().z},
       {"shear_offset", c.shear_offset()},
-  });
+  };
+}
+
+namespace {
+
+// A sample as a fixed list of numbers (order shared by save and load).
+constexpr std::size_t kSampleWidth = 2 + 27 + 11;
+
+void flatten(const SystemSample& s, std::vector<double>& out) {
+  out.push_back(s.time);
+  out.push_back(s.strain);
+  for (const Mat3* m : {&s.m.stress, &s.m.contact_stress, &s.m.kinetic_stress})
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) out.push_back(m->m[a][b]);
+  for (double v : {s.m.pressure, s.m.tau, s.m.kinetic_energy, s.m.rotational_energy, s.m.elastic_energy,
+                   s.m.potential_energy, static_cast<double>(s.m.contacts), s.m.coordination,
+                   s.m.coordination_no_rattlers, s.m.rattler_fraction, s.m.volume_fraction})
+    out.push_back(v);
+}
+
+SystemSample unflatten(const double* v) {
+  SystemSample s;
+  s.time = *v++;
+  s.strain = *v++;
+  for (Mat3* m : {&s.m.stress, &s.m.contact_stress, &s.m.kinetic_stress})
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) m->m[a][b] = *v++;
+  s.m.pressure = *v++; s.m.tau = *v++; s.m.kinetic_energy = *v++; s.m.rotational_energy = *v++;
+  s.m.elastic_energy = *v++; s.m.potential_energy = *v++; s.m.contacts = static_cast<long>(*v++);
+  s.m.coordination = *v++; s.m.coordination_no_rattlers = *v++; s.m.rattler_fraction = *v++;
+  s.m.volume_fraction = *v++;
+  return s;
+}
+
+}  // namespace
+
+void TimeSeriesObserver::save(CheckpointExtras& x) const {
+  std::vector<double> flat;
+  flat.reserve(samples_.size() * kSampleWidth);
+  for (const auto& s : samples_) flatten(s, flat);
+  x.arrays["time_series.samples"] = std::move(flat);
+  x.arrays["time_series.rows"] = rows_;
+  std::string names;
+  for (const auto& c : columns_) names += c + "\n";
+  x.strings["time_series.columns"] = names;
+  x.numbers["time_series.work"] = work_;
+  x.numbers["time_series.e0"] = e0_;
+  x.numbers["time_series.last_power"] = last_power_;
+  x.numbers["time_series.last_time"] = last_time_;
+  x.numbers["time_series.first"] = first_ ? 1 : 0;
+  x.numbers["time_series.strain_offset"] = strain_offset;
+}
+
+void TimeSeriesObserver::load(const CheckpointExtras& x) {
+  const auto& flat = x.array("time_series.samples");
+  if (flat.size() % kSampleWidth != 0) throw CheckpointError("checkpoint: time_series.samples has a bad length");
+  samples_.clear();
+  for (std::size_t k = 0; k < flat.size(); k += kSampleWidth) samples_.push_back(unflatten(&flat[k]));
+  columns_.clear();
+  const std::string& names = x.string("time_series.columns");
+  for (std::size_t pos = 0; pos < names.size();) {
+    const std::size_t e = names.find('\n', pos);
+    columns_.push_back(names.substr(pos, e - pos));
+    pos = e + 1;
+  }
+  rows_ = x.array("time_series.rows");
+  if (columns_.empty() ? !rows_.empty() : rows_.size() % columns_.size() != 0)
+    throw CheckpointError("checkpoint: time_series.rows does not match its columns");
+  work_ = x.number("time_series.work");
+  e0_ = x.number("time_series.e0");
+  last_power_ = x.number("time_series.last_power");
+  last_time_ = x.number("time_series.last_time");
+  first_ = x.number("time_series.first") != 0;
+  strain_offset = x.number("time_series.strain_offset");
+  if (!file_) return;
+  std::vector<std::pair<std::string, double>> row(columns_.size());
+  for (std::size_t k = 0; k < rows_.size(); k += columns_.size()) {
+    for (std::size_t c = 0; c < columns_.size(); ++c) row[c] = {columns_[c], rows_[k + c]};
+    file_->append_time_series(row);
+  }
 }
 
 namespace {

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "analysis/checkpoint.hpp"
 #include "analysis/run_file.hpp"
 #include "analysis/statistics.hpp"
 #include "core/simulation.hpp"
@@ -28,9 +29,18 @@ class TimeSeriesObserver : public Observer {
   const std::vector<SystemSample>& samples() const { return samples_; }
   double strain_offset = 0;  // strain of preparation phases not counted as shear
 
+  // Checkpoint/restart: samples, the rows written so far and the energy bookkeeping, under
+  // keys "time_series.*".
+  void save(CheckpointExtras& x) const;
+  // Restores them and writes the stored rows to this observer's (new) run file.
+  void load(const CheckpointExtras& x);
+
  private:
+  std::vector<std::pair<std::string, double>> row_of(const Simulation& sim, const SystemSample& s, double dissipated) const;
   std::shared_ptr<RunFile> file_;
   std::vector<SystemSample> samples_;
+  std::vector<std::string> columns_;  // of the rows written
+  std::vector<double> rows_;          // every row written, flat
   double work_ = 0, e0_ = 0, last_power_ = 0, last_time_ = 0;
   bool first_ = true;
 };

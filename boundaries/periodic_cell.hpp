@@ -41,6 +41,26 @@ class PeriodicCell {
   // Called when the halo is rebuilt: folds the drift into the wrapped offset.
   void start_halo_build();
 
+  // --- checkpoint/restart: every field, so a restored cell continues bit for bit ----------
+  struct State {
+    Vec3 length;
+    std::array<bool, 3> periodic{};
+    bool lees_edwards = false;
+    double shear_rate = 0, offset_at_build = 0, drift = 0, length_drift = 0;
+  };
+  State state() const {
+    return {length_, periodic_, lees_edwards_, shear_rate_, offset_at_build_, drift_, length_drift_};
+  }
+  static PeriodicCell from_state(const State& s) {
+    PeriodicCell c(s.length, s.periodic);
+    c.lees_edwards_ = s.lees_edwards;
+    c.shear_rate_ = s.shear_rate;
+    c.offset_at_build_ = s.offset_at_build;
+    c.drift_ = s.drift;
+    c.length_drift_ = s.length_drift;
+    return c;
+  }
+
   // --- images -------------------------------------------------------------------------------
   // Brings a particle that left the cell back in (x and v change across a Lees-Edwards face).
   void wrap(Vec3& x, Vec3& v) const;

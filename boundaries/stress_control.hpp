@@ -50,6 +50,8 @@ class StressControl : public BoundaryControl {
   double integral() const { return integral_; }
   void set_target(double t) { p_.target = t; }
   const StressControlParams& params() const { return p_; }
+  // Checkpoint/restart: the controller's memory.
+  void restore(double integral, double last_error) { integral_ = integral; last_error_ = last_error; }
 
  private:
   StressControlParams p_;

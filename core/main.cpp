@@ -1,5 +1,8 @@
 // rheodem: command-line entry point.
-//   rheodem run CONFIG [--set key=value ...] [-o OUT.h5]
+//   rheodem run CONFIG [--set key=value ...] [-o OUT.h5] [--restart CKPT.h5 | --resume]
+// Exit codes: 0 done, 1 run-time error, 2 bad input (config, command line, checkpoint),
+// 3 stopped by SIGTERM/SIGINT/SIGUSR1 after writing a checkpoint (resume with --resume),
+// 4 invariant violated (NaN, exploding velocity, lost particle; last good step checkpointed).
 //   rheodem check CONFIG [--set ...]      validate and print the resolved config
 //   rheodem --help | --version
 #include <mpi.h>
@@ -14,7 +17,9 @@
 
 #include <CLI/CLI.hpp>
 
+#include "analysis/checkpoint.hpp"
 #include "analysis/run_file.hpp"
+#include "analysis/run_guard.hpp"
 #include "cases/simple_shear/simple_shear.hpp"
 #include "core/config.hpp"
 #include "core/scene_config.hpp"
@@ -53,8 +58,38 @@ void print_steady(const SimpleShearResult& r) {
               r.preparation_seconds, r.shear_steps, r.shear_seconds);
 }
 
+// The checkpoint to continue from: --restart FILE, or with --resume the newest valid one beside
+// the output (none: a fresh run). Read and checked before any output is touched.
+ShearRunOptions restart_options(const SceneConfig& scene, const std::string& config_toml, const std::string& restart,
+                                bool resume, const MpiSession& mpi) {
+  ShearRunOptions o;
+  o.comm = MPI_COMM_WORLD;
+  o.config_toml = config_toml;
+  o.restart_file = resume && restart.empty() ? newest_valid_checkpoint(scene.output_file, MPI_COMM_WORLD) : restart;
+  if (o.restart_file.empty()) return o;
+  o.restart = std::make_shared<CheckpointData>(read_checkpoint(o.restart_file, MPI_COMM_WORLD));
+  check_restart_config(o.restart->config_toml, config_toml, o.restart_file);
+  if (mpi.rank() == 0)
+    std::printf("restart from %s (step %ld, written by %d rank(s), %d thread(s))\n", o.restart_file.c_str(),
+                o.restart->step, o.restart->ranks, o.restart->threads);
+  return o;
+}
+
+// A restarted run writes a new output file (time series replayed from the checkpoint); the
+// earlier one, with its snapshots, is kept as OUT.before_step_<N>.h5.
+void keep_earlier_output(const std::string& out, long step, const MpiSession& mpi) {
+  namespace fs = std::filesystem;
+  if (mpi.rank() == 0 && fs::exists(out)) {
+    std::string stem = out.ends_with(".h5") ? out.substr(0, out.size() - 3) : out;
+    const std::string kept = stem + ".before_step_" + std::to_string(step) + ".h5";
+    fs::rename(out, kept);
+    std::printf("earlier output kept as %s\n", kept.c_str());
+  }
+  MPI_Barrier(MPI_COMM_WORLD);
+}
+
 int run_command(const std::string& config_path, const std::vector<std::string>& sets, const std::string& out,
-                bool check_only, const MpiSession& mpi) {
+                bool check_only, const std::string& restart, bool resume, const MpiSession& mpi) {
   std::vector<std::string> overrides = sets;
   if (!out.empty()) overrides.push_back("output.file=\"" + out + "\"");
   Config cfg = Config::from_file(config_path, overrides);
@@ -67,8 +102,12 @@ int run_command(const std::string& config_path, const std::vector<std::string>& 
   Domain domain = mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks) : Domain{};
   if (mpi.rank() == 0 && domain.parallel())
     std::printf("domain decomposition: %d x %d x %d ranks\n", domain.dims()[0], domain.dims()[1], domain.dims()[2]);
+  const ShearRunOptions options = restart_options(scene, cfg.resolved_toml(), restart, resume, mpi);
+  if (options.restart) keep_earlier_output(scene.output_file, options.restart->step, mpi);
+  if (scene.checkpoint.on_signal) install_checkpoint_signal_handlers();
   auto file = std::make_shared<RunFile>(scene.output_file, MPI_COMM_WORLD, cfg.resolved_toml(), build_info(mpi.size()));
-  const SimpleShearResult r = run_simple_shear(scene, file, domain);
+  const SimpleShearResult r = run_simple_shear(scene, file, domain, options);
+  if (r.interrupted) return kExitCheckpointedOnSignal;
   if (mpi.rank() == 0) {
     print_steady(r);
     std::printf("output: %s (ParaView: %s)\n", file->path().c_str(), file->xdmf_path().c_str());
@@ -93,6 +132,10 @@ int main(int argc, char** argv) {
   CLI::App* run = app.add_subcommand("run", "run a scene and write its HDF5 (+ XDMF) output");
   add_common(run);
   run->add_option("-o,--output", out, "output file (overrides output.file)");
+  std::string restart;
+  bool resume = false;
+  run->add_option("--restart", restart, "continue from this checkpoint (OUT.ckpt.<step>.h5)")->check(CLI::ExistingFile);
+  run->add_flag("--resume", resume, "continue from the newest valid checkpoint beside the output, if any");
   CLI::App* check = app.add_subcommand("check", "validate a config and print the resolved values and derived parameters");
   add_common(check);
 
@@ -103,10 +146,16 @@ int main(int argc, char** argv) {
     return code == 0 ? 0 : 2;
   }
   try {
-    return run_command(config_path, sets, out, check->parsed(), mpi);
+    return run_command(config_path, sets, out, check->parsed(), restart, resume, mpi);
   } catch (const ConfigError& e) {
     if (mpi.rank() == 0) std::fprintf(stderr, "rheodem: config error: %s\n", e.what());
     return 2;
+  } catch (const CheckpointError& e) {
+    if (mpi.rank() == 0) std::fprintf(stderr, "rheodem: checkpoint error: %s\n", e.what());
+    return 2;
+  } catch (const InvariantError& e) {
+    std::fprintf(stderr, "rheodem: run stopped: %s\n", e.what());
+    return kExitInvariantViolated;
   } catch (const std::exception& e) {
     if (mpi.rank() == 0) std::fprintf(stderr, "rheodem: error: %s\n", e.what());
     return 1;

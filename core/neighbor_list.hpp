@@ -44,6 +44,8 @@ class NeighborList {
 
   std::size_t n_pairs() const { return partner_.size(); }
   std::size_t n_rebuilds() const { return rebuilds_; }
+  // Owned positions when the list was built (what the rebuild test compares against).
+  const std::vector<Vec3>& positions_at_build() const { return x_at_build_; }
 
   // Pairs of owned particle i: indices [first(i), first(i+1)).
   std::uint32_t first(std::size_t i) const { return first_[i]; }

@@ -179,6 +179,16 @@ void read_output(Config& cfg, SceneConfig& s) {
   s.quiet = cfg.get_bool("output.quiet", false);
 }
 
+void read_checkpointing(Config& cfg, SceneConfig& s) {
+  CheckpointInputs& c = s.checkpoint;
+  c.interval_steps = cfg.get_int("checkpoint.interval_steps", 0, 0);
+  c.interval_minutes = cfg.get_double("checkpoint.interval_minutes", 0.0, Range::non_negative());
+  c.keep = cfg.get_int("checkpoint.keep", 3, 1, 1000);
+  c.on_signal = cfg.get_bool("checkpoint.on_signal", true);
+  c.signal_check_interval = cfg.get_int("checkpoint.signal_check_interval", 1, 1, 1000000);
+  c.invariant_interval = cfg.get_int("checkpoint.invariant_check_interval", 100, 1, 1000000000);
+}
+
 }  // namespace
 
 SceneConfig read_scene_config(Config& cfg) {
@@ -190,6 +200,7 @@ SceneConfig read_scene_config(Config& cfg) {
   read_time(cfg, s);
   if (s.type == "simple_shear") read_simple_shear(cfg, s);
   read_output(cfg, s);
+  read_checkpointing(cfg, s);
   cfg.reject_unknown_keys();
   return s;
 }

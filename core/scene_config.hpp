@@ -30,6 +30,16 @@ struct ContactDerived {
   double listed_normal_viscosity = -1;  // a literal table value, printed for comparison (-1: none)
 };
 
+// Checkpoints and run-time checks (analysis/checkpoint.hpp, analysis/run_guard.hpp).
+struct CheckpointInputs {
+  std::int64_t interval_steps = 0;    // 0: not by steps
+  double interval_minutes = 0;        // wall time; 0: not by time
+  std::int64_t keep = 3;              // newest checkpoints kept beside the output
+  bool on_signal = true;              // SIGTERM/SIGINT/SIGUSR1: checkpoint and exit (code 3)
+  std::int64_t signal_check_interval = 1;  // steps between collective signal checks
+  std::int64_t invariant_interval = 100;   // steps between NaN/velocity/particle-set checks
+};
+
 struct SceneConfig {
   std::string type;
   std::uint64_t seed = 1;
@@ -61,6 +71,7 @@ struct SceneConfig {
   std::int64_t time_series_interval = 0;  // steps
   std::int64_t snapshot_interval = 0;     // steps; 0: none
   bool quiet = false;
+  CheckpointInputs checkpoint;
 };
 
 // Reads and validates everything the scene needs; throws ConfigError naming key, value and

@@ -77,12 +77,14 @@ Vec3 Simulation::domain_hi() const {
 }
 
 void Simulation::rebuild() {
-  nl_.stash_histories(p_);
+  // Before the first build the histories (if any) come from a checkpoint, already stashed.
+  if (nl_.n_rebuilds() > 0) nl_.stash_histories(p_);
   p_.drop_ghosts();
   for (std::size_t i = 0; i < p_.n_owned; ++i) cell_.wrap(p_.x[i], p_.v[i]);
   migrate(p_, domain_, cell_.length());
   p_.permute(NeighborList::spatial_order(p_, domain_.lo(cell_.length()), domain_.hi(cell_.length()), halo_width_));
   cell_.start_halo_build();
+  cell_at_build_ = cell_;
   halo_.build(p_, cell_, domain_, halo_width_);
   nl_.build(p_, domain_lo(), domain_hi());
   nl_.restore_histories(p_);
@@ -166,6 +168,26 @@ void Simulation::step() {
   ++step_;
   for (auto& o : observers_)
     if (step_ % o->interval == 0) o->observe(*this);
+}
+
+void Simulation::resume(const ResumeState& now) {
+  if (initialised_) throw std::logic_error("Simulation::resume after the run has started");
+  rebuild();
+  std::vector<std::pair<std::int64_t, std::size_t>> slot(now.id.size());
+  for (std::size_t k = 0; k < now.id.size(); ++k) slot[k] = {now.id[k], k};
+  std::sort(slot.begin(), slot.end());
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    auto it = std::lower_bound(slot.begin(), slot.end(), std::pair{p_.id[i], std::size_t{0}});
+    if (it == slot.end() || it->first != p_.id[i])
+      throw std::invalid_argument("resume: no current position for particle id " + std::to_string(p_.id[i]));
+    p_.x[i] = now.position[it->second];
+  }
+  cell_ = now.cell;
+  time_ = now.time;
+  step_ = now.step;
+  last_virial_ = now.last_virial;
+  last_contacts_ = now.last_contacts;
+  initialised_ = true;
 }
 
 void Simulation::run(long n_steps, const std::function<bool()>& stop) {

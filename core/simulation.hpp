@@ -113,6 +113,26 @@ class Simulation {
 
   // Pressure-related parts only, updated every step when a control needs them.
   const Mat3& last_contact_virial() const { return last_virial_; }
+  long last_contact_count() const { return last_contacts_; }
+
+  // --- checkpoint/restart (analysis/checkpoint.*) ----------------------------------------------
+  // The cell as it was at the last pair-list rebuild; with the neighbour list's positions at
+  // build it lets a restart repeat that rebuild exactly (same order, halo and pair list).
+  const PeriodicCell& cell_at_build() const { return cell_at_build_; }
+  struct ResumeState {
+    double time = 0;
+    long step = 0;
+    PeriodicCell cell;                 // the cell now
+    std::vector<std::int64_t> id;      // owned particles of this rank (any order) and ...
+    std::vector<Vec3> position;        // ... their positions now
+    Mat3 last_virial;
+    long last_contacts = 0;
+  };
+  // Continues from a checkpoint. The Simulation must have been constructed with the cell at
+  // the last rebuild and the particles at their positions then (velocities, forces, torques
+  // and stashed contact histories as now): the rebuild is repeated, then positions, cell,
+  // time and step are set to `now`. Forces are not recomputed (that would advance the springs).
+  void resume(const ResumeState& now);
   // Changes box length d to L, moving particles affinely (x_d scaled about 0). Along y in
   // shear, v_x changes by gamma_dot * (change of y), so velocity fluctuations are kept.
   void remap_length(int d, double L);
@@ -133,6 +153,7 @@ class Simulation {
 
   Particles p_;
   PeriodicCell cell_;
+  PeriodicCell cell_at_build_;
   ContactParams contact_;
   NeighborList nl_;
   Halo halo_;

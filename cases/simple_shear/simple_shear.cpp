@@ -5,8 +5,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <optional>
+#include <sstream>
 #include <stdexcept>
 
+#include "analysis/checkpoint.hpp"
+#include "analysis/run_guard.hpp"
 #include "analysis/snapshots.hpp"
 #include "boundaries/stress_control.hpp"
 #include "cases/packing.hpp"
@@ -76,19 +80,15 @@ void start_shear_profile(Simulation& sim, double rate) {
   sim.set_streaming_profile(rate);
 }
 
-}  // namespace
-
-SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile> file, Domain domain) {
-  SimpleShearResult result;
+// A fresh run: packing, isotropic compression (unless from a start file), shear profile.
+Simulation prepare(const SceneConfig& s, const Domain& domain, SimpleShearResult& result) {
   Packing pk = initial_packing(s);
   PeriodicCell cell(pk.box, {true, true, true});
   cell.enable_lees_edwards(0.0);
   Simulation sim(std::move(pk.particles), cell, s.contact, s.dt, s.skin, domain);
   sim.set_velocity_predictor(s.velocity_predictor);
-
   auto t0 = std::chrono::steady_clock::now();
-  const bool from_file = !s.particles.start_file.empty();
-  if (!from_file) {
+  if (s.particles.start_file.empty()) {
     result.preparation_steps = compress(sim, s);
     start_shear_profile(sim, s.shear_rate);
   } else {
@@ -97,19 +97,105 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
     sim.set_streaming_profile(s.shear_rate);
   }
   result.preparation_seconds = seconds_since(t0);
+  return sim;
+}
 
-  if (s.shear_mode == "stress_controlled")
-    sim.add_control(std::make_unique<StressControl>(s.stress_control, StressControl::Mode::yy));
+// The [section] lines of a resolved config that must agree for a restart.
+std::string physics_part(const std::string& toml) {
+  std::istringstream in(toml);
+  std::string line, section, out;
+  while (std::getline(in, line)) {
+    if (!line.empty() && line[0] == '[') section = line;
+    if (section == "[output]" || section == "[checkpoint]" || section == "[run]") continue;
+    out += line + "\n";
+  }
+  return out;
+}
+
+}  // namespace
+
+void check_restart_config(const std::string& checkpoint_toml, const std::string& config_toml, const std::string& path) {
+  const std::string a = physics_part(checkpoint_toml), b = physics_part(config_toml);
+  if (a == b) return;
+  std::istringstream ia(a), ib(b);
+  std::string la, lb;
+  while (std::getline(ia, la) && std::getline(ib, lb) && la == lb) {}
+  throw CheckpointError("checkpoint '" + path + "' was written with another config: '" + la + "' there, '" + lb +
+                        "' now (only [output], [checkpoint] and [run] may change on restart)");
+}
+
+SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile> file, Domain domain,
+                                   const ShearRunOptions& options) {
+  SimpleShearResult result;
+  const bool guarded = options.comm != MPI_COMM_NULL;
+  CheckpointData* ck = options.restart.get();
+  if (ck) {
+    if (!guarded) throw std::invalid_argument("run_simple_shear: a restart needs a communicator");
+    check_restart_config(ck->config_toml, options.config_toml, options.restart_file);
+    if (ck->extras.string("scene.phase") != "shear")
+      throw CheckpointError("checkpoint '" + options.restart_file + "': unknown scene phase '" + ck->extras.string("scene.phase") + "'");
+    result.resumed_from_step = ck->step;
+    result.preparation_steps = static_cast<long>(ck->extras.number("scene.preparation_steps"));
+    result.preparation_seconds = ck->extras.number("scene.preparation_seconds");
+  }
+  Simulation sim = ck ? resume_simulation(*ck, s.contact, s.dt, s.skin, domain) : prepare(s, domain, result);
+  if (ck) {
+    sim.set_velocity_predictor(s.velocity_predictor);
+    sim.set_streaming_profile(s.shear_rate);
+  }
+  const long shear_start_step = ck ? static_cast<long>(ck->extras.number("scene.shear_start_step")) : sim.step_count();
+
+  StressControl* control = nullptr;
+  if (s.shear_mode == "stress_controlled") {
+    auto c = std::make_unique<StressControl>(s.stress_control, StressControl::Mode::yy);
+    control = c.get();
+    if (ck) c->restore(ck->extras.number("stress_control.integral"), ck->extras.number("stress_control.last_error"));
+    sim.add_control(std::move(c));
+  }
   auto series = std::make_shared<TimeSeriesObserver>(file, s.time_series_interval);
   series->strain_offset = s.shear_rate * sim.time();
+  if (ck) series->load(ck->extras);
   sim.add_observer(series);
   if (file && s.snapshot_interval > 0) sim.add_observer(std::make_shared<SnapshotObserver>(file, s.snapshot_interval));
   const long steps = std::lround(s.strain / (s.shear_rate * s.dt));  // run.steps round-trips exactly
-  sim.add_observer(std::make_shared<ProgressObserver>("shear", steps, s.quiet || domain.rank() != 0));
-  t0 = std::chrono::steady_clock::now();
-  sim.run(steps);
-  result.shear_steps = steps;
+  const long remaining = std::max(0L, steps - (sim.step_count() - shear_start_step));
+  sim.add_observer(std::make_shared<ProgressObserver>("shear", remaining, s.quiet || domain.rank() != 0));
+  std::shared_ptr<RunGuard> guard;
+  if (guarded) {
+    RunGuardSetup g;
+    g.inputs = s.checkpoint;
+    g.output_file = s.output_file;
+    g.config_toml = options.config_toml;
+    g.diameter = s.particles.mean_diameter;
+    g.dt_over_tc = s.dt / s.derived.contact_time_mean;
+    guard = std::make_shared<RunGuard>(g, options.comm, [&, series, control](CheckpointExtras& x) {
+      x.strings["scene.phase"] = "shear";
+      x.numbers["scene.shear_start_step"] = static_cast<double>(shear_start_step);
+      x.numbers["scene.preparation_steps"] = static_cast<double>(result.preparation_steps);
+      x.numbers["scene.preparation_seconds"] = result.preparation_seconds;
+      x.numbers["scene.seed"] = static_cast<double>(s.seed);  // the only random numbers: the packing
+      x.numbers["stress_control.integral"] = control ? control->integral() : 0.0;
+      x.numbers["stress_control.last_error"] = control ? control->last_error() : 0.0;
+      x.numbers["output.snapshots_written"] = file ? static_cast<double>(file->snapshot_count()) : 0.0;
+      series->save(x);
+    });
+    sim.add_observer(guard);
+  }
+  auto t0 = std::chrono::steady_clock::now();
+  sim.run(remaining, [&] { return guard && guard->stop_requested(); });
+  result.shear_steps = sim.step_count() - shear_start_step;
   result.shear_seconds = seconds_since(t0);
+  if (guard) {
+    // A final checkpoint lets a finished run be extended (a longer run.strain on restart).
+    const bool periodic = s.checkpoint.interval_steps > 0 || s.checkpoint.interval_minutes > 0;
+    if (periodic && !guard->stop_requested()) guard->checkpoint(sim);
+    result.checkpoint = guard->last_checkpoint();
+    if (guard->stop_requested()) {
+      result.interrupted = true;
+      result.signal = guard->stopped_by_signal();
+      return result;
+    }
+  }
 
   result.steady = detect_steady_state(series->samples(), s.steady_min_strain, s.steady_window_strain,
                                       s.steady_tolerance, s.particles.mean_diameter, s.particles.density,

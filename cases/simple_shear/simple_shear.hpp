@@ -5,6 +5,7 @@
 #include <memory>
 #include <string>
 
+#include "analysis/checkpoint.hpp"
 #include "analysis/run_file.hpp"
 #include "analysis/time_series.hpp"
 #include "core/scene_config.hpp"
@@ -14,11 +15,29 @@ namespace rheodem {
 
 struct SimpleShearResult {
   SteadyState steady;
+  bool interrupted = false;      // stopped by a signal after writing `checkpoint`
+  int signal = 0;
+  std::string checkpoint;        // the last checkpoint written ("" if none)
+  long resumed_from_step = -1;   // step of the checkpoint the run continued from (-1: fresh)
   long preparation_steps = 0, shear_steps = 0;
   double preparation_seconds = 0, shear_seconds = 0;
 };
 
+// Checkpointing and restart (analysis/checkpoint.hpp, analysis/run_guard.hpp). Checkpoints
+// cover the shear phase (the preparation is repeated from the seed if a run stops before).
+struct ShearRunOptions {
+  MPI_Comm comm = MPI_COMM_NULL;  // MPI_COMM_NULL: no checkpoints, signals or invariant checks
+  std::shared_ptr<CheckpointData> restart;  // continue from this checkpoint (null: start fresh);
+  std::string restart_file;                 // its path, for messages
+  std::string config_toml;        // the resolved config, stored in checkpoints
+};
+
 // `domain` decomposes the box over MPI ranks (default: serial).
-SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile> file, Domain domain = {});
+SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile> file, Domain domain = {},
+                                   const ShearRunOptions& options = {});
+
+// Throws CheckpointError if the checkpoint's config differs from `config_toml` in anything
+// but [output], [checkpoint] and [run] (a longer run may continue from a shorter one).
+void check_restart_config(const std::string& checkpoint_toml, const std::string& config_toml, const std::string& path);
 
 }  // namespace rheodem

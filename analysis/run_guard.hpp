@@ -1,0 +1,83 @@
+#pragma once
+// What keeps a long run from losing work or producing garbage silently:
+//   - checkpoints at an interval of steps or wall time, and on SIGTERM, SIGINT or SIGUSR1
+//     (what SLURM sends before the time limit with --signal): every rank finishes the current
+//     step, the ranks agree (one MPI_Allreduce of the flags every signal_check_interval
+//     steps), write a checkpoint and the run stops; the program then exits with
+//     kExitCheckpointedOnSignal.
+//   - invariants every invariant_interval steps: no NaN, no particle moving more than a tenth
+//     of a diameter per step relative to the shear flow, the global particle count and id set
+//     unchanged. On a violation the state of the last passing check is written as a
+//     checkpoint and InvariantError names the particle, its position, the step and the likely
+//     cause; the program exits with kExitInvariantViolated.
+#include <mpi.h>
+
+#include <functional>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+#include "analysis/checkpoint.hpp"
+#include "core/scene_config.hpp"
+#include "core/simulation.hpp"
+
+namespace rheodem {
+
+inline constexpr int kExitCheckpointedOnSignal = 3;
+inline constexpr int kExitInvariantViolated = 4;
+
+struct InvariantError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Handlers for SIGTERM, SIGINT and SIGUSR1 that only record the signal.
+void install_checkpoint_signal_handlers();
+// The signal received since the handlers were installed (0: none).
+int received_signal();
+// For tests: forget a received signal.
+void clear_received_signal();
+
+struct RunGuardSetup {
+  CheckpointInputs inputs;
+  std::string output_file;   // checkpoints go beside it
+  std::string config_toml;   // stored in each checkpoint
+  double max_step_fraction_of_diameter = 0.1;
+  double diameter = 0;       // mean particle diameter
+  double dt_over_tc = 0;     // for the diagnosis
+  bool checkpoints = true;   // false: invariants only
+};
+
+class RunGuard : public Observer {
+ public:
+  // `extras` adds what the scene and its observers must keep (called when a checkpoint is taken).
+  RunGuard(RunGuardSetup setup, MPI_Comm comm, std::function<void(CheckpointExtras&)> extras);
+  void observe(const Simulation& sim) override;
+
+  bool stop_requested() const { return stop_; }
+  int stopped_by_signal() const { return stop_signal_; }
+  const std::string& last_checkpoint() const { return last_path_; }
+  // Collective: writes a checkpoint of the current state now.
+  void checkpoint(const Simulation& sim);
+
+ private:
+  CheckpointData capture(const Simulation& sim) const;
+  void check_invariants(const Simulation& sim);
+  bool checkpoint_due(const Simulation& sim);
+
+  RunGuardSetup setup_;
+  MPI_Comm comm_;
+  std::function<void(CheckpointExtras&)> extras_;
+  CheckpointFiles files_;
+  double last_wall_ = 0;
+  long last_step_ = -1;
+  bool stop_ = false;
+  int stop_signal_ = 0;
+  std::string last_path_;
+  // invariants
+  bool have_reference_ = false;
+  long n_reference_ = 0;
+  unsigned long long id_sum_ = 0, id_square_sum_ = 0;
+  std::optional<CheckpointData> last_good_;
+};
+
+}  // namespace rheodem
