@@ -347,9 +347,12 @@ PeriodicCell::State read_cell(const Reader& r, hid_t parent, const char* name) {
   return c;
 }
 
-// Test hook for the kill -9 test: die half-way through writing the temporary file.
+// Test hook for the kill -9 test: RHEODEM_TEST_KILL_DURING_CHECKPOINT=N kills the process
+// half-way through writing its N-th checkpoint (the temporary file).
 void maybe_die_mid_write() {
-  if (const char* e = std::getenv("RHEODEM_TEST_KILL_DURING_CHECKPOINT"); e && *e == '1') std::raise(SIGKILL);
+  static int writes = 0;
+  ++writes;
+  if (const char* e = std::getenv("RHEODEM_TEST_KILL_DURING_CHECKPOINT"); e && std::atoi(e) == writes) std::raise(SIGKILL);
 }
 
 // The whole global state (rank 0 only) into `path`.

@@ -28,3 +28,12 @@ add_executable(test_parallel test_parallel.cpp)
 target_link_libraries(test_parallel PRIVATE rheodem_engine GTest::gtest)
 add_test(NAME test_parallel_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_parallel>)
 set_tests_properties(test_parallel_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
+
+# Checkpoint/restart: bitwise continuation after SIGTERM (1 and 2 ranks), another rank count,
+# corrupted and foreign files, kill -9 during a write (through the program).
+add_executable(test_checkpoint test_checkpoint.cpp)
+target_link_libraries(test_checkpoint PRIVATE rheodem_engine GTest::gtest)
+add_test(NAME test_checkpoint COMMAND test_checkpoint)
+set_tests_properties(test_checkpoint PROPERTIES ENVIRONMENT "RHEODEM_EXE=$<TARGET_FILE:rheodem>;OMP_NUM_THREADS=1")
+add_test(NAME test_checkpoint_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_checkpoint>)
+set_tests_properties(test_checkpoint_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")

@@ -1,0 +1,371 @@
+// Checkpoint and restart: a run stopped by SIGTERM at a random step and restarted ends in a
+// state bitwise equal to an uninterrupted run (1 rank, and 2 ranks under mpirun); a restart on
+// another rank count keeps the particle set and the contact histories and follows the
+// trajectory; broken or foreign checkpoints give clear errors and change no file; kill -9
+// during a checkpoint write leaves the previous one usable.
+#include <gtest/gtest.h>
+#include <hdf5.h>
+#include <mpi.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include "analysis/checkpoint.hpp"
+#include "analysis/run_guard.hpp"
+#include "cases/simple_shear/simple_shear.hpp"
+#include "core/config.hpp"
+#include "core/scene_config.hpp"
+
+using namespace rheodem;
+namespace fs = std::filesystem;
+
+namespace {
+
+int world_rank() { int r; MPI_Comm_rank(MPI_COMM_WORLD, &r); return r; }
+int world_size() { int r; MPI_Comm_size(MPI_COMM_WORLD, &r); return r; }
+
+// A small stress-controlled scene at I = 0.05 (fast to prepare and shear); friction on, so
+// tangential springs are part of the state.
+const char* kScene = R"(
+[scene]
+type = "simple_shear"
+[particles]
+count = 128
+[contact]
+stiffness = 1e8
+restitution = 0.804
+friction = 0.5
+[shear]
+p_star = 0.01
+inertial_number = 0.05
+[preparation]
+pressure_tolerance = 0.1
+[steady]
+min_strain = 0.0
+window_strain = 0.01
+[output]
+quiet = true
+time_series_strain = 0.002
+snapshot_strain = 0.0
+)";
+
+std::string dir() {
+  static const std::string d = [] {
+    const fs::path p = fs::temp_directory_path() / ("rheodem_test_checkpoint_" + std::to_string(world_size()));
+    if (world_rank() == 0) {
+      fs::remove_all(p);
+      fs::create_directories(p);
+    }
+    MPI_Barrier(MPI_COMM_WORLD);
+    return p.string();
+  }();
+  return d;
+}
+
+std::string scene_toml(const std::string& output, double strain, long interval_steps) {
+  std::ostringstream o;
+  o << kScene << "file = \"" << output << "\"\n[run]\nstrain = " << strain << "\n[checkpoint]\ninterval_steps = "
+    << interval_steps << "\n";
+  return o.str();
+}
+
+struct Loaded {
+  SceneConfig scene;
+  std::string resolved;
+};
+
+Loaded load(const std::string& toml) {
+  Config cfg = Config::from_string(toml, {}, "test.toml");
+  Loaded l;
+  l.scene = read_scene_config(cfg);
+  l.resolved = cfg.resolved_toml();
+  return l;
+}
+
+Domain world_domain() { return world_size() > 1 ? Domain(MPI_COMM_WORLD, {0, 0, 0}) : Domain{}; }
+
+SimpleShearResult run(const std::string& output, double strain, long interval, const std::string& restart = "") {
+  const Loaded l = load(scene_toml(output, strain, interval));
+  ShearRunOptions o;
+  o.comm = MPI_COMM_WORLD;
+  o.config_toml = l.resolved;
+  if (!restart.empty()) {
+    o.restart_file = restart;
+    o.restart = std::make_shared<CheckpointData>(read_checkpoint(restart, MPI_COMM_WORLD));
+  }
+  return run_simple_shear(l.scene, nullptr, world_domain(), o);
+}
+
+// Prepared once per process: compression and a short shear, ending in a checkpoint.
+const std::string& prepared() {
+  static const std::string path = [] {
+    const SimpleShearResult r = run(dir() + "/prep.h5", 0.02, 1000000000);
+    return r.checkpoint;
+  }();
+  return path;
+}
+
+template <class T>
+bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
+}
+
+// Everything but the config text (whose output path differs) must agree to the bit.
+void expect_bitwise_equal(const CheckpointData& a, const CheckpointData& b) {
+  EXPECT_EQ(a.step, b.step);
+  EXPECT_EQ(std::memcmp(&a.time, &b.time, sizeof a.time), 0);
+  const Particles &p = a.particles, &q = b.particles;
+  EXPECT_TRUE(same_bits(p.id, q.id)) << "ids / order";
+  EXPECT_TRUE(same_bits(p.x, q.x)) << "positions at build";
+  EXPECT_TRUE(same_bits(a.position_now, b.position_now)) << "positions";
+  EXPECT_TRUE(same_bits(p.v, q.v)) << "velocities";
+  EXPECT_TRUE(same_bits(p.w, q.w)) << "angular velocities";
+  EXPECT_TRUE(same_bits(p.f, q.f)) << "forces";
+  EXPECT_TRUE(same_bits(p.t, q.t)) << "torques";
+  EXPECT_TRUE(same_bits(p.history_first, q.history_first)) << "history counts";
+  ASSERT_EQ(p.history_store.size(), q.history_store.size());
+  EXPECT_EQ(std::memcmp(p.history_store.data(), q.history_store.data(), p.history_store.size() * sizeof(StoredHistory)), 0)
+      << "contact histories";
+  EXPECT_EQ(std::memcmp(&a.cell_now, &b.cell_now, sizeof a.cell_now), 0) << "cell";
+  EXPECT_EQ(std::memcmp(&a.last_virial, &b.last_virial, sizeof a.last_virial), 0) << "virial";
+  EXPECT_EQ(a.extras.numbers, b.extras.numbers) << "stress control, energy bookkeeping, counters";
+  for (const auto& [k, v] : a.extras.arrays) EXPECT_TRUE(same_bits(v, b.extras.array(k))) << k;
+}
+
+}  // namespace
+
+TEST(Checkpoint, SigtermAtRandomStepThenRestartIsBitwiseEqualToUninterrupted) {
+  const std::string c0 = prepared();
+  ASSERT_FALSE(c0.empty());
+  const double strain = 0.25;
+  const auto t0 = std::chrono::steady_clock::now();
+  const SimpleShearResult a = run(dir() + "/A.h5", strain, 1000000000, c0);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_FALSE(a.interrupted);
+
+  // Rank 0 receives SIGTERM at a random moment of the run; the ranks agree at the next step.
+  install_checkpoint_signal_handlers();
+  clear_received_signal();
+  std::random_device seed;
+  std::mt19937 rng(seed());
+  const double delay = std::uniform_real_distribution<double>(0.05, 0.7)(rng) * seconds;
+  std::thread killer;
+  if (world_rank() == 0)
+    killer = std::thread([delay] {
+      std::this_thread::sleep_for(std::chrono::duration<double>(delay));
+      kill(getpid(), SIGTERM);
+    });
+  const SimpleShearResult b1 = run(dir() + "/B.h5", strain, 1000000000, c0);
+  if (killer.joinable()) killer.join();
+  clear_received_signal();
+  if (!b1.interrupted) GTEST_SKIP() << "the run ended before the signal arrived (" << delay << " s)";
+  EXPECT_EQ(b1.signal, SIGTERM);
+  const CheckpointData mid = read_checkpoint(b1.checkpoint, MPI_COMM_WORLD);
+  if (world_rank() == 0)
+    std::printf("SIGTERM after %.2f s: checkpoint at step %ld (run from step %ld to %ld)\n", delay, mid.step,
+                read_checkpoint_serial(c0).step, read_checkpoint_serial(a.checkpoint).step);
+  const SimpleShearResult b2 = run(dir() + "/B.h5", strain, 1000000000, b1.checkpoint);
+  ASSERT_FALSE(b2.interrupted);
+  if (world_rank() == 0) {
+    expect_bitwise_equal(read_checkpoint_serial(a.checkpoint), read_checkpoint_serial(b2.checkpoint));
+    EXPECT_EQ(a.steady.mu.mean, b2.steady.mu.mean);
+    EXPECT_EQ(a.steady.phi.mean, b2.steady.phi.mean);
+  }
+}
+
+// 2 ranks write, 1 rank (rank 0 alone) continues: the same particles with the same histories,
+// and 200 steps later the same trajectory as the 2-rank continuation up to round-off.
+TEST(Checkpoint, RestartOnAnotherRankCountKeepsParticlesAndHistories) {
+  if (world_size() < 2) GTEST_SKIP() << "needs 2 ranks (ctest runs this under mpirun -np 2)";
+  const std::string c0 = prepared();
+  const Loaded l = load(scene_toml(dir() + "/other.h5", 1.0, 0));
+  auto continue_on = [&](MPI_Comm comm, Domain dom) {
+    CheckpointData d = read_checkpoint(c0, comm);
+    Simulation sim = resume_simulation(d, l.scene.contact, l.scene.dt, l.scene.skin, dom);
+    sim.set_streaming_profile(l.scene.shear_rate);
+    return sim;
+  };
+  std::map<std::int64_t, std::array<double, 6>> serial_state;
+  double box_x = 0;
+  if (world_rank() == 0) {
+    Simulation serial = continue_on(MPI_COMM_SELF, Domain{});
+    // Straight after the restart: every particle and contact history as written.
+    const CheckpointData written = read_checkpoint_serial(c0), now = capture_checkpoint(serial);
+    ASSERT_EQ(now.particles.n_owned, written.particles.n_owned);
+    std::map<std::int64_t, std::size_t> at;
+    for (std::size_t i = 0; i < written.particles.n_owned; ++i) at[written.particles.id[i]] = i;
+    std::map<std::pair<std::int64_t, std::int64_t>, ContactHistory> hist_written, hist_now;
+    for (const CheckpointData* c : {&written, &now}) {
+      auto& h = c == &written ? hist_written : hist_now;
+      const Particles& p = c->particles;
+      for (std::size_t i = 0; i < p.n_owned; ++i)
+        for (std::uint32_t k = p.history_first[i]; k < p.history_first[i + 1]; ++k)
+          h[{p.id[i], p.history_store[k].partner}] = p.history_store[k].history;
+    }
+    for (std::size_t i = 0; i < now.particles.n_owned; ++i) {
+      ASSERT_EQ(at.count(now.particles.id[i]), 1u);
+      const std::size_t j = at[now.particles.id[i]];
+      EXPECT_EQ(std::memcmp(&now.position_now[i], &written.position_now[j], sizeof(Vec3)), 0);
+      EXPECT_EQ(std::memcmp(&now.particles.v[i], &written.particles.v[j], sizeof(Vec3)), 0);
+    }
+    ASSERT_GT(hist_written.size(), 50u);
+    ASSERT_EQ(hist_now.size(), hist_written.size());
+    for (const auto& [key, h] : hist_written) {
+      ASSERT_EQ(hist_now.count(key), 1u);
+      EXPECT_EQ(std::memcmp(&hist_now[key], &h, sizeof h), 0);
+    }
+    for (int s = 0; s < 200; ++s) serial.step();
+    const Particles& p = serial.particles();
+    for (std::size_t i = 0; i < p.n_owned; ++i)
+      serial_state[p.id[i]] = {p.x[i].x, p.x[i].y, p.x[i].z, p.v[i].x, p.v[i].y, p.v[i].z};
+    box_x = serial.cell().length().x;
+  }
+  Simulation parallel = continue_on(MPI_COMM_WORLD, world_domain());
+  for (int s = 0; s < 200; ++s) parallel.step();
+  // Gather the parallel state on rank 0 and compare.
+  const Particles& p = parallel.particles();
+  std::vector<double> mine;
+  for (std::size_t i = 0; i < p.n_owned; ++i)
+    for (double v : {double(p.id[i]), p.x[i].x, p.x[i].y, p.x[i].z, p.v[i].x, p.v[i].y, p.v[i].z}) mine.push_back(v);
+  int n = static_cast<int>(mine.size());
+  std::vector<int> counts(world_size()), offsets(world_size(), 0);
+  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
+  for (int r = 1; r < world_size(); ++r) offsets[r] = offsets[r - 1] + counts[r - 1];
+  std::vector<double> all(world_rank() == 0 ? offsets.back() + counts.back() : 0);
+  MPI_Gatherv(mine.data(), n, MPI_DOUBLE, all.data(), counts.data(), offsets.data(), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  if (world_rank() != 0) return;
+  ASSERT_EQ(all.size() / 7, serial_state.size());
+  double worst = 0;
+  for (std::size_t k = 0; k < all.size(); k += 7) {
+    auto it = serial_state.find(static_cast<std::int64_t>(all[k]));
+    ASSERT_NE(it, serial_state.end());
+    for (int d = 0; d < 3; ++d) worst = std::max(worst, std::abs(all[k + 1 + d] - it->second[d]));
+  }
+  std::printf("1-rank vs 2-rank continuation of a 2-rank checkpoint: max |dx| after 200 steps %.2e (box %.3g)\n", worst,
+              box_x);
+  EXPECT_LT(worst, 1e-10 * box_x);
+}
+
+namespace {
+
+std::string file_bytes(const std::string& path) {
+  std::stringstream s;
+  s << std::ifstream(path, std::ios::binary).rdbuf();
+  return s.str();
+}
+
+std::string error_reading(const std::string& path) {
+  try {
+    read_checkpoint(path, MPI_COMM_WORLD);
+  } catch (const CheckpointError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+void set_int_attribute(const std::string& path, const char* name, int value) {
+  const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  const hid_t a = H5Aopen(f, name, H5P_DEFAULT);
+  H5Awrite(a, H5T_NATIVE_INT, &value);
+  H5Aclose(a);
+  H5Fclose(f);
+}
+
+}  // namespace
+
+TEST(Checkpoint, TruncatedForeignAndOtherVersionFilesGiveClearErrorsAndChangeNothing) {
+  const std::string c0 = prepared();
+  const std::string d = dir();
+  const std::string truncated = d + "/truncated.h5", version = d + "/version.h5", foreign = d + "/foreign.h5",
+                    text = d + "/text.h5", missing = d + "/missing.h5";
+  if (world_rank() == 0) {
+    const std::string bytes = file_bytes(c0);
+    std::ofstream(truncated, std::ios::binary) << bytes.substr(0, bytes.size() * 6 / 10);
+    fs::copy_file(c0, version, fs::copy_options::overwrite_existing);
+    set_int_attribute(version, "format_version", 99);
+    const hid_t f = H5Fcreate(foreign.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    H5Gclose(H5Gcreate2(f, "time_series", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+    H5Fclose(f);
+    std::ofstream(text) << "[scene]\ntype = \"simple_shear\"\n";
+    // A corrupt newest checkpoint beside the output: --resume must pass over it.
+    std::ofstream(d + "/prep.ckpt.999999999999.h5", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  }
+  MPI_Barrier(MPI_COMM_WORLD);
+  std::map<std::string, std::string> before;
+  for (const auto& e : fs::directory_iterator(d)) before[e.path().string()] = file_bytes(e.path().string());
+  const std::vector<std::pair<std::string, std::vector<std::string>>> cases = {
+      {truncated, {truncated}}, {version, {version, "format version 99", "reads version 1"}},
+      {foreign, {foreign, "not a rheodem checkpoint"}}, {text, {text, "not an HDF5 file"}},
+      {missing, {missing, "does not exist"}}};
+  for (const auto& [path, words] : cases) {
+    const std::string msg = error_reading(path);
+    ASSERT_FALSE(msg.empty()) << path << " was accepted";
+    for (const auto& w : words) EXPECT_NE(msg.find(w), std::string::npos) << "'" << w << "' not in: " << msg;
+  }
+  std::map<std::string, std::string> after;
+  for (const auto& e : fs::directory_iterator(d)) after[e.path().string()] = file_bytes(e.path().string());
+  EXPECT_TRUE(before == after) << "a failed read changed a file";
+  EXPECT_EQ(newest_valid_checkpoint(d + "/prep.h5", MPI_COMM_WORLD), c0);
+  if (world_rank() == 0) fs::remove(d + "/prep.ckpt.999999999999.h5");
+}
+
+// Through the program: kill -9 half-way through the second checkpoint write leaves the first
+// one valid (and the half-written temporary file ignored); --resume continues from it and
+// finishes. A bad --restart file exits non-zero naming it and leaves the output alone.
+TEST(Checkpoint, KillDuringWriteLeavesPreviousCheckpointForResume) {
+  const char* exe = std::getenv("RHEODEM_EXE");
+  if (!exe || world_size() > 1) GTEST_SKIP() << "needs RHEODEM_EXE (ctest sets it) and 1 rank";
+  const std::string c0 = prepared();
+  const std::string d = dir() + "/kill";
+  fs::create_directories(d);
+  const std::string out = d + "/K.h5", cfg = d + "/k.toml";
+  std::ofstream(cfg) << scene_toml(out, 0.04, 40);
+  const std::string base = std::string(exe) + " run " + cfg;
+  const int rc = std::system(("RHEODEM_TEST_KILL_DURING_CHECKPOINT=2 " + base + " --restart " + c0 + " > " + d +
+                              "/log1.txt 2>&1").c_str());
+  EXPECT_NE(rc, 0);
+  const CheckpointFiles files(out, 3);
+  const auto left = files.existing();
+  ASSERT_EQ(left.size(), 1u) << "one complete checkpoint before the kill";
+  bool temp_left = false;
+  for (const auto& e : fs::directory_iterator(d)) temp_left |= e.path().string().ends_with(".h5.tmp");
+  EXPECT_TRUE(temp_left) << "the kill should have hit the write of the temporary file";
+  const std::string first = left[0];
+  EXPECT_NO_THROW(read_checkpoint_serial(first));
+
+  // A bad restart file: exit 2, message names it, the output and the checkpoint untouched.
+  const std::string output_before = file_bytes(out), ckpt_before = file_bytes(first);
+  const std::string bad = d + "/bad.h5";
+  std::ofstream(bad) << "not a checkpoint";
+  const int rc_bad = std::system((base + " --restart " + bad + " > " + d + "/log2.txt 2>&1").c_str());
+  EXPECT_EQ(WEXITSTATUS(rc_bad), 2);
+  EXPECT_NE(file_bytes(d + "/log2.txt").find(bad), std::string::npos);
+  EXPECT_EQ(file_bytes(out), output_before);
+  EXPECT_EQ(file_bytes(first), ckpt_before);
+
+  const int rc2 = std::system((base + " --resume > " + d + "/log3.txt 2>&1").c_str());
+  const std::string log = file_bytes(d + "/log3.txt");
+  EXPECT_EQ(rc2, 0) << log;
+  EXPECT_NE(log.find("restart from " + first), std::string::npos) << log;
+  EXPECT_NE(log.find("steady state"), std::string::npos) << log;
+}
+
+int main(int argc, char** argv) {
+  MPI_Init(&argc, &argv);
+  ::testing::InitGoogleTest(&argc, argv);
+  if (world_rank() != 0) ::testing::GTEST_FLAG(output) = "";
+  const int rc = RUN_ALL_TESTS();
+  MPI_Finalize();
+  return rc;
+}
