@@ -179,6 +179,30 @@ void read_output(Config& cfg, SceneConfig& s) {
   s.quiet = cfg.get_bool("output.quiet", false);
 }
 
+// The sheared box is about the packing's volume at random close packing (phi ~ 0.64). It must
+// hold twice the interaction range (halo width d_max + skin) along each axis, and each rank's
+// sub-box at least one halo width; checked here so that a run that cannot work is rejected
+// before any output is written.
+void check_box_fits(const SceneConfig& s) {
+  if (!s.particles.start_file.empty()) return;
+  const double a = s.particles.d_min(), b = s.particles.d_max();
+  const double mean_d3 = b > a ? (b * b * b * b - a * a * a * a) / (4 * (b - a)) : a * a * a;
+  const double L = std::cbrt(s.particles.count * std::numbers::pi / 6 * mean_d3 / 0.64);
+  const double halo = b + s.skin;
+  if (L < 2 * halo)
+    throw ConfigError("config key 'particles.count' = " + std::to_string(s.particles.count) +
+                      " is too small: the box (about " + num(L) + " wide) must be at least twice the interaction range (" +
+                      num(2 * halo) + " = 2 (d_max + skin)); use at least " +
+                      std::to_string(static_cast<long>(std::ceil(s.particles.count * std::pow(2 * halo / L, 3)))) +
+                      " particles");
+  for (int d = 0; d < 3; ++d)
+    if (s.ranks[d] > 0 && L / s.ranks[d] < halo)
+      throw ConfigError(std::string("config key 'parallel.ranks_") + "xyz"[d] + "' = " + std::to_string(s.ranks[d]) +
+                        " is too many: each rank's sub-box (about " + num(L / s.ranks[d]) +
+                        " wide) must be at least the interaction range " + num(halo) + "; allowed at most " +
+                        std::to_string(static_cast<int>(L / halo)));
+}
+
 void read_checkpointing(Config& cfg, SceneConfig& s) {
   CheckpointInputs& c = s.checkpoint;
   c.interval_steps = cfg.get_int("checkpoint.interval_steps", 0, 0);
@@ -202,6 +226,7 @@ SceneConfig read_scene_config(Config& cfg) {
   read_output(cfg, s);
   read_checkpointing(cfg, s);
   cfg.reject_unknown_keys();
+  check_box_fits(s);
   return s;
 }
 

@@ -2,34 +2,23 @@
 // a run with a bad config must exit non-zero without touching an earlier output file.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 
 #include "core/config.hpp"
 #include "core/scene_config.hpp"
+#include "tests/bad_inputs.hpp"
 
 using namespace rheodem;
+using namespace rheodem::test;
 
 namespace {
-
-// A small valid scene; each case below breaks one thing.
-const char* kValid = R"(
-[scene]
-type = "simple_shear"
-[particles]
-count = 64
-[contact]
-stiffness = 1e8
-restitution = 0.804
-[shear]
-p_star = 0.01
-inertial_number = 0.01
-[run]
-strain = 4.0
-)";
 
 std::string error_of(const std::string& text, const std::vector<std::string>& sets = {}) {
   try {
@@ -41,11 +30,43 @@ std::string error_of(const std::string& text, const std::vector<std::string>& se
   return "";
 }
 
-struct BadCase {
-  std::string name;
-  std::vector<std::string> sets;  // applied to kValid
-  std::vector<std::string> must_mention;
-};
+std::string read_all(const std::filesystem::path& p) {
+  std::stringstream s;
+  s << std::ifstream(p).rdbuf();
+  return s.str();
+}
+
+// A markdown table cell: newlines shown as \n, pipes escaped.
+std::string cell(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '\n') out += "\\n";
+    else if (c == '|') out += "\\|";
+    else out += c;
+  }
+  return out;
+}
+
+std::string docs_table() {
+  std::ostringstream o;
+  o << "# Bad inputs and the errors they give\n\n"
+    << "Generated from `tests/bad_inputs.hpp` by `test_config` (`RHEODEM_UPDATE_DOCS=1 ctest -R test_config`\n"
+    << "rewrites it; the test fails when this file and the list disagree). Each row is one test: in-process the\n"
+    << "error must mention the listed words; through `rheodem run` the exit code must be 2, stderr must\n"
+    << "mention them, and an earlier output file must be left unchanged. The base config is the small scene\n"
+    << "`kValid` in that header; \"input\" is the `--set` override or the replaced file text. Checkpoint files\n"
+    << "(truncated, another version, not a checkpoint, missing) are tested in `tests/test_checkpoint.cpp`;\n"
+    << "see docs/checkpoints.md.\n\n"
+    << "| # | bad input | input | error message |\n|---|---|---|---|\n";
+  int k = 0;
+  for (const BadCase& c : bad_inputs()) {
+    std::string input = c.text;
+    for (const auto& set : c.sets) input += (input.empty() ? "" : " ") + std::string("--set ") + set;
+    o << "| " << ++k << " | " << cell(c.name) << " | `" << cell(input) << "` | "
+      << cell(error_of(c.text.empty() ? kValid : c.text, c.sets)) << " |\n";
+  }
+  return o.str();
+}
 
 }  // namespace
 
@@ -69,45 +90,9 @@ TEST(Config, OverridesApplyAndAreTyped) {
 }
 
 TEST(Config, EveryBadInputNamesKeyValueAndAllowed) {
-  const std::vector<BadCase> cases = {
-      {"unknown key", {"contact.stifness=1e8"}, {"contact.stifness", "unknown"}},
-      {"unknown section", {"bogus.value=1"}, {"bogus.value"}},
-      {"wrong type string", {"contact.stiffness=\"stiff\""}, {"contact.stiffness", "stiff", "number"}},
-      {"wrong type bool", {"particles.count=true"}, {"particles.count", "whole number"}},
-      {"fractional count", {"particles.count=10.5"}, {"particles.count", "10.5"}},
-      {"zero stiffness", {"contact.stiffness=0"}, {"contact.stiffness", "0", "(0, inf)"}},
-      {"negative stiffness", {"contact.stiffness=-5"}, {"contact.stiffness", "-5"}},
-      {"restitution > 1", {"contact.restitution=1.5"}, {"contact.restitution", "1.5", "(0, 1]"}},
-      {"restitution 0", {"contact.restitution=0"}, {"contact.restitution", "(0, 1]"}},
-      {"negative friction", {"contact.friction=-0.1"}, {"contact.friction", "-0.1"}},
-      {"dynamic > static friction", {"contact.dynamic_friction=0.5"}, {"contact.dynamic_friction", "0.5"}},
-      {"polydispersity < 1", {"particles.polydispersity=0.5"}, {"particles.polydispersity", "0.5", "[1, 10]"}},
-      {"negative density", {"particles.density=-1"}, {"particles.density"}},
-      {"too few particles", {"particles.count=1"}, {"particles.count", "1"}},
-      {"dt too large", {"time.dt_over_tc=0.5"}, {"dt", "too large", "allow_large_dt"}},
-      {"dt and dt_over_tc", {"time.dt=1e-5", "time.dt_over_tc=0.01"}, {"time.dt", "time.dt_over_tc", "only one"}},
-      {"restitution and viscosity", {"contact.normal_viscosity=1"}, {"contact.restitution", "contact.normal_viscosity"}},
-      {"p_star and pressure", {"shear.pressure=1e5"}, {"shear.p_star", "shear.pressure"}},
-      {"I and shear rate", {"shear.shear_rate=0.1"}, {"shear.inertial_number", "shear.shear_rate"}},
-      {"negative p_star", {"shear.p_star=-0.01"}, {"shear.p_star", "-0.01"}},
-      {"zero inertial number", {"shear.inertial_number=0"}, {"shear.inertial_number"}},
-      {"bad shear mode", {"shear.mode=\"sideways\""}, {"shear.mode", "sideways", "stress_controlled", "constant_volume"}},
-      {"bad scene type", {"scene.type=\"volcano\""}, {"scene.type", "volcano", "simple_shear"}},
-      {"bad damping", {"contact.damping=\"sticky\""}, {"contact.damping", "sticky", "mass_scaled"}},
-      {"constant volume without phi", {"shear.mode=\"constant_volume\""}, {"shear.volume_fraction", "constant_volume"}},
-      {"phi above close packing", {"shear.volume_fraction=0.9"}, {"shear.volume_fraction", "0.9"}},
-      {"unloading stiffness < 1", {"contact.unloading_stiffness_ratio=0.5"}, {"contact.unloading_stiffness_ratio"}},
-      {"cohesion without hysteresis", {"contact.cohesion_stiffness_ratio=0.2"}, {"contact.cohesion_stiffness_ratio", "hysteretic"}},
-      {"friction without spring", {"contact.tangential_stiffness_ratio=0"}, {"contact.tangential_stiffness_ratio"}},
-      {"window longer than run", {"steady.window_strain=10"}, {"steady.window_strain", "run.strain"}},
-      {"stress gain too large", {"stress_control.gain=50"}, {"stress_control.gain", "50"}},
-      {"skin too large", {"neighbor.skin_over_diameter=3"}, {"neighbor.skin_over_diameter"}},
-      {"negative strain", {"run.strain=-1"}, {"run.strain"}},
-      {"insertion too dense", {"preparation.insertion_volume_fraction=0.6"}, {"preparation.insertion_volume_fraction"}},
-      {"override without =", {"contact.stiffness"}, {"contact.stiffness", "key=value"}},
-  };
+  const std::vector<BadCase>& cases = bad_inputs();
   for (const BadCase& c : cases) {
-    const std::string msg = error_of(kValid, c.sets);
+    const std::string msg = error_of(c.text.empty() ? kValid : c.text, c.sets);
     ASSERT_FALSE(msg.empty()) << c.name << ": no error";
     for (const std::string& word : c.must_mention)
       EXPECT_NE(msg.find(word), std::string::npos) << c.name << ": '" << word << "' not in: " << msg;
@@ -141,4 +126,63 @@ TEST(Config, CommandLineExitsNonZeroAndKeepsEarlierOutput) {
   kept << std::ifstream(out).rdbuf();
   EXPECT_EQ(kept.str(), "earlier result");
   fs::remove_all(dir);
+}
+
+TEST(Config, DocsTableMatchesTheBadInputs) {
+  const char* src = std::getenv("RHEODEM_SOURCE");
+  if (!src) GTEST_SKIP() << "RHEODEM_SOURCE not set (ctest sets it)";
+  const std::filesystem::path doc = std::filesystem::path(src) / "docs" / "bad_inputs.md";
+  const std::string table = docs_table();
+  if (std::getenv("RHEODEM_UPDATE_DOCS")) std::ofstream(doc) << table;
+  EXPECT_EQ(read_all(doc), table) << "docs/bad_inputs.md is out of date: RHEODEM_UPDATE_DOCS=1 ctest -R test_config";
+  EXPECT_GE(bad_inputs().size(), 30u);
+}
+
+// Every bad input through the program: exit code 2, the message on stderr, and an output file
+// of an earlier run left exactly as it was. Start-up (MPI) takes most of each run's ~0.5 s of
+// wall time but little CPU, so four run at once, each in its own directory.
+TEST(Config, EveryBadInputThroughTheCommandLineKeepsEarlierOutput) {
+  const char* exe = std::getenv("RHEODEM_EXE");
+  if (!exe) GTEST_SKIP() << "RHEODEM_EXE not set (ctest sets it)";
+  namespace fs = std::filesystem;
+  const fs::path root = fs::temp_directory_path() / "rheodem_test_bad_inputs";
+  fs::remove_all(root);
+  struct Outcome {
+    int rc = 0;
+    std::string message, earlier;
+    long files = 0;
+  };
+  const auto& cases = bad_inputs();
+  std::vector<Outcome> outcome(cases.size());
+  auto try_case = [&](std::size_t k) {
+    const BadCase& c = cases[k];
+    const fs::path dir = root / std::to_string(k);
+    fs::create_directories(dir);
+    const fs::path cfg = dir / "test.toml", out = dir / "earlier.h5", err = dir / "err.txt";
+    std::ofstream(out) << "earlier result";
+    std::ofstream(cfg) << (c.text.empty() ? kValid : c.text) << "\n[output]\nfile = \"" << out.string() << "\"\n";
+    std::string cmd = std::string(exe) + " run " + cfg.string();
+    for (const auto& set : c.sets) cmd += " --set '" + set + "'";
+    outcome[k].rc = std::system((cmd + " > /dev/null 2> " + err.string()).c_str());
+    outcome[k].message = read_all(err);
+    outcome[k].earlier = read_all(out);
+    outcome[k].files = std::distance(fs::directory_iterator(dir), fs::directory_iterator{});
+  };
+  const std::size_t lanes = 4;
+  std::vector<std::thread> workers;
+  for (std::size_t lane = 0; lane < lanes; ++lane)
+    workers.emplace_back([&, lane] {
+      for (std::size_t k = lane; k < cases.size(); k += lanes) try_case(k);
+    });
+  for (auto& w : workers) w.join();
+  for (std::size_t k = 0; k < cases.size(); ++k) {
+    const BadCase& c = cases[k];
+    const Outcome& o = outcome[k];
+    EXPECT_TRUE(WIFEXITED(o.rc) && WEXITSTATUS(o.rc) == 2) << c.name << ": exit status " << o.rc;
+    for (const std::string& word : c.must_mention)
+      EXPECT_NE(o.message.find(word), std::string::npos) << c.name << ": '" << word << "' not in: " << o.message;
+    EXPECT_EQ(o.earlier, "earlier result") << c.name << " changed the earlier output";
+    EXPECT_EQ(o.files, 3) << c.name << " left files behind";
+  }
+  fs::remove_all(root);
 }
