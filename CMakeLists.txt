@@ -14,6 +14,7 @@ option(RHEODEM_TESTS "Build the GoogleTest suite" ON)
 option(RHEODEM_BENCH "Build the benchmark programs in bench/" ON)
 option(RHEODEM_NATIVE "Optimise for this machine's CPU (-march=native)" OFF)
 set(RHEODEM_SANITIZE "" CACHE STRING "Sanitizers: address;undefined or thread")
+option(RHEODEM_FUZZ "Build the libFuzzer targets in tests/fuzz (clang; implies ASan + UBSan)" OFF)
 
 find_package(MPI REQUIRED COMPONENTS C CXX)
 set(HDF5_PREFER_PARALLEL ON)
@@ -38,6 +39,11 @@ if(RHEODEM_SANITIZE)
   add_link_options(-fsanitize=${_san})
 endif()
 
+if(RHEODEM_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 execute_process(COMMAND git describe --always --dirty WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
                 OUTPUT_VARIABLE RHEODEM_GIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
 if(NOT RHEODEM_GIT)
@@ -60,6 +66,8 @@ add_library(rheodem_engine STATIC
   boundaries/stress_control.cpp
   analysis/run_file.cpp
   analysis/time_series.cpp
+  analysis/checkpoint.cpp
+  analysis/run_guard.cpp
   cases/packing.cpp
   cases/simple_shear/simple_shear.cpp
 )
@@ -80,9 +88,14 @@ if(RHEODEM_BENCH)
   target_link_libraries(bench_neighbor_cost PRIVATE rheodem_engine)
   add_executable(bench_scaling bench/scaling.cpp)
   target_link_libraries(bench_scaling PRIVATE rheodem_engine)
+  add_executable(bench_checkpoint_io bench/checkpoint_io.cpp)
+  target_link_libraries(bench_checkpoint_io PRIVATE rheodem_engine)
 endif()
 
 if(RHEODEM_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(RHEODEM_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
