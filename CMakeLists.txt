@@ -60,6 +60,10 @@ add_library(rheodem_engine STATIC
   boundaries/stress_control.cpp
   analysis/run_file.cpp
   analysis/time_series.cpp
+  analysis/steady_reader.cpp
+  analysis/sweep.cpp
+  analysis/sweep_table.cpp
+  analysis/sweep_commands.cpp
   cases/packing.cpp
   cases/simple_shear/simple_shear.cpp
 )

@@ -1,6 +1,7 @@
 // rheodem: command-line entry point.
 //   rheodem run CONFIG [--set key=value ...] [-o OUT.h5]
 //   rheodem check CONFIG [--set ...]      validate and print the resolved config
+//   rheodem sweep plan|status|collect SWEEP   a sweep of runs (analysis/sweep.hpp, cluster/)
 //   rheodem --help | --version
 #include <mpi.h>
 #ifdef _OPENMP
@@ -15,6 +16,7 @@
 #include <CLI/CLI.hpp>
 
 #include "analysis/run_file.hpp"
+#include "analysis/sweep_commands.hpp"
 #include "cases/simple_shear/simple_shear.hpp"
 #include "core/config.hpp"
 #include "core/scene_config.hpp"
@@ -96,6 +98,34 @@ int main(int argc, char** argv) {
   CLI::App* check = app.add_subcommand("check", "validate a config and print the resolved values and derived parameters");
   add_common(check);
 
+  // Sweeps: plan prints the runs, status lists their states, collect gathers the finished ones.
+  CLI::App* sweep = app.add_subcommand("sweep", "plan, check and collect a sweep of runs (see docs/sweeps.md)");
+  sweep->require_subcommand(1);
+  std::string sweep_file, table_h5, table_csv;
+  SweepPlanOptions plan_options;
+  bool require_complete = false;
+  auto add_sweep_file = [&](CLI::App* sub) {
+    sub->add_option("SWEEP", sweep_file, "sweep file (TOML)")->required()->check(CLI::ExistingFile);
+    sub->add_option("--out-dir", plan_options.output_dir, "directory of the run files (overrides sweep.output_dir)");
+  };
+  CLI::App* plan = sweep->add_subcommand("plan", "print the run command of every point (and the cost estimate)");
+  add_sweep_file(plan);
+  plan->add_option("--exe", plan_options.exe, "program the commands start with (default: rheodem)");
+  plan->add_flag("--pending", plan_options.pending_only, "only points that are not finished");
+  plan->add_option("--point", plan_options.point, "print only the command of point K (0-based), e.g. $SLURM_ARRAY_TASK_ID")
+      ->check(CLI::NonNegativeNumber);
+  plan->add_flag("--count", plan_options.count, "print the number of points only");
+  plan->add_flag("--tsv", plan_options.tsv, "runner format: NAME, RUN_FILE, FAILURE_MARKER, COMMAND per line (tabs)");
+  plan->add_option("--seconds-per-particle-step", plan_options.seconds_per_particle_step,
+                   "single-core cost for the estimate (default 2.4e-7, measured)")->check(CLI::PositiveNumber);
+  CLI::App* status = sweep->add_subcommand("status", "list each point as finished, failed or missing");
+  add_sweep_file(status);
+  CLI::App* collect = sweep->add_subcommand("collect", "gather the finished points into one table (HDF5, CSV)");
+  add_sweep_file(collect);
+  collect->add_option("-o,--output", table_h5, "table file (HDF5)")->required();
+  collect->add_option("--csv", table_csv, "also write the table as CSV");
+  collect->add_flag("--require-complete", require_complete, "exit with 3 if any point is missing or failed");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -103,6 +133,12 @@ int main(int argc, char** argv) {
     return code == 0 ? 0 : 2;
   }
   try {
+    if (sweep->parsed()) {
+      if (mpi.rank() != 0) return 0;
+      if (plan->parsed()) return sweep_plan(sweep_file, plan_options);
+      if (status->parsed()) return sweep_status(sweep_file, plan_options.output_dir);
+      return sweep_collect(sweep_file, plan_options.output_dir, table_h5, table_csv, require_complete);
+    }
     return run_command(config_path, sets, out, check->parsed(), mpi);
   } catch (const ConfigError& e) {
     if (mpi.rank() == 0) std::fprintf(stderr, "rheodem: config error: %s\n", e.what());

@@ -1,0 +1,24 @@
+#pragma once
+// `rheodem sweep plan|status|collect`: the sweep subcommands, called from core/main.cpp.
+#include <string>
+
+namespace rheodem {
+
+struct SweepPlanOptions {
+  std::string exe = "rheodem";     // program name the printed commands start with
+  std::string output_dir;          // replaces the sweep file's output_dir when non-empty
+  bool pending_only = false;       // only points that are not finished
+  long point = -1;                 // >= 0: print only this point's command (SLURM array index)
+  bool count = false;              // print the number of points only
+  bool tsv = false;                // runner format: NAME<TAB>RUN_FILE<TAB>FAILURE_MARKER<TAB>COMMAND, no comments
+  double seconds_per_particle_step = 2.4e-7;  // for the cost estimate (docs/sweeps.md)
+};
+
+int sweep_plan(const std::string& sweep_file, const SweepPlanOptions& o);
+int sweep_status(const std::string& sweep_file, const std::string& output_dir);
+// Writes the table to `h5` (and `csv` when non-empty); returns 3 if `require_complete` and
+// some point is missing or failed.
+int sweep_collect(const std::string& sweep_file, const std::string& output_dir, const std::string& h5,
+                  const std::string& csv, bool require_complete);
+
+}  // namespace rheodem
