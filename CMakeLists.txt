@@ -64,6 +64,8 @@ add_library(rheodem_engine STATIC
   analysis/sweep.cpp
   analysis/sweep_table.cpp
   analysis/sweep_commands.cpp
+  analysis/least_squares.cpp
+  analysis/rheology_fit.cpp
   cases/packing.cpp
   cases/simple_shear/simple_shear.cpp
 )

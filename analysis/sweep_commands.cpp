@@ -2,6 +2,7 @@
 
 #include <cstdio>
 
+#include "analysis/rheology_fit.hpp"
 #include "analysis/sweep.hpp"
 #include "analysis/sweep_table.hpp"
 #include "core/config.hpp"
@@ -81,6 +82,24 @@ int sweep_collect(const std::string& sweep_file, const std::string& output_dir, 
   }();
   if (unreached) std::printf("warning: %zu point(s) did not pass the steady-state test (column reached = 0)\n", unreached);
   return require_complete && (t.failed.size() + t.missing.size()) > 0 ? 3 : 0;
+}
+
+int fit_command(const std::string& table, const std::string& h5, const std::string& json, double I_max,
+                double p_star_max) {
+  if (!(I_max > 0 && I_max <= 0.5))
+    throw ConfigError("--I-max = " + format_number(I_max) + " is out of range: allowed (0, 0.5] (the models hold for I < 0.5)");
+  if (!(p_star_max > 0 && p_star_max <= 0.1))
+    throw ConfigError("--p-star-max = " + format_number(p_star_max) + " is out of range: allowed (0, 0.1] (the models hold for p* < 0.1)");
+  const FitCuts cuts{I_max, p_star_max};
+  const std::vector<ModelFit> fits = fit_all(read_table(table), cuts);
+  std::printf("fits over I < %g, p* < %g; residuals normalised by the data\n%s", I_max, p_star_max,
+              describe_fits(fits).c_str());
+  std::string out = h5;
+  if (out.empty()) out = (table.size() > 4 ? table.substr(0, table.rfind('.')) : table) + "_fit.h5";
+  write_fits_hdf5(fits, cuts, out);
+  if (!json.empty()) write_fits_json(fits, cuts, table, json);
+  std::printf("written: %s%s%s\n", out.c_str(), json.empty() ? "" : ", ", json.c_str());
+  return 0;
 }
 
 }  // namespace rheodem

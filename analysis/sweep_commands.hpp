@@ -21,4 +21,9 @@ int sweep_status(const std::string& sweep_file, const std::string& output_dir);
 int sweep_collect(const std::string& sweep_file, const std::string& output_dir, const std::string& h5,
                   const std::string& csv, bool require_complete);
 
+// `rheodem fit TABLE`: fits every model to every variant of the table, prints the constants
+// +- errors and writes them to `h5` (default TABLE_fit.h5) and `json` when non-empty.
+int fit_command(const std::string& table, const std::string& h5, const std::string& json, double I_max,
+                double p_star_max);
+
 }  // namespace rheodem

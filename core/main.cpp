@@ -126,6 +126,15 @@ int main(int argc, char** argv) {
   collect->add_option("--csv", table_csv, "also write the table as CSV");
   collect->add_flag("--require-complete", require_complete, "exit with 3 if any point is missing or failed");
 
+  CLI::App* fit = app.add_subcommand("fit", "fit mu(I,p*), phi(I,p*), C(I,p*) to a sweep table (CSV or HDF5)");
+  std::string fit_table, fit_h5, fit_json;
+  double I_max = 0.5, p_star_max = 0.1;
+  fit->add_option("TABLE", fit_table, "table from rheodem sweep collect")->required()->check(CLI::ExistingFile);
+  fit->add_option("-o,--output", fit_h5, "fit results (HDF5; default TABLE_fit.h5)");
+  fit->add_option("--json", fit_json, "also write the fit results as JSON");
+  fit->add_option("--I-max", I_max, "fit only points with I below this (<= 0.5)");
+  fit->add_option("--p-star-max", p_star_max, "fit only points with p* below this (<= 0.1)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -133,6 +142,7 @@ int main(int argc, char** argv) {
     return code == 0 ? 0 : 2;
   }
   try {
+    if (fit->parsed()) return mpi.rank() == 0 ? fit_command(fit_table, fit_h5, fit_json, I_max, p_star_max) : 0;
     if (sweep->parsed()) {
       if (mpi.rank() != 0) return 0;
       if (plan->parsed()) return sweep_plan(sweep_file, plan_options);
