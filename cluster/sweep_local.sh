@@ -37,7 +37,7 @@ echo "sweep $sweep: $total points, $((total - pending)) finished, running $(wc -
 # One point: its command's output goes to NAME.log beside the run file; a non-zero exit leaves
 # NAME.failed holding the exit code (removed when the point is retried).
 run_point() {
-  IFS=$'\t' read -r name file marker cmd <<< "$1"
+  IFS=$'\t' read -r index name file marker cmd <<< "$1"
   mkdir -p "$(dirname "$file")"
   rm -f "$marker"
   local log=${file%.h5}.log start=$SECONDS rc=0

@@ -31,3 +31,11 @@ set_tests_properties(test_parallel_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN
 
 # Sweeps and fits (analysis/least_squares, analysis/rheology_fit, analysis/sweep, cluster/).
 rheodem_test(test_fits test_fits.cpp)
+# Resuming a half-finished local sweep runs only the missing points (cluster/sweep_local.sh).
+add_test(NAME test_sweep_resume COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_sweep_resume.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
+# A real single-node SLURM (munged, slurmctld, slurmd) runs the tiny sweep as a job array;
+# skipped (77) only without the slurm-wlm/munge binaries, which cluster/setup.sh installs.
+add_test(NAME test_sweep_slurm COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_sweep_slurm.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_sweep_resume test_sweep_slurm PROPERTIES
+  ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1" TIMEOUT 300)
+set_tests_properties(test_sweep_slurm PROPERTIES SKIP_RETURN_CODE 77)
