@@ -11,8 +11,8 @@ namespace rheodem {
 
 namespace {
 
-void print_tsv(const SweepPoint& p, const std::string& exe) {
-  std::printf("%s\t%s\t%s\t%s\n", p.name.c_str(), p.run_file.c_str(), failure_marker(p).c_str(),
+void print_tsv(std::size_t index, const SweepPoint& p, const std::string& exe) {
+  std::printf("%zu\t%s\t%s\t%s\t%s\n", index, p.name.c_str(), p.run_file.c_str(), failure_marker(p).c_str(),
               run_command_line(p, exe).c_str());
 }
 
@@ -28,13 +28,14 @@ int sweep_plan(const std::string& sweep_file, const SweepPlanOptions& o) {
     if (o.point >= static_cast<long>(sw.points.size()))
       throw ConfigError("--point " + std::to_string(o.point) + " is out of range: the sweep has points 0.." +
                         std::to_string(sw.points.size() - 1));
-    if (o.tsv) print_tsv(sw.points[o.point], o.exe);
+    if (o.pending_only && point_state(sw.points[o.point]) == PointState::finished) return 0;
+    if (o.tsv) print_tsv(o.point, sw.points[o.point], o.exe);
     else std::printf("%s\n", run_command_line(sw.points[o.point], o.exe).c_str());
     return 0;
   }
   if (o.tsv) {
-    for (const SweepPoint& p : sw.points)
-      if (!o.pending_only || point_state(p) != PointState::finished) print_tsv(p, o.exe);
+    for (std::size_t i = 0; i < sw.points.size(); ++i)
+      if (!o.pending_only || point_state(sw.points[i]) != PointState::finished) print_tsv(i, sw.points[i], o.exe);
     return 0;
   }
   double total = 0;

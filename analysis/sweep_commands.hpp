@@ -8,9 +8,10 @@ struct SweepPlanOptions {
   std::string exe = "rheodem";     // program name the printed commands start with
   std::string output_dir;          // replaces the sweep file's output_dir when non-empty
   bool pending_only = false;       // only points that are not finished
-  long point = -1;                 // >= 0: print only this point's command (SLURM array index)
+  long point = -1;                 // >= 0: only this point (SLURM array index); with pending_only,
+                                   // nothing if it is finished
   bool count = false;              // print the number of points only
-  bool tsv = false;                // runner format: NAME<TAB>RUN_FILE<TAB>FAILURE_MARKER<TAB>COMMAND, no comments
+  bool tsv = false;                // runner format: INDEX<TAB>NAME<TAB>RUN_FILE<TAB>FAILURE_MARKER<TAB>COMMAND, no comments
   double seconds_per_particle_step = 2.4e-7;  // for the cost estimate (docs/sweeps.md)
 };
 

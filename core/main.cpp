@@ -115,7 +115,7 @@ int main(int argc, char** argv) {
   plan->add_option("--point", plan_options.point, "print only the command of point K (0-based), e.g. $SLURM_ARRAY_TASK_ID")
       ->check(CLI::NonNegativeNumber);
   plan->add_flag("--count", plan_options.count, "print the number of points only");
-  plan->add_flag("--tsv", plan_options.tsv, "runner format: NAME, RUN_FILE, FAILURE_MARKER, COMMAND per line (tabs)");
+  plan->add_flag("--tsv", plan_options.tsv, "runner format: INDEX, NAME, RUN_FILE, FAILURE_MARKER, COMMAND per line (tabs)");
   plan->add_option("--seconds-per-particle-step", plan_options.seconds_per_particle_step,
                    "single-core cost for the estimate (default 2.4e-7, measured)")->check(CLI::PositiveNumber);
   CLI::App* status = sweep->add_subcommand("status", "list each point as finished, failed or missing");
