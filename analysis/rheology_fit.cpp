@@ -163,13 +163,20 @@ ModelFit fit_model(const SweepTable& t, const std::string& variant, const Rheolo
   return fit;
 }
 
-std::vector<ModelFit> fit_all(const SweepTable& t, const FitCuts& cuts) {
+std::vector<ModelFit> fit_all(const SweepTable& t, const FitCuts& cuts, std::vector<std::string>* skipped) {
   std::vector<std::string> variants;
   for (const auto& v : t.variant)
     if (std::find(variants.begin(), variants.end(), v) == variants.end()) variants.push_back(v);
   std::vector<ModelFit> fits;
   for (const auto& v : variants)
-    for (const auto& m : rheology_models()) fits.push_back(fit_model(t, v, m, cuts));
+    for (const auto& m : rheology_models()) {
+      try {
+        fits.push_back(fit_model(t, v, m, cuts));
+      } catch (const std::runtime_error& e) {
+        if (!skipped) throw;
+        skipped->push_back(e.what());
+      }
+    }
   return fits;
 }
 

@@ -53,8 +53,9 @@ struct ModelFit {
 // whose value is finite and positive. Throws std::runtime_error with too few points.
 ModelFit fit_model(const SweepTable& t, const std::string& variant, const RheologyModel& model, const FitCuts& cuts);
 
-// Every model for every variant of the table.
-std::vector<ModelFit> fit_all(const SweepTable& t, const FitCuts& cuts);
+// Every model for every variant of the table. A model with too few points inside the cuts is
+// left out with its reason in `skipped` (or throws if `skipped` is null).
+std::vector<ModelFit> fit_all(const SweepTable& t, const FitCuts& cuts, std::vector<std::string>* skipped = nullptr);
 
 // Writes the fits as JSON (docs/results/simple_shear_fit.json) and HDF5 (/fit/VARIANT/MODEL).
 void write_fits_json(const std::vector<ModelFit>& fits, const FitCuts& cuts, const std::string& table,

@@ -114,6 +114,19 @@ std::vector<SweepPoint> variant_points(const toml::table& v, const std::string& 
   return out;
 }
 
+// The --set that imposes the point's rate. The base config names its rate as either
+// shear.inertial_number or shear.shear_rate, and a run takes only one of them, so a rate given
+// under the other key is converted: I = shear_rate / sqrt(p/rho) * d, p from the point's p*.
+std::string rate_set(const SweepPoint& p, const std::vector<std::string>& sets) {
+  const std::string other = p.rate_key == "shear.shear_rate" ? "shear.inertial_number" : "shear.shear_rate";
+  Config base = Config::from_file(p.config, sets);
+  if (!base.has(other)) return p.rate_key + "=" + format_number(p.rate, 17);
+  const SceneConfig s = read_scene_config(base);
+  const double pressure_rate = s.shear_rate / s.inertial_number;  // sqrt(p/rho)/d of this point
+  const double converted = p.rate_key == "shear.shear_rate" ? p.rate / pressure_rate : p.rate * pressure_rate;
+  return other + "=" + format_number(converted, 17);
+}
+
 // Resolves a point's full scene config (validating it) and records what the table needs.
 void resolve(SweepPoint& p) {
   std::vector<std::string> sets = p.sets;
@@ -180,8 +193,8 @@ Sweep read_sweep(const std::string& path, const std::string& output_dir) {
     for (SweepPoint& p : variant_points(*v, where, name, config)) {
       if (!names.insert(p.name).second) throw ConfigError("sweep point " + p.name + " appears twice");
       p.sets = sets;
-      p.sets.push_back(p.rate_key + "=" + format_number(p.rate, 12));
       p.sets.push_back("shear.p_star=" + format_number(p.p_star, 12));
+      p.sets.push_back(rate_set(p, p.sets));
       p.run_file = (std::filesystem::path(sw.output_dir) / (p.name + ".h5")).string();
       resolve(p);
       sw.points.push_back(std::move(p));

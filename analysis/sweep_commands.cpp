@@ -1,6 +1,7 @@
 #include "analysis/sweep_commands.hpp"
 
 #include <cstdio>
+#include <stdexcept>
 
 #include "analysis/rheology_fit.hpp"
 #include "analysis/sweep.hpp"
@@ -92,7 +93,10 @@ int fit_command(const std::string& table, const std::string& h5, const std::stri
   if (!(p_star_max > 0 && p_star_max <= 0.1))
     throw ConfigError("--p-star-max = " + format_number(p_star_max) + " is out of range: allowed (0, 0.1] (the models hold for p* < 0.1)");
   const FitCuts cuts{I_max, p_star_max};
-  const std::vector<ModelFit> fits = fit_all(read_table(table), cuts);
+  std::vector<std::string> skipped;
+  const std::vector<ModelFit> fits = fit_all(read_table(table), cuts, &skipped);
+  for (const auto& why : skipped) std::printf("skipped: %s\n", why.c_str());
+  if (fits.empty()) throw std::runtime_error("no model could be fitted to '" + table + "'");
   std::printf("fits over I < %g, p* < %g; residuals normalised by the data\n%s", I_max, p_star_max,
               describe_fits(fits).c_str());
   std::string out = h5;
