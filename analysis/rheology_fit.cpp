@@ -42,7 +42,9 @@ std::vector<RheologyModel> make_models() {
                vec({0.65, 2.0, 0.4})});
   // Coordination number: the published form, then the proposals (docs/sweeps.md), fitted to the
   // same data. C_power frees the exponent of the I-dependence (the published form fixes it at 1);
-  // C_sqrt fixes it at 1/2; C_exp keeps C positive in the collisional regime.
+  // C_sqrt fixes it at 1/2; C_exp keeps C positive in the collisional regime; C_additive adds the
+  // I and p* corrections instead of multiplying them (the data's drop of C with I is nearly the
+  // same at every p*, not proportional to C).
   const auto published = [](double I, double ps, const VectorXd& p) {
     return p[0] * (1 - I / p[1]) * softness_factor(ps, p[2], p[3]);
   };
@@ -55,13 +57,17 @@ std::vector<RheologyModel> make_models() {
   const auto exp_form = [](double I, double ps, const VectorXd& p) {
     return p[0] * std::exp(-std::pow(I / p[1], p[4])) * softness_factor(ps, p[2], p[3]);
   };
+  const auto additive = [](double I, double ps, const VectorXd& p) {
+    return p[0] * (1 + std::pow(ps / p[2], p[3]) - std::pow(I / p[1], p[4]));
+  };
   const std::vector<std::string> p4{"C0", "I_C", "p_star_C", "alpha"}, p5{"C0", "I_C", "p_star_C", "alpha", "beta"};
   for (const std::string q : {"C", "C_no_rattlers"}) {
     const std::string pre = q == "C" ? "C_" : "C_no_rattlers_";
-    m.push_back({pre + "published", q, "C0 (1 - I/I_C) (1 + (p*/p*_C)^alpha)", p4, published, vec({5, 0.4, 0.15, 0.5})});
-    m.push_back({pre + "power", q, "C0 (1 - (I/I_C)^beta) (1 + (p*/p*_C)^alpha)", p5, power, vec({5, 0.6, 0.15, 0.5, 0.6})});
-    m.push_back({pre + "sqrt", q, "C0 (1 - (I/I_C)^0.5) (1 + (p*/p*_C)^alpha)", p4, sqrt_form, vec({5, 3, 0.15, 0.5})});
-    m.push_back({pre + "exp", q, "C0 exp(-(I/I_C)^beta) (1 + (p*/p*_C)^alpha)", p5, exp_form, vec({5, 1, 0.15, 0.5, 0.6})});
+    m.push_back({pre + "published", q, "C0 (1 - I/I_C) (1 + (p*/p*_C)^alpha)", p4, published, vec({4, 0.5, 0.05, 0.33})});
+    m.push_back({pre + "power", q, "C0 (1 - (I/I_C)^beta) (1 + (p*/p*_C)^alpha)", p5, power, vec({4, 0.6, 0.05, 0.33, 0.7})});
+    m.push_back({pre + "sqrt", q, "C0 (1 - (I/I_C)^0.5) (1 + (p*/p*_C)^alpha)", p4, sqrt_form, vec({4, 1.5, 0.05, 0.33})});
+    m.push_back({pre + "exp", q, "C0 exp(-(I/I_C)^beta) (1 + (p*/p*_C)^alpha)", p5, exp_form, vec({4, 0.5, 0.05, 0.33, 0.7})});
+    m.push_back({pre + "additive", q, "C0 (1 + (p*/p*_C)^alpha - (I/I_C)^beta)", p5, additive, vec({4, 0.4, 0.05, 0.33, 0.7})});
   }
   return m;
 }
@@ -128,9 +134,14 @@ ModelFit fit_model(const SweepTable& t, const std::string& variant, const Rheolo
   ModelFit fit;
   fit.model = model.name;
   fit.variant = variant;
+  // C without rattlers exists only where a rigid network survives the rattler removal; where
+  // most particles are rattlers (collisional flow) it is a remnant, not a coordination number.
+  const bool needs_network = model.quantity == "C_no_rattlers";
+  const std::vector<double>* rattlers = needs_network ? &t.column("rattler_fraction") : nullptr;
   std::vector<std::size_t> rows;
   for (std::size_t r = 0; r < t.rows(); ++r)
-    if (t.variant[r] == variant && I[r] < cuts.I_max && ps[r] < cuts.p_star_max && std::isfinite(y[r]) && y[r] > 0)
+    if (t.variant[r] == variant && I[r] < cuts.I_max && ps[r] < cuts.p_star_max && std::isfinite(y[r]) && y[r] > 0 &&
+        (!rattlers || (*rattlers)[r] < kMaxRattlerFraction))
       rows.push_back(r);
   if (rows.size() <= static_cast<std::size_t>(model.start.size()))
     throw std::runtime_error("fit " + model.name + " for " + variant + ": " + std::to_string(rows.size()) +

@@ -27,12 +27,15 @@ struct RheologyModel {
 };
 
 // All models, in report order: mu_classical, mu_soft, phi_soft, C_published, the proposed C
-// forms, and the same C forms for C_no_rattlers.
+// forms, and the same C forms for C_no_rattlers (rattler-corrected coordination).
 const std::vector<RheologyModel>& rheology_models();
 const RheologyModel& rheology_model(const std::string& name);  // throws std::invalid_argument
 
 // The coordination-number model used by default (best of the proposals on the default sweep).
-inline constexpr const char* kDefaultCModel = "C_power";
+inline constexpr const char* kDefaultCModel = "C_additive";
+
+// Fits of C_no_rattlers use only points with fewer rattlers than this (a rigid network exists).
+inline constexpr double kMaxRattlerFraction = 0.5;
 
 struct FitCuts {
   double I_max = 0.5;       // validity of the first-order corrections: I < 0.5

@@ -100,7 +100,7 @@ TEST_P(ModelRecovery, WithinReportedErrorsAndErrorsMatchScatter) {
 
 INSTANTIATE_TEST_SUITE_P(AllModels, ModelRecovery,
                          ::testing::Values("mu_classical", "mu_soft", "phi_soft", "C_published", "C_power", "C_sqrt",
-                                           "C_exp"));
+                                           "C_exp", "C_additive"));
 
 }  // namespace
 }  // namespace rheodem
