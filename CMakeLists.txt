@@ -68,6 +68,12 @@ add_library(rheodem_engine STATIC
   analysis/time_series.cpp
   analysis/checkpoint.cpp
   analysis/run_guard.cpp
+  analysis/steady_reader.cpp
+  analysis/sweep.cpp
+  analysis/sweep_table.cpp
+  analysis/sweep_commands.cpp
+  analysis/least_squares.cpp
+  analysis/rheology_fit.cpp
   cases/packing.cpp
   cases/simple_shear/simple_shear.cpp
 )

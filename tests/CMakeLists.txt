@@ -40,3 +40,13 @@ add_test(NAME test_checkpoint_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_check
 set_tests_properties(test_checkpoint_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
 add_test(NAME test_checkpointed_job COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_checkpointed_job.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_checkpointed_job PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
+# Sweeps and fits (analysis/least_squares, analysis/rheology_fit, analysis/sweep, cluster/).
+rheodem_test(test_fits test_fits.cpp)
+# Resuming a half-finished local sweep runs only the missing points (cluster/sweep_local.sh).
+add_test(NAME test_sweep_resume COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_sweep_resume.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
+# A real single-node SLURM (munged, slurmctld, slurmd) runs the tiny sweep as a job array;
+# skipped (77) only without the slurm-wlm/munge binaries, which cluster/setup.sh installs.
+add_test(NAME test_sweep_slurm COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_sweep_slurm.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_sweep_resume test_sweep_slurm PROPERTIES
+  ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1" TIMEOUT 300)
+set_tests_properties(test_sweep_slurm PROPERTIES SKIP_RETURN_CODE 77)
