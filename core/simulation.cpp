@@ -119,21 +119,40 @@ void Simulation::kick(double h) {
   }
 }
 
+// The first half kick and the drift in one pass over the particles (same arithmetic as a
+// kick followed by a drift).
+void Simulation::kick_and_drift(double h, double dt) {
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
+    p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
+    p_.x[i] += dt * p_.v[i];
+  }
+}
+
+// Keeps v(t + dt/2) aside and puts the prediction v(t + dt/2) + dt/2 f(t)/m in its place, for
+// the dashpots of this step's forces.
 void Simulation::predict_velocities() {
   const double h = 0.5 * dt_;
-  v_half_.assign(p_.v.begin(), p_.v.begin() + p_.n_owned);
-  w_half_.assign(p_.w.begin(), p_.w.begin() + p_.n_owned);
-  kick(h);
-}
-
-void Simulation::restore_half_step_velocities() {
-  std::copy(v_half_.begin(), v_half_.end(), p_.v.begin());
-  std::copy(w_half_.begin(), w_half_.end(), p_.w.begin());
-}
-
-void Simulation::drift(double dt) {
+  v_half_.resize(p_.n_owned);
+  w_half_.resize(p_.n_owned);
 #pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < p_.n_owned; ++i) p_.x[i] += dt * p_.v[i];
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    v_half_[i] = p_.v[i];
+    w_half_[i] = p_.w[i];
+    p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
+    p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
+  }
+}
+
+// The second half kick, from the kept v(t + dt/2) with the new forces (the prediction is
+// discarded; bitwise the same as restoring v(t + dt/2) and kicking).
+void Simulation::kick_from_half_step(double h) {
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    p_.v[i] = v_half_[i] + (h * p_.inv_mass[i]) * p_.f[i];
+    p_.w[i] = w_half_[i] + (h * p_.inv_inertia[i]) * p_.t[i];
+  }
 }
 
 bool Simulation::sums_wanted_next_step() const {
@@ -153,8 +172,7 @@ void Simulation::initialise() {
 
 void Simulation::step() {
   initialise();
-  kick(0.5 * dt_);
-  drift(dt_);
+  kick_and_drift(0.5 * dt_, dt_);
   cell_.advance(dt_);
   for (auto& c : controls_) c->apply(*this, dt_);
   // Every rank must take the same decision: the largest displacement is global.
@@ -162,8 +180,8 @@ void Simulation::step() {
   if (predict_) predict_velocities();
   halo_.update(p_, cell_, domain_);
   compute_forces(sums_wanted_next_step());
-  if (predict_) restore_half_step_velocities();
-  kick(0.5 * dt_);
+  if (predict_) kick_from_half_step(0.5 * dt_);
+  else kick(0.5 * dt_);
   time_ += dt_;
   ++step_;
   for (auto& o : observers_)

@@ -141,9 +141,9 @@ class Simulation {
   void rebuild();
   void compute_forces(bool want_sums);
   void kick(double half_dt);
+  void kick_and_drift(double half_dt, double dt);
   void predict_velocities();
-  void restore_half_step_velocities();
-  void drift(double dt);
+  void kick_from_half_step(double half_dt);
   Vec3 domain_lo() const;
   Vec3 domain_hi() const;
   bool sums_wanted_next_step() const;
