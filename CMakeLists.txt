@@ -60,6 +60,8 @@ add_library(rheodem_engine STATIC
   boundaries/stress_control.cpp
   analysis/run_file.cpp
   analysis/time_series.cpp
+  analysis/cg.cpp
+  analysis/cg_config.cpp
   cases/packing.cpp
   cases/simple_shear/simple_shear.cpp
 )

@@ -320,6 +320,8 @@ struct RunFile::Impl {
                         const std::vector<std::pair<std::string, double>>& numbers,
                         const StringPairs& strings);
   void write_array(const std::string& dset_path, std::span<const double> values);
+  void write_distributed(const std::string& dset_path, const std::vector<std::size_t>& dims,
+                         std::span<const double> values);
   void grow_vertex_index(Rows r);
   void write_xdmf() const;
   void flush();
@@ -637,6 +639,41 @@ void RunFile::Impl::write_array(const std::string& dset_path, std::span<const do
   write_rows(grp, parent, name.c_str(), H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, values.data(), r, 1);
 }
 
+void RunFile::Impl::write_distributed(const std::string& dset_path, const std::vector<std::size_t>& dims,
+                                      std::span<const double> values) {
+  auto parts = split_path(dset_path);
+  if (parts.empty() || dims.empty())
+    throw std::invalid_argument("RunFile '" + path + "': no dataset name or shape for '" + dset_path + "'");
+  std::size_t total = 1;
+  for (std::size_t d : dims) total *= d;
+  if (total != values.size())
+    throw std::invalid_argument("RunFile '" + path + "': " + dset_path + " has " + std::to_string(values.size()) +
+                                " values for a shape of " + std::to_string(total));
+  const std::string name = parts.back();
+  parts.pop_back();
+  std::string parent;
+  for (const auto& p : parts) parent += "/" + p;
+  Handle grp = group(parent);
+  if (exists(grp, name)) check(H5Ldelete(grp, name.c_str(), H5P_DEFAULT), "replace " + dset_path);
+  int size = 1;
+  MPI_Comm_size(comm, &size);
+  const std::vector<hsize_t> file_dims(dims.begin(), dims.end());
+  const hsize_t rows = file_dims[0], row_size = total / std::max<std::size_t>(rows, 1);
+  const hsize_t first = rows * rank / size, last = rows * (rank + 1) / size;
+  std::vector<hsize_t> start(dims.size(), 0), count = file_dims;
+  start[0] = first;
+  count[0] = last - first;
+  const int nd = static_cast<int>(dims.size());
+  Handle file_space = own(H5Screate_simple(nd, file_dims.data(), nullptr), H5Sclose, "create the dataspace of " + dset_path);
+  Handle dset = own(H5Dcreate2(grp, name.c_str(), H5T_IEEE_F64LE, file_space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                    H5Dclose, "create " + dset_path);
+  if (total == 0) return;
+  Handle mem_space = own(H5Screate_simple(nd, count.data(), nullptr), H5Sclose, "create the memory space of " + dset_path);
+  select_block(file_space, mem_space, start.data(), count.data(), count[0] == 0, dset_path);
+  check(H5Dwrite(dset, H5T_NATIVE_DOUBLE, mem_space, file_space, xfer, non_null(values.data() + first * row_size)),
+        "write " + dset_path);
+}
+
 void RunFile::Impl::flush() { check(H5Fflush(file, H5F_SCOPE_GLOBAL), "flush"); }
 
 std::string RunFile::Impl::xdmf_path() const {
@@ -706,6 +743,14 @@ void RunFile::write_array(const std::string& path, std::span<const double> value
   QuietHdf5Errors quiet;
   impl_->write_array(path, values);
 }
+
+void RunFile::write_distributed(const std::string& path, const std::vector<std::size_t>& dims,
+                                std::span<const double> values) {
+  QuietHdf5Errors quiet;
+  impl_->write_distributed(path, dims, values);
+}
+
+int RunFile::rank() const { return impl_->rank; }
 
 void RunFile::flush() {
   QuietHdf5Errors quiet;

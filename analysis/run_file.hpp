@@ -74,12 +74,19 @@ class RunFile {
   // groups and replacing an existing dataset. Values must be identical on all ranks.
   void write_array(const std::string& path, std::span<const double> values);
 
+  // Writes the double dataset `path` of shape `dims` (row-major), replacing an existing one.
+  // Every rank holds the same full array; each writes its own block of the first dimension
+  // (collective), so large fields are written in parallel. Used by coarse graining (analysis/cg).
+  void write_distributed(const std::string& path, const std::vector<std::size_t>& dims,
+                         std::span<const double> values);
+
   // Pushes everything written so far to disk, so a killed run keeps it.
   void flush();
 
   const std::string& path() const;
   std::string xdmf_path() const;  // path with ".h5" replaced by ".xdmf" (or ".xdmf" appended)
   long snapshot_count() const;
+  int rank() const;  // this process's rank in the file's communicator
 
  private:
   struct Impl;

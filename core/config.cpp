@@ -239,6 +239,23 @@ void Config::record_derived(const std::string& key, double value) {
   insert_at(impl_->resolved, "derived." + key, value);
 }
 
+std::vector<std::string> Config::subtables(const std::string& key) const {
+  std::vector<std::string> names;
+  const toml::node* n = impl_->find(key);
+  if (!n) return names;
+  const toml::table* t = n->as_table();
+  if (!t)
+    throw ConfigError("config key '" + key + "' = " + describe_value(*n) + " is a " + type_name(*n) +
+                      ": allowed is a table of tables ([" + key + ".NAME])");
+  for (auto&& [k, v] : *t) {
+    if (!v.is_table())
+      throw ConfigError("config key '" + key + "." + std::string(k.str()) + "' = " + describe_value(v) + " is a " +
+                        type_name(v) + ": allowed is a table ([" + key + "." + std::string(k.str()) + "])");
+    names.emplace_back(k.str());
+  }
+  return names;
+}
+
 void Config::reject_unknown_keys() const {
   std::vector<std::string> keys;
   collect_leaf_keys(impl_->root, "", keys);

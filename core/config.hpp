@@ -58,6 +58,10 @@ class Config {
   std::string get_choice(const std::string& key, const std::string& fallback,
                          std::initializer_list<const char*> allowed);
 
+  // Names of the sub-tables of table `key` ([key.NAME] in TOML), sorted; empty if `key`
+  // is absent. ConfigError if `key` or one of its entries is not a table.
+  std::vector<std::string> subtables(const std::string& key) const;
+
   // Records a value the program derived, so the resolved config shows it (under "derived").
   void record_derived(const std::string& key, double value);
 

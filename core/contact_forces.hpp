@@ -39,8 +39,13 @@ struct ContactSums {
   void resize(std::size_t n) { virial.assign(n, Mat3{}); contacts.assign(n, 0); ghost_contacts.assign(n, 0); }
 };
 
+// The multi-threaded path stores every listed pair's force here (zero for pairs not in
+// contact). With `keep`, the one-thread path takes the same stored route for this evaluation
+// (bitwise the same forces, see above), so that observers such as coarse graining can read each
+// contact's force exactly as the step applied it; other evaluations stay on the direct path.
 struct PairForceBuffer {
   std::vector<PairForce> force;
+  bool keep = false;
 };
 
 inline int omp_threads() {
@@ -57,7 +62,7 @@ class ContactForceKernel {
   void operator()(Particles& p, NeighborList& nl, const ContactParams& cp, double dt,
                   ContactSums& sums, PairForceBuffer& buffer) const {
     if (sums.wanted) sums.resize(p.n_owned);
-    const bool direct = omp_threads() == 1;
+    const bool direct = omp_threads() == 1 && !buffer.keep;
     if (!direct) buffer.force.resize(nl.n_pairs());
     // Both flags are fixed for a whole evaluation: each combination gets its own pair loop,
     // with no per-pair tests of them.

@@ -52,6 +52,7 @@ class NeighborList {
   // 1 while the pair is in contact (its history may be non-zero); lets the kernel skip the
   // history of the many listed pairs that are not touching.
   std::uint8_t& touching(std::size_t k) { return touching_[k]; }
+  bool is_touching(std::size_t k) const { return touching_[k] != 0; }
   // Raw access for the force kernel's inner loop.
   const std::uint32_t* first_data() const { return first_.data(); }
   const std::uint32_t* partner_data() const { return partner_.data(); }

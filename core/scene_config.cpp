@@ -190,6 +190,7 @@ SceneConfig read_scene_config(Config& cfg) {
   read_time(cfg, s);
   if (s.type == "simple_shear") read_simple_shear(cfg, s);
   read_output(cfg, s);
+  s.cg = cg::read_definitions(cfg, s.particles.mean_diameter, s.particles.density, s.contact.normal.k1);
   cfg.reject_unknown_keys();
   return s;
 }

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <string>
 
+#include "analysis/cg.hpp"
 #include "boundaries/stress_control.hpp"
 #include "contact/contact_parameters.hpp"
 #include "core/config.hpp"
@@ -61,6 +62,9 @@ struct SceneConfig {
   std::int64_t time_series_interval = 0;  // steps
   std::int64_t snapshot_interval = 0;     // steps; 0: none
   bool quiet = false;
+
+  // coarse graining: [cg.<name>] tables, evaluated live (analysis/cg.hpp)
+  std::vector<cg::Definition> cg;
 };
 
 // Reads and validates everything the scene needs; throws ConfigError naming key, value and

@@ -86,7 +86,8 @@ void Simulation::rebuild() {
   halo_.build(p_, cell_, domain_, halo_width_);
   nl_.build(p_, domain_lo(), domain_hi());
   nl_.restore_histories(p_);
-  if (omp_threads() > 1) nl_.build_incidence(p_.size());
+  incidence_built_ = omp_threads() > 1;
+  if (incidence_built_) nl_.build_incidence(p_.size());
 }
 
 void Simulation::compute_forces(bool want_sums) {
@@ -97,7 +98,15 @@ void Simulation::compute_forces(bool want_sums) {
     p_.t[a] = {};
   }
   sums_.wanted = want_sums;
+  // step_ + 1: the step this evaluation completes (initialise() evaluates step 0's forces).
+  const long completes = initialised_ ? step_ + 1 : step_;
+  buffer_.keep = pair_forces_wanted(completes);
+  if (buffer_.keep && !incidence_built_) {
+    nl_.build_incidence(p_.size());
+    incidence_built_ = true;
+  }
   kernel_(p_, nl_, contact_, dt_, sums_, buffer_);
+  pair_forces_step_ = buffer_.keep ? completes : -1;
   halo_.reverse_forces(p_, cell_, domain_);
   if (want_sums) {
     Mat3 v;
@@ -140,6 +149,26 @@ bool Simulation::sums_wanted_next_step() const {
   for (const auto& o : observers_)
     if ((step_ + 1) % o->interval == 0) return true;
   return false;
+}
+
+bool Simulation::pair_forces_wanted(long step) const {
+  for (const auto& o : observers_)
+    if (o->wants_pair_forces() && (step == 0 || step % o->interval == 0)) return true;
+  return false;
+}
+
+std::vector<Simulation::ContactRecord> Simulation::recorded_contacts() const {
+  if (pair_forces_step_ != step_ || buffer_.force.size() != nl_.n_pairs())
+    throw std::logic_error("Simulation::recorded_contacts: the pair forces of step " + std::to_string(step_) +
+                           " were not kept (an observer must return true from wants_pair_forces())");
+  std::vector<ContactRecord> out;
+  for (std::size_t i = 0; i < p_.n_owned; ++i)
+    for (std::uint32_t k = nl_.first(i); k < nl_.first(i + 1); ++k) {
+      if (!nl_.is_touching(k)) continue;
+      const std::uint32_t j = nl_.partner(k);
+      out.push_back({static_cast<std::uint32_t>(i), j, p_.x[i] - p_.x[j], buffer_.force[k].force});
+    }
+  return out;
 }
 
 void Simulation::initialise() {

@@ -61,6 +61,9 @@ struct Observer {
   virtual ~Observer() = default;
   long interval = 1;  // in steps
   virtual void observe(const Simulation& sim) = 0;
+  // True if observe() reads Simulation::recorded_contacts() (per-contact forces): the steps it
+  // observes then keep their pair forces (see PairForceBuffer::keep); other steps pay nothing.
+  virtual bool wants_pair_forces() const { return false; }
   virtual void finish(const Simulation&) {}
 };
 
@@ -105,6 +108,16 @@ class Simulation {
   Measurement measure() const;
   // Only the stress tensor and pressure (cheap: no elastic energy pass).
   Measurement measure_stress() const;
+  // A contact as the last force evaluation applied it, counted once over all ranks: i owned,
+  // j owned or a ghost (at its image position), branch = x_i - x_j, force = force on i.
+  // The contact virial of measure_stress() is the sum of branch (x) force over these.
+  struct ContactRecord {
+    std::uint32_t i, j;
+    Vec3 branch, force;
+  };
+  // Available in observe() of an observer whose wants_pair_forces() is true, and after
+  // initialise() when such an observer was added before; otherwise std::logic_error.
+  std::vector<ContactRecord> recorded_contacts() const;
   // Contacts per owned particle (both partners counted; image contacts map to the original).
   std::vector<int> contact_numbers() const;
   // For bench/: one neighbour-list rebuild, or one force evaluation, in isolation.
@@ -127,6 +140,7 @@ class Simulation {
   Vec3 domain_lo() const;
   Vec3 domain_hi() const;
   bool sums_wanted_next_step() const;
+  bool pair_forces_wanted(long step) const;
   std::vector<std::pair<std::uint32_t, std::uint32_t>> contact_links() const;
   std::vector<double> count_contacts(const std::vector<std::pair<std::uint32_t, std::uint32_t>>& links,
                                      const std::vector<double>& excluded) const;
@@ -153,6 +167,8 @@ class Simulation {
   PairForceBuffer buffer_;
   Mat3 last_virial_;
   long last_contacts_ = 0;
+  long pair_forces_step_ = -1;   // step whose pair forces buffer_ holds (-1: none)
+  bool incidence_built_ = false;  // the stored-force gather needs the incidence lists
   std::vector<std::unique_ptr<BoundaryControl>> controls_;
   std::vector<std::shared_ptr<Observer>> observers_;
 };

@@ -28,3 +28,10 @@ add_executable(test_parallel test_parallel.cpp)
 target_link_libraries(test_parallel PRIVATE rheodem_engine GTest::gtest)
 add_test(NAME test_parallel_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_parallel>)
 set_tests_properties(test_parallel_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
+
+# Coarse graining: serial physics tests, and 2 ranks vs serial plus the parallel HDF5 output.
+rheodem_test(test_cg test_cg.cpp)
+add_executable(test_cg_parallel test_cg_parallel.cpp)
+target_link_libraries(test_cg_parallel PRIVATE rheodem_engine GTest::gtest)
+add_test(NAME test_cg_parallel_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_cg_parallel>)
+set_tests_properties(test_cg_parallel_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")

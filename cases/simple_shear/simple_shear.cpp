@@ -104,12 +104,28 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
   series->strain_offset = s.shear_rate * sim.time();
   sim.add_observer(series);
   if (file && s.snapshot_interval > 0) sim.add_observer(std::make_shared<SnapshotObserver>(file, s.snapshot_interval));
+  // Live coarse graining; its cost is reported beside the shear phase's.
+  std::vector<std::shared_ptr<cg::Observer>> cgs;
+  for (const cg::Definition& d : s.cg) {
+    cgs.push_back(std::make_shared<cg::Observer>(d, file, sim.step_count()));
+    sim.add_observer(cgs.back());
+  }
   const long steps = std::lround(s.strain / (s.shear_rate * s.dt));  // run.steps round-trips exactly
   sim.add_observer(std::make_shared<ProgressObserver>("shear", steps, s.quiet || domain.rank() != 0));
   t0 = std::chrono::steady_clock::now();
   sim.run(steps);
   result.shear_steps = steps;
   result.shear_seconds = seconds_since(t0);
+  for (const auto& o : cgs) {
+    const double secs = domain.max(o->seconds());
+    if (file)
+      file->write_attributes("/cg/" + o->cg().definition().name,
+                             {{"evaluations", static_cast<double>(o->evaluations())}, {"seconds", secs},
+                              {"fraction_of_shear_phase", secs / result.shear_seconds}});
+    if (!s.quiet && domain.rank() == 0)
+      std::printf("cg %s: %ld evaluations, %.3g s (%.2g%% of the shear phase)\n", o->cg().definition().name.c_str(),
+                  o->evaluations(), secs, 100 * secs / result.shear_seconds);
+  }
 
   result.steady = detect_steady_state(series->samples(), s.steady_min_strain, s.steady_window_strain,
                                       s.steady_tolerance, s.particles.mean_diameter, s.particles.density,

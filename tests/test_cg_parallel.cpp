@@ -1,0 +1,141 @@
+// Coarse graining on 2 ranks gives the serial fields (to 1e-12 relative) for every coordinate
+// system, in a sheared Lees-Edwards box split across y and across x; the fields written with
+// collective parallel HDF5 read back equal to the in-memory ones. Run with mpirun -np 2.
+#include <gtest/gtest.h>
+#include <hdf5.h>
+#include <mpi.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "analysis/run_file.hpp"
+#include "tests/cg_scene.hpp"
+
+using namespace rheodem;
+using namespace rheodem::cg_test;
+using cg::Coordinates;
+using cg::KernelShape;
+
+namespace {
+
+int world_rank() { int r; MPI_Comm_rank(MPI_COMM_WORLD, &r); return r; }
+
+std::vector<cg::Definition> all_definitions() {
+  std::vector<cg::Definition> d = {definition(Coordinates::zero_d, KernelShape::gaussian, 1, {1, 1, 1}),
+                                   definition(Coordinates::y, KernelShape::gaussian, 0.5, {1, 24, 1}),
+                                   definition(Coordinates::x, KernelShape::lucy, 1.0, {12, 1, 1}),
+                                   definition(Coordinates::xyz, KernelShape::gaussian, 0.5, {10, 10, 10}),
+                                   definition(Coordinates::xz, KernelShape::lucy, 1.2, {8, 1, 8}),
+                                   definition(Coordinates::rz, KernelShape::gaussian, 0.5, {10, 1, 10})};
+  // The cylinder about the box centre, inside the box.
+  d.back().lo = {0, 0, 0};
+  d.back().hi = {3.5, 0, 8};
+  d.back().axis_x = d.back().axis_y = 4;
+  return d;
+}
+
+void compare(std::array<int, 3> dims) {
+  const auto defs = all_definitions();
+  Simulation serial = sheared_box(Domain{}, 1.0);
+  Simulation parallel = sheared_box(Domain(MPI_COMM_WORLD, dims), 1.0);
+  auto rs = std::make_shared<Recorder>(defs, 10);
+  auto rp = std::make_shared<Recorder>(defs, 10);
+  serial.add_observer(rs);
+  parallel.add_observer(rp);
+  serial.initialise();
+  parallel.initialise();
+  rs->observe(serial);  // step 0: identical states, so any difference is the CG's
+  rp->observe(parallel);
+  serial.run(20);
+  parallel.run(20);
+  ASSERT_EQ(rs->raws[0].size(), 3u);
+  for (std::size_t k = 0; k < defs.size(); ++k)
+    for (std::size_t s = 0; s < rs->raws[k].size(); ++s) {
+      const std::vector<double> a = rs->cgs[k].snapshot_values(rs->raws[k][s]);
+      const std::vector<double> b = rp->cgs[k].snapshot_values(rp->raws[k][s]);
+      ASSERT_EQ(a.size(), b.size());
+      // Relative to the largest value of the same field component over the nodes.
+      const std::size_t per = a.size() / rs->cgs[k].nodes();
+      double worst = 0;
+      for (std::size_t c = 0; c < per; ++c) {
+        double scale = 0, diff = 0;
+        for (std::size_t node = 0; node < rs->cgs[k].nodes(); ++node) {
+          scale = std::max(scale, std::abs(a[node * per + c]));
+          diff = std::max(diff, std::abs(a[node * per + c] - b[node * per + c]));
+        }
+        if (scale > 0) worst = std::max(worst, diff / scale);
+      }
+      if (world_rank() == 0)
+        std::printf("ranks %dx%dx%d, %s, evaluation %zu: max relative difference %.2e\n", dims[0], dims[1], dims[2],
+                    cg::name_of(defs[k].coordinates), s, worst);
+      EXPECT_LT(worst, 1e-12) << cg::name_of(defs[k].coordinates) << " evaluation " << s;
+    }
+}
+
+}  // namespace
+
+TEST(CoarseGrainingParallel, TwoRanksSplitAcrossYGiveSerialFields) { compare({1, 2, 1}); }
+TEST(CoarseGrainingParallel, TwoRanksSplitAcrossXGiveSerialFields) { compare({2, 1, 1}); }
+
+TEST(CoarseGrainingParallel, WrittenFieldsReadBack) {
+  Simulation sim = sheared_box(Domain(MPI_COMM_WORLD, {1, 2, 1}), 1.0);
+  cg::Definition d = definition(Coordinates::xyz, KernelShape::gaussian, 0.5, {7, 9, 5});
+  d.name = "grid";
+  auto rec = std::make_shared<Recorder>(std::vector<cg::Definition>{d}, 5);
+  sim.add_observer(rec);
+  sim.run(10);
+  const std::string path = "test_cg_parallel_out.h5";
+  const cg::Fields f = rec->cgs[0].result(sim.cell());
+  {
+    RunFile file(path, MPI_COMM_WORLD, "", {});
+    rec->cgs[0].write(file, sim.cell());
+  }
+  if (world_rank() == 0) {
+    const hid_t h = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    ASSERT_GE(h, 0);
+    for (const char* name : {"density", "stress", "velocity_err", "mu"}) {
+      std::size_t q = 0;
+      std::string base = name;
+      const bool err = base.size() > 4 && base.substr(base.size() - 4) == "_err";
+      if (err) base.resize(base.size() - 4);
+      while (f.names[q] != base) ++q;
+      const std::vector<double>& want = err ? f.error[q] : f.mean[q];
+      std::vector<double> got(want.size());
+      const hid_t ds = H5Dopen2(h, ("/cg/grid/0000/" + std::string(name)).c_str(), H5P_DEFAULT);
+      ASSERT_GE(ds, 0) << name;
+      const hid_t space = H5Dget_space(ds);
+      hsize_t dims[4] = {};
+      const int nd = H5Sget_simple_extent_dims(space, dims, nullptr);
+      EXPECT_EQ(dims[0], 5u);  // z slowest
+      EXPECT_EQ(dims[1], 9u);
+      EXPECT_EQ(dims[2], 7u);
+      EXPECT_EQ(nd, f.components[q] > 1 ? 4 : 3);
+      ASSERT_GE(H5Dread(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, got.data()), 0);
+      for (std::size_t k = 0; k < want.size(); ++k)
+        if (!std::isnan(want[k])) ASSERT_EQ(got[k], want[k]) << name << " value " << k;
+      H5Sclose(space);
+      H5Dclose(ds);
+    }
+    double samples = 0;
+    const hid_t g = H5Gopen2(h, "/cg/grid/0000", H5P_DEFAULT);
+    const hid_t at = H5Aopen(g, "samples", H5P_DEFAULT);
+    H5Aread(at, H5T_NATIVE_DOUBLE, &samples);
+    EXPECT_EQ(samples, 2.0);
+    H5Aclose(at);
+    H5Gclose(g);
+    H5Fclose(h);
+    std::remove(path.c_str());
+    std::remove("test_cg_parallel_out_cg_grid.xdmf");
+    std::remove("test_cg_parallel_out.xdmf");
+  }
+}
+
+int main(int argc, char** argv) {
+  MPI_Init(&argc, &argv);
+  ::testing::InitGoogleTest(&argc, argv);
+  const int rc = RUN_ALL_TESTS();
+  int worst = rc;
+  MPI_Allreduce(&rc, &worst, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+  MPI_Finalize();
+  return worst;
+}
