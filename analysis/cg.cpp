@@ -355,20 +355,51 @@ void CoarseGraining::deposit_segment(const Simulation& sim, const Vec3& xi, cons
   }
 }
 
-void CoarseGraining::add_particles(const Simulation& sim, std::vector<double>& raw) const {
+namespace {
+
+// R T R^T: a Cartesian tensor in the local (r, phi, z) basis at angle phi.
+void tensor_to_cylindrical(const double* t, double cp, double sp, double* out) {
+  const double R[3][3] = {{cp, sp, 0}, {-sp, cp, 0}, {0, 0, 1}};
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) {
+      double s = 0;
+      for (int k = 0; k < 3; ++k)
+        for (int l = 0; l < 3; ++l) s += R[a][k] * t[3 * k + l] * R[b][l];
+      out[3 * a + b] = s;
+    }
+}
+
+}  // namespace
+
+// Particles, with their contact numbers and fabric (sum over contacts of n (x) n) deposited in the
+// same pass. A contact with a ghost partner counts for the ghost, deposited at its image
+// position: the same point as the partner's own image there.
+void CoarseGraining::add_particles(const Simulation& sim, const std::vector<double>& contacts,
+                                   const std::vector<double>& fabric, std::vector<double>& raw) const {
   const Particles& p = sim.particles();
   const PeriodicCell& cell = sim.cell();
   const bool cyl = def_.coordinates == Coordinates::rz;
-  for (std::size_t i = 0; i < p.n_owned; ++i) {
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const bool owned = i < p.n_owned;
+    if (!owned && contacts[i] == 0) continue;
     const double m = p.mass[i], r = p.radius[i], vol = 4.0 / 3.0 * kPi * r * r * r;
     double cp = 1, sp = 0;
     if (cyl) {
       const double dx = p.x[i].x - def_.axis_x, dy = p.x[i].y - def_.axis_y, rr = std::hypot(dx, dy);
       if (rr > 0) { cp = dx / rr; sp = dy / rr; }
     }
+    double fab[9];
+    if (cyl) tensor_to_cylindrical(&fabric[9 * i], cp, sp, fab);
+    else std::copy(&fabric[9 * i], &fabric[9 * i] + 9, fab);
+    const double z = contacts[i];
     deposit_point(sim, p.x[i], [&](std::size_t node, double psi, Image im) {
-      const Vec3 v = cyl ? to_cylindrical(p.v[i], cp, sp) : cell.image_velocity(p.v[i], im);
       double* o = raw.data() + node * kRaw;
+      if (z != 0) {
+        o[kZ] += psi * z;
+        for (int c = 0; c < 9; ++c) o[kFabric + c] += psi * fab[c];
+      }
+      if (!owned) return;
+      const Vec3 v = cyl ? to_cylindrical(p.v[i], cp, sp) : cell.image_velocity(p.v[i], im);
       o[kN] += psi;
       o[kRho] += psi * m;
       o[kPhi] += psi * vol;
@@ -380,36 +411,35 @@ void CoarseGraining::add_particles(const Simulation& sim, std::vector<double>& r
   }
 }
 
-void CoarseGraining::add_contacts(const Simulation& sim, std::vector<double>& raw) const {
+// Contact stress along each branch; returns per local particle (owned and ghosts) its contact
+// count and fabric sum for add_particles.
+void CoarseGraining::add_contacts(const Simulation& sim, std::vector<double>& contacts, std::vector<double>& fabric,
+                                  std::vector<double>& raw) const {
   const Particles& p = sim.particles();
   const bool cyl = def_.coordinates == Coordinates::rz;
-  auto basis_at = [&](const Vec3& x, double& cp, double& sp) {
-    cp = 1;
-    sp = 0;
-    if (!cyl) return;
-    const double dx = x.x - def_.axis_x, dy = x.y - def_.axis_y, rr = std::hypot(dx, dy);
-    if (rr > 0) { cp = dx / rr; sp = dy / rr; }
-  };
+  contacts.assign(p.size(), 0.0);
+  fabric.assign(9 * p.size(), 0.0);
   for (const Simulation::ContactRecord& c : sim.recorded_contacts()) {
-    const Vec3 xi = p.x[c.i], xj = xi - c.branch;
-    double cp, sp;
-    basis_at(xi - 0.5 * c.branch, cp, sp);
+    const Vec3 xi = p.x[c.i];
+    double cp = 1, sp = 0;
+    if (cyl) {
+      const Vec3 mid = xi - 0.5 * c.branch;
+      const double dx = mid.x - def_.axis_x, dy = mid.y - def_.axis_y, rr = std::hypot(dx, dy);
+      if (rr > 0) { cp = dx / rr; sp = dy / rr; }
+    }
     const Vec3 r = cyl ? to_cylindrical(c.branch, cp, sp) : c.branch, f = cyl ? to_cylindrical(c.force, cp, sp) : c.force;
+    double t[9];
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) t[3 * a + b] = r[a] * f[b];
     deposit_segment(sim, xi, c.branch, [&](std::size_t node, double w) {
       double* o = raw.data() + node * kRaw + kContact;
-      for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b) o[3 * a + b] += w * r[a] * f[b];
+      for (int k = 0; k < 9; ++k) o[k] += w * t[k];
     });
     const Vec3 n = (1.0 / norm(c.branch)) * c.branch;
-    for (const Vec3& centre : {xi, xj}) {
-      basis_at(centre, cp, sp);
-      const Vec3 nc = cyl ? to_cylindrical(n, cp, sp) : n;
-      deposit_point(sim, centre, [&](std::size_t node, double psi, Image) {
-        double* o = raw.data() + node * kRaw;
-        o[kZ] += psi;
-        for (int a = 0; a < 3; ++a)
-          for (int b = 0; b < 3; ++b) o[kFabric + 3 * a + b] += psi * nc[a] * nc[b];
-      });
+    for (std::uint32_t a : {c.i, c.j}) {
+      contacts[a] += 1;
+      for (int u = 0; u < 3; ++u)
+        for (int v = 0; v < 3; ++v) fabric[9 * a + 3 * u + v] += n[u] * n[v];
     }
   }
 }
@@ -431,8 +461,9 @@ Raw CoarseGraining::evaluate(const Simulation& sim) const {
   raw.box = cell.length();
   raw.step = sim.step_count();
   raw.time = sim.time();
-  add_particles(sim, raw.v);
-  add_contacts(sim, raw.v);
+  std::vector<double> contacts, fabric;
+  add_contacts(sim, contacts, fabric, raw.v);
+  add_particles(sim, contacts, fabric, raw.v);
   const Domain& dom = sim.domain();
   if (dom.parallel()) {
     const std::size_t chunk = 1 << 26;

@@ -118,7 +118,10 @@ struct Definition {
   double axis_x = 0, axis_y = 0;      // rz: the cylinder axis (parallel to z)
   double angle = 2 * std::numbers::pi;  // rz: angular extent of the domain (a wedge: its opening)
   int quadrature_points = 8;
-  long interval = 100;   // steps between evaluations (live)
+  // Steps between evaluations (live). The default keeps live CG under 10% of the run time for
+  // every coordinate system measured in bench/cg_cost.cpp (see docs/cg.md); 1000 steps are
+  // 20 contact times at dt = t_c/50, so successive samples are nearly independent.
+  long interval = 1000;
   long start_step = 0;   // live: first evaluation this many steps after the observer is added
   long window = 0;       // evaluations per written average; 0: one average over the whole run
   // Scales of the derived I and p*.
@@ -203,8 +206,10 @@ class CoarseGraining {
   double axis_h(int a, const Vec3& box) const;
   template <class F> void deposit_point(const Simulation& sim, const Vec3& x, F&& f) const;
   template <class F> void deposit_segment(const Simulation& sim, const Vec3& xi, const Vec3& rij, F&& f) const;
-  void add_particles(const Simulation& sim, std::vector<double>& raw) const;
-  void add_contacts(const Simulation& sim, std::vector<double>& raw) const;
+  void add_contacts(const Simulation& sim, std::vector<double>& contacts, std::vector<double>& fabric,
+                    std::vector<double>& raw) const;
+  void add_particles(const Simulation& sim, const std::vector<double>& contacts, const std::vector<double>& fabric,
+                     std::vector<double>& raw) const;
   std::vector<double> strain_rate(const std::vector<double>& velocity, const PeriodicCell& cell, const Vec3& box) const;
   void write_xdmf(const RunFile& file, const Fields& f) const;
 
@@ -241,7 +246,10 @@ class Observer : public rheodem::Observer {
 // Reads [cg.<name>] tables: coordinates, kernel, width, nx/ny/nz (Cartesian) or nr/nz (rz),
 // x_min/x_max... for open axes, r_min, r_max, z_min, z_max, axis_x, axis_y, angle_degrees (rz),
 // interval, start_step, window, quadrature_points. The material scales come from the scene.
+// A scene with a progress unit (simple shear: unit "strain", steps_per_unit = 1 / (gamma_dot dt))
+// also accepts interval_<unit> and start_<unit> instead of interval and start_step.
 std::vector<Definition> read_definitions(Config& cfg, double mean_diameter, double particle_density,
-                                         double stiffness);
+                                         double stiffness, const std::string& unit = "",
+                                         double steps_per_unit = 0);
 
 }  // namespace rheodem::cg

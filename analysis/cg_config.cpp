@@ -37,7 +37,7 @@ void read_range(Config& cfg, const std::string& prefix, const std::string& axis,
 }  // namespace
 
 std::vector<Definition> read_definitions(Config& cfg, double mean_diameter, double particle_density,
-                                         double stiffness) {
+                                         double stiffness, const std::string& unit, double steps_per_unit) {
   std::vector<Definition> out;
   for (const std::string& name : cfg.subtables("cg")) {
     const std::string pre = "cg." + name + ".";
@@ -66,8 +66,20 @@ std::vector<Definition> read_definitions(Config& cfg, double mean_diameter, doub
         read_range(cfg, pre, axis, false, d.lo[a], d.hi[a]);
       }
     }
-    d.interval = cfg.get_int(pre + "interval", 100, 1);
-    d.start_step = cfg.get_int(pre + "start_step", 0, 0);
+    // In steps, or (where the scene has a progress unit such as strain) in that unit.
+    auto steps = [&](const std::string& key, long fallback, double min_steps) -> long {
+      const std::string key_unit = pre + key + "_" + unit;
+      if (!unit.empty() && cfg.has(key_unit)) {
+        if (cfg.has(pre + key + (key == "start" ? "_step" : "")))
+          throw ConfigError("config keys '" + key_unit + "' and '" + pre + key + (key == "start" ? "_step" : "") +
+                            "' exclude each other: give one");
+        const double v = cfg.get_double(key_unit, 0, Range::non_negative());
+        return std::max(static_cast<long>(min_steps), static_cast<long>(std::llround(v * steps_per_unit)));
+      }
+      return cfg.get_int(pre + key + (key == "start" ? "_step" : ""), fallback, static_cast<long>(min_steps));
+    };
+    d.interval = steps("interval", Definition{}.interval, 1);
+    d.start_step = steps("start", 0, 0);
     d.window = cfg.get_int(pre + "window", 0, 0);
     d.quadrature_points = static_cast<int>(cfg.get_int(pre + "quadrature_points", 8, 1, 64));
     d.mean_diameter = mean_diameter;

@@ -190,7 +190,8 @@ SceneConfig read_scene_config(Config& cfg) {
   read_time(cfg, s);
   if (s.type == "simple_shear") read_simple_shear(cfg, s);
   read_output(cfg, s);
-  s.cg = cg::read_definitions(cfg, s.particles.mean_diameter, s.particles.density, s.contact.normal.k1);
+  s.cg = cg::read_definitions(cfg, s.particles.mean_diameter, s.particles.density, s.contact.normal.k1, "strain",
+                              s.shear_rate > 0 ? 1.0 / (s.shear_rate * s.dt) : 1e4);
   cfg.reject_unknown_keys();
   return s;
 }

@@ -117,6 +117,10 @@ class Simulation {
   };
   // Available in observe() of an observer whose wants_pair_forces() is true, and after
   // initialise() when such an observer was added before; otherwise std::logic_error.
+  // Kept, not recomputed: the law updates contact histories (tangential spring, hysteretic
+  // normal law) as it evaluates, so a second evaluation would advance them twice or need a copy,
+  // and could differ from what the step applied. On those steps the force kernel takes its
+  // stored-pair-force path (bitwise the same forces); every other step pays nothing.
   std::vector<ContactRecord> recorded_contacts() const;
   // Contacts per owned particle (both partners counted; image contacts map to the original).
   std::vector<int> contact_numbers() const;
