@@ -62,6 +62,7 @@ add_library(rheodem_engine STATIC
   analysis/time_series.cpp
   analysis/cg.cpp
   analysis/cg_config.cpp
+  analysis/cg_post.cpp
   cases/packing.cpp
   cases/simple_shear/simple_shear.cpp
 )

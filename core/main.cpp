@@ -1,6 +1,7 @@
 // rheodem: command-line entry point.
 //   rheodem run CONFIG [--set key=value ...] [-o OUT.h5]
 //   rheodem check CONFIG [--set ...]      validate and print the resolved config
+//   rheodem cg RUN.h5 CONFIG [--set ...] [-o OUT.h5]   coarse-grain stored snapshots
 //   rheodem --help | --version
 #include <mpi.h>
 #ifdef _OPENMP
@@ -14,6 +15,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "analysis/cg_post.hpp"
 #include "analysis/run_file.hpp"
 #include "cases/simple_shear/simple_shear.hpp"
 #include "core/config.hpp"
@@ -76,6 +78,26 @@ int run_command(const std::string& config_path, const std::vector<std::string>& 
   return 0;
 }
 
+// Post-processing CG: the [cg.NAME] tables of CONFIG over the snapshots of RUN.h5.
+int cg_command(const std::string& run_path, const std::string& config_path, const std::vector<std::string>& sets,
+               std::string out, const MpiSession& mpi) {
+  Config cfg = Config::from_file(config_path, sets);
+  const SceneConfig scene = read_scene_config(cfg);
+  if (out.empty()) {
+    out = run_path;
+    if (out.size() > 3 && out.substr(out.size() - 3) == ".h5") out.resize(out.size() - 3);
+    out += "_cg.h5";
+  }
+  if (out == run_path) throw ConfigError("cg: the output file must differ from the run file '" + run_path + "'");
+  Domain domain = mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks) : Domain{};
+  const cg::PostprocessResult r =
+      cg::postprocess(run_path, scene, out, cfg.resolved_toml(), build_info(mpi.size()), MPI_COMM_WORLD, domain);
+  if (mpi.rank() == 0)
+    std::printf("cg: %ld snapshots of %s, %ld samples over %zu definition(s) -> %s\n", r.snapshots_read,
+                run_path.c_str(), r.samples, scene.cg.size(), out.c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -96,6 +118,12 @@ int main(int argc, char** argv) {
   CLI::App* check = app.add_subcommand("check", "validate a config and print the resolved values and derived parameters");
   add_common(check);
 
+  std::string run_path;
+  CLI::App* cg = app.add_subcommand("cg", "coarse-grain the snapshots of a run file with the [cg.NAME] tables of CONFIG");
+  cg->add_option("RUN", run_path, "run file (HDF5) with snapshots")->required()->check(CLI::ExistingFile);
+  add_common(cg);
+  cg->add_option("-o,--output", out, "output file (default: RUN with _cg.h5)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -103,6 +131,7 @@ int main(int argc, char** argv) {
     return code == 0 ? 0 : 2;
   }
   try {
+    if (cg->parsed()) return cg_command(run_path, config_path, sets, out, mpi);
     return run_command(config_path, sets, out, check->parsed(), mpi);
   } catch (const ConfigError& e) {
     if (mpi.rank() == 0) std::fprintf(stderr, "rheodem: config error: %s\n", e.what());

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "analysis/cg_post.hpp"
 #include "analysis/run_file.hpp"
 #include "tests/cg_scene.hpp"
 
@@ -127,6 +128,67 @@ TEST(CoarseGrainingParallel, WrittenFieldsReadBack) {
     std::remove(path.c_str());
     std::remove("test_cg_parallel_out_cg_grid.xdmf");
     std::remove("test_cg_parallel_out.xdmf");
+  }
+}
+
+// `rheodem cg` on stored snapshots reproduces the live kinematic and geometric fields (density,
+// velocity, kinetic stress, coordination, fabric) of the same state; the contact stress is
+// re-evaluated without tangential spring history (analysis/cg_post.hpp), so it is not compared.
+TEST(CoarseGrainingParallel, PostprocessingReproducesLiveKinematicFields) {
+  const std::string run = "test_cg_post_run.h5", out = "test_cg_post_out.h5";
+  SceneConfig scene;
+  scene.contact = frictional();
+  scene.particles.density = 1.0;
+  scene.shear_rate = 1.0;
+  scene.dt = contact_time() / 50;
+  scene.skin = 0.1;
+  scene.cg = {definition(Coordinates::y, KernelShape::gaussian, 0.5, {1, 16, 1}),
+              definition(Coordinates::xyz, KernelShape::lucy, 1.2, {6, 6, 6})};
+  scene.cg[0].name = "profile";
+  scene.cg[1].name = "grid";
+  Simulation sim = sheared_box(Domain(MPI_COMM_WORLD, {1, 2, 1}), 1.0);
+  auto rec = std::make_shared<Recorder>(scene.cg, 30);
+  sim.add_observer(rec);
+  sim.run(30);
+  {
+    RunFile file(run, MPI_COMM_WORLD, "", {});
+    const Particles& p = sim.particles();
+    SnapshotView v{{p.id.data(), p.n_owned}, {p.species.data(), p.n_owned}, {p.radius.data(), p.n_owned},
+                   {p.x.data(), p.n_owned}, {p.v.data(), p.n_owned}, {p.w.data(), p.n_owned},
+                   sim.cell().length(), sim.cell().shear_offset()};
+    file.write_snapshot(sim.step_count(), sim.time(), v);
+  }
+  const cg::PostprocessResult r =
+      cg::postprocess(run, scene, out, "", {}, MPI_COMM_WORLD, Domain(MPI_COMM_WORLD, {2, 1, 1}));
+  EXPECT_EQ(r.snapshots_read, 1);
+  EXPECT_EQ(r.samples, 2);
+  MPI_Barrier(MPI_COMM_WORLD);
+  if (world_rank() == 0) {
+    const hid_t h = H5Fopen(out.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    ASSERT_GE(h, 0);
+    for (std::size_t k = 0; k < scene.cg.size(); ++k) {
+      const cg::Fields live = rec->cgs[k].result(sim.cell());
+      for (const char* name : {"density", "velocity", "kinetic_stress", "coordination", "fabric"}) {
+        std::size_t q = 0;
+        while (live.names[q] != name) ++q;
+        std::vector<double> got(live.mean[q].size());
+        const std::string path = "/cg/" + scene.cg[k].name + "/0000/" + name;
+        const hid_t ds = H5Dopen2(h, path.c_str(), H5P_DEFAULT);
+        ASSERT_GE(ds, 0) << path;
+        ASSERT_GE(H5Dread(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, got.data()), 0);
+        H5Dclose(ds);
+        double scale = 0, diff = 0;
+        for (std::size_t i = 0; i < got.size(); ++i) {
+          scale = std::max(scale, std::abs(live.mean[q][i]));
+          diff = std::max(diff, std::abs(got[i] - live.mean[q][i]));
+        }
+        EXPECT_LT(diff, 1e-11 * scale) << path;
+      }
+    }
+    H5Fclose(h);
+    for (const std::string& f : {run, out, std::string("test_cg_post_run.xdmf"), std::string("test_cg_post_out.xdmf"),
+                                  std::string("test_cg_post_out_cg_grid.xdmf")})
+      std::remove(f.c_str());
   }
 }
 
