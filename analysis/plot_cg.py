@@ -72,6 +72,9 @@ def main():
     ap.add_argument("--fields", nargs="+", default=["velocity:x", "volume_fraction", "mu"])
     ap.add_argument("--slice", help="3-D grids: AXIS=VALUE, e.g. z=10")
     ap.add_argument("--title", default="")
+    ap.add_argument("--steady", action="store_true",
+                    help="1-D: overlay the run's whole-box steady values (/steady: phi, mu, I) and, for "
+                         "velocity:x, the imposed profile gamma_dot (y - L_y/2)")
     ap.add_argument("-o", "--output", default="cg.png")
     a = ap.parse_args()
 
@@ -114,9 +117,28 @@ def main():
         x = coords[names[0]]
         fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 4.2), sharey=True)
         axes = np.atleast_1d(axes)
+        steady, rate = {}, None
+        if a.steady:
+            with h5py.File(a.run, "r") as f:
+                steady = dict(f["steady"].attrs) if "steady" in f else {}
+                import re
+                cfg = f["config"][()]
+                cfg = cfg.decode() if isinstance(cfg, bytes) else str(cfg)
+                m = re.search(r"^shear_rate = ([-+0-9.eE]+)", cfg, re.M)
+                rate = float(m.group(1)) if m else None
+        reference = {"volume_fraction": "phi", "mu": "mu", "inertial_number": "I", "p_star": "p_star",
+                     "coordination": "C"}
         for axis, name in zip(axes, a.fields):
             v, e = pick(name)
-            axis.plot(v, x, "-", color="C0")
+            axis.plot(v, x, "-", color="C0", label="CG")
+            if name == "velocity:x" and rate is not None:
+                # Nodes at cell centres: L = x_0 + x_last. The packing may drift as a whole along x,
+                # so the imposed gradient is drawn through the mean CG velocity.
+                line = rate * (x - 0.5 * (x[0] + x[-1]))
+                axis.plot(line + np.mean(v) - np.mean(line), x, "--", color="k", lw=1,
+                          label=f"imposed rate {rate:.3g}")
+            elif name in reference and reference[name] in steady:
+                axis.axvline(steady[reference[name]], ls="--", color="k", lw=1, label="whole box")
             if e is not None and np.all(np.isfinite(e)):
                 axis.fill_betweenx(x, v - 2 * e, v + 2 * e, color="C0", alpha=0.3, lw=0, label="±2 s.e.")
                 axis.legend(fontsize=7, loc="best")

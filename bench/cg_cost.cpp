@@ -58,6 +58,7 @@ struct Keeper : rheodem::Observer {  // keeps pair forces on its steps, does not
 
 int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);
+  setvbuf(stdout, nullptr, _IOLBF, 0);
   int rank = 0, size = 1;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   MPI_Comm_size(MPI_COMM_WORLD, &size);
@@ -98,10 +99,11 @@ int main(int argc, char** argv) {
     sim.run(steps);
     const double keep_s = (now() - t0) / steps;
     sim.clear_controls_and_observers();
+    const double coordination = sim.measure_stress().coordination;  // collective: all ranks
     if (rank == 0)
       std::printf("%d particles, %d rank(s), %.1f contacts per particle: one step %.3g ms; keeping pair forces "
                   "every 100 steps: %+.2g%% run time\n",
-                  n, size, sim.measure_stress().coordination, 1e3 * step_s, 100 * (keep_s / step_s - 1));
+                  n, size, coordination, 1e3 * step_s, 100 * (keep_s / step_s - 1));
     if (rank == 0)
       std::printf("%-8s %12s %10s %12s %12s\n", "cg", "ms/eval", "steps/eval", "live@100 %",
                   ("live@" + std::to_string(cg::Definition{}.interval) + " %").c_str());
