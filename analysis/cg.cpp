@@ -707,6 +707,8 @@ void CoarseGraining::write_xdmf(const RunFile& file, const Fields& f) const {
   if (path.size() > 3 && path.substr(path.size() - 3) == ".h5") path.resize(path.size() - 3);
   path += "_cg_" + def_.name + ".xdmf";
   std::ostringstream dims_s, origin, step;
+  origin.precision(15);
+  step.precision(15);
   for (std::size_t a = 0; a < f.shape.size(); ++a) dims_s << (a ? " " : "") << f.shape[a];
   // Slowest first, like the data: (z, y, x) or (z, r).
   for (int a = static_cast<int>(f.coords.size()) - 1; a >= 0; --a) {
