@@ -732,8 +732,9 @@ void CoarseGraining::write_xdmf(const RunFile& file, const Fields& f) const {
       const int nc = f.components[q];
       const char* type = nc == 1 ? "Scalar" : nc == 3 ? "Vector" : "Tensor";
       x << "<Attribute Name=\"" << f.names[q] << "\" AttributeType=\"" << type << "\" Center=\"Node\">\n"
-        << "<DataItem Format=\"HDF\" NumberType=\"Float\" Precision=\"8\" Dimensions=\"" << dims_s.str()
-        << (nc > 1 ? " " + std::to_string(nc) : "") << "\">" << h5 << ":" << g << "/" << f.names[q]
+        << "<DataItem Format=\"HDF\" NumberType=\"Float\" Precision=\"8\" Dimensions=\"" << dims_s.str();
+      if (nc > 1) x << ' ' << nc;
+      x << "\">" << h5 << ":" << g << "/" << f.names[q]
         << "</DataItem>\n</Attribute>\n";
     }
     x << "</Grid>\n";
