@@ -74,6 +74,9 @@ add_library(rheodem_engine STATIC
   analysis/sweep_commands.cpp
   analysis/least_squares.cpp
   analysis/rheology_fit.cpp
+  analysis/cg.cpp
+  analysis/cg_config.cpp
+  analysis/cg_post.cpp
   cases/packing.cpp
   cases/simple_shear/simple_shear.cpp
 )
@@ -92,6 +95,8 @@ target_link_libraries(rheodem PRIVATE rheodem_engine CLI11::CLI11)
 if(RHEODEM_BENCH)
   add_executable(bench_neighbor_cost bench/neighbor_cost.cpp)
   target_link_libraries(bench_neighbor_cost PRIVATE rheodem_engine)
+  add_executable(bench_cg_cost bench/cg_cost.cpp)
+  target_link_libraries(bench_cg_cost PRIVATE rheodem_engine)
   add_executable(bench_scaling bench/scaling.cpp)
   target_link_libraries(bench_scaling PRIVATE rheodem_engine)
   add_executable(bench_checkpoint_io bench/checkpoint_io.cpp)

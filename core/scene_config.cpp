@@ -252,6 +252,8 @@ SceneConfig read_scene_config(Config& cfg) {
   if (s.type == "simple_shear") read_simple_shear(cfg, s);
   read_output(cfg, s);
   read_checkpointing(cfg, s);
+  s.cg = cg::read_definitions(cfg, s.particles.mean_diameter, s.particles.density, s.contact.normal.k1, "strain",
+                              s.shear_rate > 0 ? 1.0 / (s.shear_rate * s.dt) : 1e4);
   cfg.reject_unknown_keys();
   check_box_fits(s);
   return s;

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "analysis/cg.hpp"
 #include "boundaries/stress_control.hpp"
 #include "contact/contact_parameters.hpp"
 #include "core/config.hpp"
@@ -87,6 +88,9 @@ struct SceneConfig {
 
   // Inputs that run but lie outside the range the rheology model (MISSION.md) is valid for.
   std::vector<std::string> warnings;
+
+  // coarse graining: [cg.<name>] tables, evaluated live (analysis/cg.hpp)
+  std::vector<cg::Definition> cg;
 };
 
 // Reads and validates everything the scene needs; throws ConfigError naming key, value and

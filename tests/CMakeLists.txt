@@ -50,3 +50,9 @@ add_test(NAME test_sweep_slurm COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_sweep
 set_tests_properties(test_sweep_resume test_sweep_slurm PROPERTIES
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1" TIMEOUT 300)
 set_tests_properties(test_sweep_slurm PROPERTIES SKIP_RETURN_CODE 77)
+# Coarse graining: serial physics tests, and 2 ranks vs serial plus the parallel HDF5 output.
+rheodem_test(test_cg test_cg.cpp)
+add_executable(test_cg_parallel test_cg_parallel.cpp)
+target_link_libraries(test_cg_parallel PRIVATE rheodem_engine GTest::gtest)
+add_test(NAME test_cg_parallel_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_cg_parallel>)
+set_tests_properties(test_cg_parallel_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")

@@ -161,6 +161,12 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
   if (ck) series->load(ck->extras);
   sim.add_observer(series);
   if (file && s.snapshot_interval > 0) sim.add_observer(std::make_shared<SnapshotObserver>(file, s.snapshot_interval));
+  // Live coarse graining; its cost is reported beside the shear phase's.
+  std::vector<std::shared_ptr<cg::Observer>> cgs;
+  for (const cg::Definition& d : s.cg) {
+    cgs.push_back(std::make_shared<cg::Observer>(d, file, sim.step_count()));
+    sim.add_observer(cgs.back());
+  }
   const long steps = std::lround(s.strain / (s.shear_rate * s.dt));  // run.steps round-trips exactly
   const long remaining = std::max(0L, steps - (sim.step_count() - shear_start_step));
   sim.add_observer(std::make_shared<ProgressObserver>("shear", remaining, s.quiet || domain.rank() != 0));
@@ -199,6 +205,16 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
       result.signal = guard->stopped_by_signal();
       return result;
     }
+  }
+  for (const auto& o : cgs) {
+    const double secs = domain.max(o->seconds());
+    if (file)
+      file->write_attributes("/cg/" + o->cg().definition().name,
+                             {{"evaluations", static_cast<double>(o->evaluations())}, {"seconds", secs},
+                              {"fraction_of_shear_phase", secs / result.shear_seconds}});
+    if (!s.quiet && domain.rank() == 0)
+      std::printf("cg %s: %ld evaluations, %.3g s (%.2g%% of the shear phase)\n", o->cg().definition().name.c_str(),
+                  o->evaluations(), secs, 100 * secs / result.shear_seconds);
   }
 
   result.steady = detect_steady_state(series->samples(), s.steady_min_strain, s.steady_window_strain,
