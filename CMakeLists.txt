@@ -62,6 +62,13 @@ add_library(rheodem_engine STATIC
   analysis/time_series.cpp
   cases/packing.cpp
   cases/simple_shear/simple_shear.cpp
+  boundaries/wrap.cpp
+  boundaries/walls.cpp
+  cases/split_bottom/split_bottom.cpp
+  cases/split_bottom/split_bottom_config.cpp
+  cases/split_bottom/split_bottom_fields.cpp
+  cases/split_bottom/split_bottom_output.cpp
+  cases/split_bottom/erf_fit.cpp
 )
 target_include_directories(rheodem_engine PUBLIC ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(rheodem_engine PUBLIC RHEODEM_VERSION="${PROJECT_VERSION}"

@@ -2,6 +2,13 @@
 // Cuboid cell [0, L) with ordinary periodic faces in any direction and, optionally,
 // Lees-Edwards faces in y: an image across the y faces is shifted in x by the accumulated
 // shear offset and carries the velocity jump gamma_dot L_y.
+//
+// Or a wedge (enable_wedge): the sector 0 <= phi < opening about the z axis through the origin,
+// with rotational periodic faces at phi = 0 and phi = opening. An image with Image.rot = k is
+// the particle rotated by k * opening about z (position, velocity and spin), and a force on it
+// is rotated back by -k * opening onto the original. The length is then the wedge's bounding
+// box [0, Lx) x [0, Ly) x [0, Lz) (opening <= 90 degrees keeps it in the first quadrant), over
+// which the Domain splits ranks; no direction is translation-periodic.
 #include <array>
 #include <cmath>
 
@@ -41,19 +48,37 @@ class PeriodicCell {
   // Called when the halo is rebuilt: folds the drift into the wrapped offset.
   void start_halo_build();
 
+  // --- wedge --------------------------------------------------------------------------------
+  // Turns the cell into the wedge 0 <= phi < opening (radians, in (0, pi/2]); the length stays
+  // the bounding box given to the constructor, whose periodic flags must all be false.
+  void enable_wedge(double opening);
+  bool wedge() const { return wedge_; }
+  double opening() const { return opening_; }
+  // v rotated by k * opening about z.
+  Vec3 rotate(const Vec3& v, int k) const {
+    if (k == 0) return v;
+    const double c = k > 0 ? cos_[k - 1] : cos_[-k - 1], s = k > 0 ? sin_[k - 1] : -sin_[-k - 1];
+    return {c * v.x - s * v.y, s * v.x + c * v.y, v.z};
+  }
+
   // --- images -------------------------------------------------------------------------------
   // Brings a particle that left the cell back in (x and v change across a Lees-Edwards face).
-  void wrap(Vec3& x, Vec3& v) const;
+  // In a wedge it returns the rotation applied (0 if none): spin and contact histories stored
+  // with the particle must be rotated by the same (see wrap_owned in boundaries/wrap.hpp).
+  int wrap(Vec3& x, Vec3& v) const;
 
   Vec3 image_position(const Vec3& x, Image im) const {
-    return {x.x + im.ix * length_.x + im.iy * shear_offset(), x.y + im.iy * length_.y,
-            x.z + im.iz * length_.z};
+    const Vec3 y = rotate(x, im.rot);
+    return {y.x + im.ix * length_.x + im.iy * shear_offset(), y.y + im.iy * length_.y,
+            y.z + im.iz * length_.z};
   }
   Vec3 image_velocity(const Vec3& v, Image im) const {
-    return {v.x + im.iy * shear_velocity_jump(), v.y, v.z};
+    const Vec3 u = rotate(v, im.rot);
+    return {u.x + im.iy * shear_velocity_jump(), u.y, u.z};
   }
-  Vec3 image_spin(const Vec3& w, Image) const { return w; }
-  Vec3 original_frame_vector(const Vec3& f, Image) const { return f; }  // no rotation in a cuboid
+  Vec3 image_spin(const Vec3& w, Image im) const { return rotate(w, im.rot); }
+  // A force or torque on an image, in the original's frame (identity in a cuboid).
+  Vec3 original_frame_vector(const Vec3& f, Image im) const { return rotate(f, -im.rot); }
 
   // Calls emit(image) for every image of x (identity excluded) that lies within `width` of the
   // cell, i.e. in [-width, L + width) along each periodic direction.
@@ -61,6 +86,13 @@ class PeriodicCell {
   void for_each_image(const Vec3& x, double width, Emit&& emit) const;
 
  private:
+  // Distances of x from the wedge's faces phi = 0 and phi = opening (as planes).
+  double distance_to_first_face(const Vec3& x) const { return x.y; }
+  double distance_to_second_face(const Vec3& x) const { return x.x * sin_[0] - x.y * cos_[0]; }
+  [[noreturn]] void throw_wedge_too_narrow(const Vec3& x, double width) const;
+  bool wedge_ = false;
+  double opening_ = 0;
+  double cos_[1] = {1}, sin_[1] = {0};  // of the opening angle (rot = +-1 only)
   Vec3 length_{1, 1, 1};
   std::array<bool, 3> periodic_{true, true, true};
   bool lees_edwards_ = false;
@@ -72,6 +104,15 @@ class PeriodicCell {
 
 template <class Emit>
 void PeriodicCell::for_each_image(const Vec3& x, double width, Emit&& emit) const {
+  if (wedge_) {
+    // Near the face phi = 0, the image rotated by +opening lies just beyond phi = opening, and
+    // the other way round. A particle near both faces would meet its own image: refused.
+    const bool near_first = distance_to_first_face(x) < width, near_second = distance_to_second_face(x) < width;
+    if (near_first && near_second) throw_wedge_too_narrow(x, width);
+    if (near_first) emit(Image{0, 0, 0, 1});
+    if (near_second) emit(Image{0, 0, 0, -1});
+    return;
+  }
   auto range = [&](int d, double coord) {
     std::array<int, 2> r{0, 0};
     if (!periodic_[d]) return r;

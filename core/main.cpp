@@ -16,6 +16,7 @@
 
 #include "analysis/run_file.hpp"
 #include "cases/simple_shear/simple_shear.hpp"
+#include "cases/split_bottom/split_bottom.hpp"
 #include "core/config.hpp"
 #include "core/scene_config.hpp"
 
@@ -53,11 +54,50 @@ void print_steady(const SimpleShearResult& r) {
               r.preparation_seconds, r.shear_steps, r.shear_seconds);
 }
 
+void print_split_bottom(const SplitBottomResult& r) {
+  std::printf("split bottom: N = %lld grains + %lld wall particles, H target %.4g m, settled %.4g m\n",
+              static_cast<long long>(r.grains), static_cast<long long>(r.wall_particles), r.target_height,
+              r.settled_height);
+  std::printf("  band (erf fit of omega/Omega):\n");
+  for (const BandFit& b : r.bands)
+    if (b.ok) std::printf("    z = %.4g m: R_c = %.4g +- %.2g m, W = %.3g +- %.2g m\n", b.z, b.centre, b.centre_err, b.width, b.width_err);
+  std::printf("  surface (z = %.4g): R_c = %.4g +- %.2g, W = %.3g +- %.2g; mid-height (z = %.4g): R_c = %.4g +- %.2g, W = %.3g +- %.2g\n",
+              r.surface.z, r.surface.centre, r.surface.centre_err, r.surface.width, r.surface.width_err, r.mid_height.z,
+              r.mid_height.centre, r.mid_height.centre_err, r.mid_height.width, r.mid_height.width_err);
+  std::printf("  band centre (local):\n");
+  for (const LocalRheology& L : r.local)
+    if (L.cells) std::printf("    z = %.4g m: I = %.3g, p* = %.3g, phi = %.3g, mu = %.3g, C = %.3g (%d cells)\n", L.z, L.I, L.p_star, L.phi, L.mu, L.C, L.cells);
+  std::printf("cost: fill %ld steps %.1f s, rotation %ld steps %.1f s, %.3g particle-steps/s\n", r.fill_steps,
+              r.fill_seconds, r.rotation_steps, r.rotation_seconds, r.particle_steps_per_second);
+}
+
+int run_split_bottom_command(Config& cfg, bool check_only, const MpiSession& mpi) {
+  const SplitBottomConfig scene = read_split_bottom_config(cfg);
+  if (mpi.rank() == 0) std::cout << describe(scene) << std::flush;
+  if (check_only) {
+    if (mpi.rank() == 0) std::cout << "\n# resolved config\n" << cfg.resolved_toml() << "\n";
+    return 0;
+  }
+  Domain domain = mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.common.ranks) : Domain{};
+  if (mpi.rank() == 0 && domain.parallel())
+    std::printf("domain decomposition: %d x %d x %d ranks\n", domain.dims()[0], domain.dims()[1], domain.dims()[2]);
+  auto file = std::make_shared<RunFile>(scene.output_file, MPI_COMM_WORLD, cfg.resolved_toml(), build_info(mpi.size()));
+  const SplitBottomResult r = run_split_bottom(scene, file, domain);
+  if (mpi.rank() == 0) {
+    print_split_bottom(r);
+    std::printf("output: %s\n", file->path().c_str());
+  }
+  return 0;
+}
+
 int run_command(const std::string& config_path, const std::vector<std::string>& sets, const std::string& out,
                 bool check_only, const MpiSession& mpi) {
   std::vector<std::string> overrides = sets;
   if (!out.empty()) overrides.push_back("output.file=\"" + out + "\"");
   Config cfg = Config::from_file(config_path, overrides);
+  // scene.type picks the scene's reader and driver.
+  if (cfg.get_choice("scene.type", "simple_shear", {"simple_shear", "split_bottom"}) == "split_bottom")
+    return run_split_bottom_command(cfg, check_only, mpi);
   const SceneConfig scene = read_scene_config(cfg);
   if (mpi.rank() == 0) std::cout << describe(scene) << std::flush;
   if (check_only) {

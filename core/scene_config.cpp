@@ -181,14 +181,21 @@ void read_output(Config& cfg, SceneConfig& s) {
 
 }  // namespace
 
-SceneConfig read_scene_config(Config& cfg) {
+SceneConfig read_scene_inputs(Config& cfg) {
   SceneConfig s;
-  s.type = cfg.get_choice("scene.type", "simple_shear", {"simple_shear"});
+  s.type = cfg.get_choice("scene.type", "simple_shear", {"simple_shear", "split_bottom"});
   s.seed = static_cast<std::uint64_t>(cfg.get_int("scene.seed", 1, 0));
   s.particles = read_particles(cfg);
   read_contact(cfg, s);
   read_time(cfg, s);
-  if (s.type == "simple_shear") read_simple_shear(cfg, s);
+  return s;
+}
+
+SceneConfig read_scene_config(Config& cfg) {
+  SceneConfig s = read_scene_inputs(cfg);
+  if (s.type != "simple_shear")
+    throw ConfigError("scene.type = \"" + s.type + "\" is read by its own scene reader (cases/" + s.type + ")");
+  read_simple_shear(cfg, s);
   read_output(cfg, s);
   cfg.reject_unknown_keys();
   return s;

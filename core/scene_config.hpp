@@ -63,6 +63,10 @@ struct SceneConfig {
   bool quiet = false;
 };
 
+// The inputs every scene shares: scene type and seed, particles, contact law, time step, ranks,
+// skin. Scenes other than simple shear read their own keys after it, then reject unknown keys.
+SceneConfig read_scene_inputs(Config& cfg);
+
 // Reads and validates everything the scene needs; throws ConfigError naming key, value and
 // what is allowed. Afterwards unknown keys are rejected.
 SceneConfig read_scene_config(Config& cfg);

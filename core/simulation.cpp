@@ -4,6 +4,7 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "boundaries/wrap.hpp"
 #include "contact/contact_law.hpp"
 #include "parallel/migration.hpp"
 
@@ -36,7 +37,7 @@ Simulation::Simulation(Particles particles, PeriodicCell cell, ContactParams con
                        Domain domain)
     : p_(std::move(particles)), cell_(cell), contact_(contact), nl_(skin), domain_(domain), dt_(dt) {
   // Every rank may be handed the whole scene: each keeps what lies in its sub-box.
-  for (std::size_t i = 0; i < p_.n_owned; ++i) cell_.wrap(p_.x[i], p_.v[i]);
+  wrap_owned(p_, cell_);
   keep_owned(p_, domain_, cell_.length());
   select_contact_law(contact_, [&](auto law) {
     using Law = decltype(law);
@@ -78,14 +79,16 @@ Vec3 Simulation::domain_hi() const {
 
 void Simulation::rebuild() {
   nl_.stash_histories(p_);
+  for (auto& c : contributions_) c->stash_histories(p_);
   p_.drop_ghosts();
-  for (std::size_t i = 0; i < p_.n_owned; ++i) cell_.wrap(p_.x[i], p_.v[i]);
+  wrap_owned(p_, cell_);  // in a wedge: rotates spins and the stashed histories too
   migrate(p_, domain_, cell_.length());
   p_.permute(NeighborList::spatial_order(p_, domain_.lo(cell_.length()), domain_.hi(cell_.length()), halo_width_));
   cell_.start_halo_build();
   halo_.build(p_, cell_, domain_, halo_width_);
   nl_.build(p_, domain_lo(), domain_hi());
   nl_.restore_histories(p_);
+  for (auto& c : contributions_) c->restore_histories(p_);
   if (omp_threads() > 1) nl_.build_incidence(p_.size());
 }
 
@@ -99,6 +102,7 @@ void Simulation::compute_forces(bool want_sums) {
   sums_.wanted = want_sums;
   kernel_(p_, nl_, contact_, dt_, sums_, buffer_);
   halo_.reverse_forces(p_, cell_, domain_);
+  for (auto& c : contributions_) c->add_forces(*this);
   if (want_sums) {
     Mat3 v;
     long c = 0;

@@ -57,6 +57,18 @@ struct BoundaryControl {
   virtual bool needs_stress_every_step() const { return false; }
 };
 
+// Forces other than particle pairs and gravity (geometric walls, ...), added to the owned
+// particles after the pair forces in every force evaluation (with the predicted velocities).
+// Per-particle state that must follow the particles through wrapping, migration and sorting
+// (wall contact histories) rides in Particles::history_store under negative partner ids: stash
+// puts it there after the pair list's own stash, restore takes it back after the rebuild.
+struct ForceContribution {
+  virtual ~ForceContribution() = default;
+  virtual void add_forces(Simulation& sim) = 0;
+  virtual void stash_histories(Particles&) {}
+  virtual void restore_histories(const Particles&) {}
+};
+
 struct Observer {
   virtual ~Observer() = default;
   long interval = 1;  // in steps
@@ -74,6 +86,7 @@ class Simulation {
   void set_gravity(const Vec3& g) { gravity_ = g; }
   void add_control(std::unique_ptr<BoundaryControl> c) { controls_.push_back(std::move(c)); }
   void add_observer(std::shared_ptr<Observer> o) { observers_.push_back(std::move(o)); }
+  void add_force_contribution(std::shared_ptr<ForceContribution> c) { contributions_.push_back(std::move(c)); }
   // Phases of a scene (preparation, shear) each bring their own controls and observers.
   void clear_controls_and_observers() { controls_.clear(); observers_.clear(); }
   // Shear profile subtracted from velocities in the kinetic stress and energy: v_x = rate*(y - y0).
@@ -111,6 +124,9 @@ class Simulation {
   void rebuild_for_benchmark() { rebuild(); }
   void forces_for_benchmark() { compute_forces(false); }
 
+  // The force kernel's per-owned-particle sums (virial, contacts) of the last evaluation; filled
+  // on the steps where an observer or control asked for them.
+  const ContactSums& contact_sums() const { return sums_; }
   // Pressure-related parts only, updated every step when a control needs them.
   const Mat3& last_contact_virial() const { return last_virial_; }
   // Changes box length d to L, moving particles affinely (x_d scaled about 0). Along y in
@@ -155,6 +171,7 @@ class Simulation {
   long last_contacts_ = 0;
   std::vector<std::unique_ptr<BoundaryControl>> controls_;
   std::vector<std::shared_ptr<Observer>> observers_;
+  std::vector<std::shared_ptr<ForceContribution>> contributions_;
 };
 
 }  // namespace rheodem

@@ -1,0 +1,24 @@
+#include "boundaries/wrap.hpp"
+
+namespace rheodem {
+
+ContactHistory rotated(const ContactHistory& h, const PeriodicCell& cell, int k) {
+  ContactHistory r = h;
+  r.tangential_spring = cell.rotate(h.tangential_spring, k);
+  r.rolling_spring = cell.rotate(h.rolling_spring, k);
+  return r;  // torsion spring (along the normal) and maximal overlap are scalars
+}
+
+void wrap_owned(Particles& p, const PeriodicCell& cell) {
+  const bool stashed = p.history_first.size() == p.n_owned + 1;
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    const int k = cell.wrap(p.x[i], p.v[i]);
+    if (k == 0) continue;
+    p.w[i] = cell.rotate(p.w[i], k);
+    if (!stashed) continue;
+    for (std::uint32_t h = p.history_first[i]; h < p.history_first[i + 1]; ++h)
+      p.history_store[h].history = rotated(p.history_store[h].history, cell, k);
+  }
+}
+
+}  // namespace rheodem

@@ -1,0 +1,102 @@
+#include <algorithm>
+#include <cmath>
+
+#include "cases/split_bottom/split_bottom.hpp"
+#include "cases/split_bottom/split_bottom_fields.hpp"
+
+namespace rheodem {
+
+std::vector<LocalRheology> band_centre_rheology(const RZFields& f, double rate_fraction, double diameter,
+                                                double density, double stiffness) {
+  std::vector<LocalRheology> out;
+  const RZGrid& g = f.grid;
+  for (int k = 0; k < g.nz; ++k) {
+    LocalRheology L;
+    L.z = g.z_centre(k);
+    double max_rate = 0;
+    for (int i = 0; i < g.nr; ++i) {
+      const int c = g.index(i, k);
+      if (f.count[c] >= 0.5) max_rate = std::max(max_rate, f.strain_rate[c]);
+    }
+    for (int i = 0; i < g.nr && max_rate > 0; ++i) {
+      const int c = g.index(i, k);
+      if (f.count[c] < 0.5 || f.strain_rate[c] <= rate_fraction * max_rate || f.pressure[c] <= 0) continue;
+      const double p = f.pressure[c];
+      L.strain_rate += f.strain_rate[c];
+      L.I += f.strain_rate[c] * diameter / std::sqrt(p / density);
+      L.p_star += p * diameter / stiffness;
+      L.phi += f.volume_fraction[c];
+      L.mu += f.shear_stress[c] / p;
+      L.C += f.coordination[c];
+      ++L.cells;
+    }
+    if (L.cells > 0) {
+      const double n = L.cells;
+      L.strain_rate /= n; L.I /= n; L.p_star /= n; L.phi /= n; L.mu /= n; L.C /= n;
+    }
+    out.push_back(L);
+  }
+  return out;
+}
+
+void write_split_bottom_output(const std::shared_ptr<RunFile>& file, const SplitBottomConfig& c,
+                               const SplitBottomResult& r, const RZFields& f) {
+  if (!file) return;
+  const RZGrid& g = f.grid;
+  std::vector<double> rc, zc;
+  for (int i = 0; i < g.nr; ++i) rc.push_back(g.r_centre(i));
+  for (int k = 0; k < g.nz; ++k) zc.push_back(g.z_centre(k));
+  file->write_array("/split_bottom/grid/r", rc);
+  file->write_array("/split_bottom/grid/z", zc);
+  // Fields: row major, index k * nr + i (z rows).
+  file->write_array("/split_bottom/fields/count", f.count);
+  std::vector<double> w(f.omega.size()), we(f.omega.size());
+  for (std::size_t q = 0; q < w.size(); ++q) {
+    w[q] = c.omega > 0 ? f.omega[q] / c.omega : 0;
+    we[q] = c.omega > 0 ? f.omega_err[q] / c.omega : 0;
+  }
+  file->write_array("/split_bottom/fields/omega_over_Omega", w);
+  file->write_array("/split_bottom/fields/omega_over_Omega_err", we);
+  file->write_array("/split_bottom/fields/volume_fraction", f.volume_fraction);
+  file->write_array("/split_bottom/fields/pressure", f.pressure);
+  file->write_array("/split_bottom/fields/shear_stress", f.shear_stress);
+  file->write_array("/split_bottom/fields/coordination", f.coordination);
+  file->write_array("/split_bottom/fields/strain_rate", f.strain_rate);
+  std::vector<double> z, cen, cen_e, wid, wid_e, ok;
+  for (const BandFit& b : r.bands) {
+    z.push_back(b.z); cen.push_back(b.centre); cen_e.push_back(b.centre_err);
+    wid.push_back(b.width); wid_e.push_back(b.width_err); ok.push_back(b.ok ? 1 : 0);
+  }
+  file->write_array("/split_bottom/band/z", z);
+  file->write_array("/split_bottom/band/centre", cen);
+  file->write_array("/split_bottom/band/centre_err", cen_e);
+  file->write_array("/split_bottom/band/width", wid);
+  file->write_array("/split_bottom/band/width_err", wid_e);
+  file->write_array("/split_bottom/band/fit_ok", ok);
+  std::vector<double> I, ps, phi, mu, C, cells;
+  for (const LocalRheology& L : r.local) {
+    I.push_back(L.I); ps.push_back(L.p_star); phi.push_back(L.phi); mu.push_back(L.mu); C.push_back(L.C);
+    cells.push_back(L.cells);
+  }
+  file->write_array("/split_bottom/band_centre/I", I);
+  file->write_array("/split_bottom/band_centre/p_star", ps);
+  file->write_array("/split_bottom/band_centre/phi", phi);
+  file->write_array("/split_bottom/band_centre/mu", mu);
+  file->write_array("/split_bottom/band_centre/C", C);
+  file->write_array("/split_bottom/band_centre/cells", cells);
+  file->write_attributes("/split_bottom",
+      {{"grains", static_cast<double>(r.grains)}, {"wall_particles", static_cast<double>(r.wall_particles)},
+       {"target_height", r.target_height}, {"settled_height", r.settled_height},
+       {"surface_z", r.surface.z}, {"surface_centre", r.surface.centre}, {"surface_centre_err", r.surface.centre_err},
+       {"surface_width", r.surface.width}, {"surface_width_err", r.surface.width_err},
+       {"mid_z", r.mid_height.z}, {"mid_centre", r.mid_height.centre}, {"mid_centre_err", r.mid_height.centre_err},
+       {"mid_width", r.mid_height.width}, {"mid_width_err", r.mid_height.width_err},
+       {"fill_steps", static_cast<double>(r.fill_steps)}, {"rotation_steps", static_cast<double>(r.rotation_steps)},
+       {"fill_seconds", r.fill_seconds}, {"rotation_seconds", r.rotation_seconds},
+       {"particle_steps_per_second", r.particle_steps_per_second}, {"samples", static_cast<double>(f.samples)}},
+      {{"fields", "TEMPORARY simple binning of particle centres (to be replaced by the CG (r, z) fields); "
+                  "contact stress only; row major k * nr + i"}});
+  file->flush();
+}
+
+}  // namespace rheodem
