@@ -15,6 +15,9 @@ void wrap_owned(Particles& p, const PeriodicCell& cell) {
     const int k = cell.wrap(p.x[i], p.v[i]);
     if (k == 0) continue;
     p.w[i] = cell.rotate(p.w[i], k);
+    // The last forces too: the velocity predictor kicks with them after the rebuild.
+    p.f[i] = cell.rotate(p.f[i], k);
+    p.t[i] = cell.rotate(p.t[i], k);
     if (!stashed) continue;
     for (std::uint32_t h = p.history_first[i]; h < p.history_first[i + 1]; ++h)
       p.history_store[h].history = rotated(p.history_store[h].history, cell, k);

@@ -55,9 +55,9 @@ void print_steady(const SimpleShearResult& r) {
 }
 
 void print_split_bottom(const SplitBottomResult& r) {
-  std::printf("split bottom: N = %lld grains + %lld wall particles, H target %.4g m, settled %.4g m\n",
-              static_cast<long long>(r.grains), static_cast<long long>(r.wall_particles), r.target_height,
-              r.settled_height);
+  std::printf("split bottom: N = %lld grains + %lld wall particles (%ld at the end), H target %.4g m, settled %.4g m\n",
+              static_cast<long long>(r.grains), static_cast<long long>(r.wall_particles), r.final_count,
+              r.target_height, r.settled_height);
   std::printf("  band (erf fit of omega/Omega):\n");
   for (const BandFit& b : r.bands)
     if (b.ok) std::printf("    z = %.4g m: R_c = %.4g +- %.2g m, W = %.3g +- %.2g m\n", b.z, b.centre, b.centre_err, b.width, b.width_err);

@@ -248,27 +248,42 @@ std::vector<BandFit> fit_bands(const RZFields& f, double omega) {
 
 }  // namespace
 
-SplitBottomResult run_split_bottom(const SplitBottomConfig& c, std::shared_ptr<RunFile> file, Domain domain) {
-  SplitBottomResult res;
+SplitBottomSetup build_split_bottom(const SplitBottomConfig& c, Domain domain) {
   const ParticleInputs& in = c.common.particles;
   // Insertion column: the grains at insertion_volume_fraction above the floor layer.
   const double z_lo = 0.5 * c.wall_particle_diameter;
   const double z_hi = z_lo + c.count * mean_grain_volume(in) / (c.insertion_volume_fraction * sector_area(c));
   const double top = std::max(z_hi, c.fill_height + 2 * in.d_max());
   Particles p = wall_particles(c, c.fill_height + 2 * in.d_max());
-  res.wall_particles = static_cast<std::int64_t>(p.size());
+  const auto n_walls = static_cast<std::int64_t>(p.size());
   insert_grains(p, c, c.count, z_lo, z_hi, c.common.seed);
-  res.grains = c.count;
-  res.target_height = c.fill_height;
-
-  Simulation sim(std::move(p), split_bottom_cell(c, top), c.common.contact, c.common.dt, c.common.skin, domain);
+  SplitBottomSetup setup{Simulation(std::move(p), split_bottom_cell(c, top), c.common.contact, c.common.dt,
+                                    c.common.skin, domain),
+                         nullptr, n_walls};
+  Simulation& sim = setup.sim;
   sim.set_velocity_predictor(c.common.velocity_predictor);
   sim.set_gravity({0, 0, -c.gravity});
-  auto walls = std::make_shared<SmoothWalls>(
-      c.common.contact,
-      std::vector<CylinderWall>{{c.inner_radius, false, 0.0}, {c.outer_radius, true, 0.0}},
+  setup.walls = std::make_shared<SmoothWalls>(
+      c.common.contact, std::vector<CylinderWall>{{c.inner_radius, false, 0.0}, {c.outer_radius, true, 0.0}},
       std::vector<SplitFloor>{{0.0, c.split_radius, 0.0, 0.0}});
-  sim.add_force_contribution(walls);
+  sim.add_force_contribution(setup.walls);
+  return setup;
+}
+
+void start_rotation(SplitBottomSetup& setup, double omega) {
+  setup.walls->cylinders()[1].omega = omega;  // the outer cylinder
+  setup.walls->floors()[0].omega_outer = omega;  // and the outer bottom ring
+  setup.sim.add_control(std::make_unique<PrescribedRotation>(omega));  // their rough layers
+}
+
+SplitBottomResult run_split_bottom(const SplitBottomConfig& c, std::shared_ptr<RunFile> file, Domain domain) {
+  SplitBottomResult res;
+  const ParticleInputs& in = c.common.particles;
+  SplitBottomSetup setup = build_split_bottom(c, domain);
+  Simulation& sim = setup.sim;
+  res.wall_particles = setup.wall_particles;
+  res.grains = c.count;
+  res.target_height = c.fill_height;
   const bool talk = !c.quiet && domain.rank() == 0;
 
   // Filling.
@@ -281,10 +296,7 @@ SplitBottomResult run_split_bottom(const SplitBottomConfig& c, std::shared_ptr<R
                 "(%ld steps, %.1f s)\n", static_cast<long long>(res.grains), static_cast<long long>(res.wall_particles),
                 res.target_height, res.settled_height, res.fill_steps, res.fill_seconds);
 
-  // Rotation: the outer cylinder, the outer bottom ring and their rough layers.
-  walls->cylinders()[1].omega = c.omega;
-  walls->floors()[0].omega_outer = c.omega;
-  sim.add_control(std::make_unique<PrescribedRotation>(c.omega));
+  start_rotation(setup, c.omega);
   const double t_start = sim.time();
   const long steps = std::lround(c.rotation_time / c.common.dt);
   const long measure_from = std::lround(c.measure_start / c.common.dt);
@@ -294,9 +306,9 @@ SplitBottomResult run_split_bottom(const SplitBottomConfig& c, std::shared_ptr<R
   sim.add_observer(std::make_shared<SeriesObserver>(file, std::max<long>(1, std::lround(c.series_interval / c.common.dt)), t_start));
   t0 = std::chrono::steady_clock::now();
   sim.add_observer(std::make_shared<ProgressObserver>("rotation", steps, !talk));
-  sim.run(measure_from);
-  sim.add_observer(std::make_shared<FieldSampler>(fields, sample_every));
-  sim.run(steps - measure_from);
+  sim.add_observer(std::make_shared<FieldSampler>(fields, sample_every, t_start + (measure_from - 0.5) * c.common.dt));
+  sim.run(steps);
+  res.final_count = sim.global_count();
   res.rotation_steps = steps;
   res.rotation_seconds = seconds_since(t0);
   const double n_all = static_cast<double>(res.grains + res.wall_particles);

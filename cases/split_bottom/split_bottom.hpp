@@ -15,6 +15,8 @@
 
 #include "analysis/run_file.hpp"
 #include "boundaries/periodic_cell.hpp"
+#include "boundaries/walls.hpp"
+#include "core/simulation.hpp"
 #include "core/config.hpp"
 #include "core/particles.hpp"
 #include "core/scene_config.hpp"
@@ -65,6 +67,16 @@ void insert_grains(Particles& p, const SplitBottomConfig& c, std::int64_t count,
 std::int64_t grains_for_height(const SplitBottomConfig& c, double height);
 double height_for_grains(const SplitBottomConfig& c, std::int64_t count);
 
+// The scene before filling: walls, grains at insertion density, gravity, smooth walls.
+struct SplitBottomSetup {
+  Simulation sim;
+  std::shared_ptr<SmoothWalls> walls;
+  std::int64_t wall_particles = 0;
+};
+SplitBottomSetup build_split_bottom(const SplitBottomConfig& c, Domain domain = {});
+// The outer cylinder, the outer bottom ring and their rough layers turn at omega from now on.
+void start_rotation(SplitBottomSetup& setup, double omega);
+
 struct BandFit {
   double z = 0;
   double centre = 0, centre_err = 0, width = 0, width_err = 0;
@@ -81,6 +93,7 @@ struct LocalRheology {
 
 struct SplitBottomResult {
   std::int64_t grains = 0, wall_particles = 0;
+  long final_count = 0;  // particles in the simulation at the end (all ranks): grains + walls
   double target_height = 0, settled_height = 0;
   long fill_steps = 0, rotation_steps = 0;
   double fill_seconds = 0, rotation_seconds = 0;
@@ -91,7 +104,6 @@ struct SplitBottomResult {
 };
 
 struct RZFields;
-class Simulation;
 std::vector<LocalRheology> band_centre_rheology(const RZFields& f, double rate_fraction, double diameter,
                                                 double density, double stiffness);
 // /split_bottom in the run file: fields on the grid, band fits, local rheology, cost.

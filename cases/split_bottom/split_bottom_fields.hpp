@@ -63,14 +63,18 @@ class BinnedRZFields : public RZFieldSource {
   std::vector<double> n_, omega_, omega1_sample_, omega2_sample_, occupied_, solid_, pressure_, shear_, contacts_;
 };
 
-// An observer that samples a field source every `interval` steps.
+// An observer that samples a field source every `interval` steps from time `from` on.
 class FieldSampler : public Observer {
  public:
-  FieldSampler(std::shared_ptr<RZFieldSource> source, long every) : source_(std::move(source)) { interval = every; }
-  void observe(const Simulation& sim) override { source_->sample(sim); }
+  FieldSampler(std::shared_ptr<RZFieldSource> source, long every, double from)
+      : source_(std::move(source)), from_(from) { interval = every; }
+  void observe(const Simulation& sim) override {
+    if (sim.time() >= from_) source_->sample(sim);
+  }
 
  private:
   std::shared_ptr<RZFieldSource> source_;
+  double from_;
 };
 
 }  // namespace rheodem

@@ -1,0 +1,312 @@
+// The wedge cell (rotational periodic images through the halo) and the walls of the
+// split-bottom cell: rotated images give the same contact physics as no images, angular
+// momentum about the axis is conserved, wall particles follow their prescribed motion, and a
+// grain resting on a rough or smooth floor sits at the static overlap m g / k.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "boundaries/walls.hpp"
+#include "boundaries/wrap.hpp"
+#include "cases/split_bottom/erf_fit.hpp"
+#include "cases/split_bottom/split_bottom.hpp"
+#include "contact/parameter_helpers.hpp"
+#include "core/simulation.hpp"
+
+using namespace rheodem;
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr double kOpening = kPi / 6;  // 30 degrees
+constexpr double kRadius = 1.1e-3, kDensity = 2000, kK = 100;
+
+ContactParams split_bottom_contact(double friction = 0.01) {
+  ContactParams cp;
+  cp.normal.k1 = cp.normal.k2max = kK;
+  const double meff = 0.5 * sphere_mass(kRadius, kDensity);
+  cp.normal.gamma = dashpot_for_restitution(kK, 0.469, meff);
+  cp.tangential = {0.286 * kK, 0.286 * cp.normal.gamma, friction, friction};
+  return cp;
+}
+
+double contact_time() { return kPi * std::sqrt(0.5 * sphere_mass(kRadius, kDensity) / kK); }
+
+PeriodicCell wedge(double opening = kOpening, double reach = 0.12) {
+  PeriodicCell cell({reach, reach * std::sin(opening), 0.05}, {false, false, false});
+  cell.enable_wedge(opening);
+  return cell;
+}
+
+Vec3 polar(double r, double phi, double z) { return {r * std::cos(phi), r * std::sin(phi), z}; }
+
+// A vector in the local (radial, azimuthal, z) basis at position x: invariant under rotations about z.
+Vec3 local(const Vec3& v, const Vec3& x) {
+  const double phi = std::atan2(x.y, x.x), c = std::cos(phi), s = std::sin(phi);
+  return {c * v.x + s * v.y, -s * v.x + c * v.y, v.z};
+}
+
+// Two grains side by side in r, just touching and approaching radially (a contact of about one
+// contact time), drifting azimuthally together, with a relative sliding velocity along z and
+// spins (given in the local polar frame) that load the tangential spring.
+Particles sliding_pair(double phi0) {
+  Particles p;
+  const double r = 0.05;
+  auto global = [&](const Vec3& l) {  // local (radial, azimuthal, z) -> global at phi0
+    return Vec3{std::cos(phi0) * l.x - std::sin(phi0) * l.y, std::sin(phi0) * l.x + std::cos(phi0) * l.y, l.z};
+  };
+  p.add(0, kRadius, kDensity, polar(r, phi0, 0.01), global({0.03, 0.5, 0.01}), global({0, 0, 3}));
+  p.add(1, kRadius, kDensity, polar(r + 2 * kRadius - 1e-6, phi0, 0.01), global({-0.03, 0.5, -0.01}),
+        global({1, 0, 0}));
+  return p;
+}
+
+}  // namespace
+
+TEST(Wedge, ImagesRotatePositionVelocitySpinAndForcesBack) {
+  const PeriodicCell cell = wedge();
+  const Vec3 x = polar(0.05, 0.01, 0.02), v{1, 2, 3}, w{-1, 0.5, 2};
+  const Image up{0, 0, 0, 1};
+  EXPECT_NEAR(std::atan2(cell.image_position(x, up).y, cell.image_position(x, up).x), 0.01 + kOpening, 1e-14);
+  EXPECT_NEAR(norm(cell.image_velocity(v, up)), norm(v), 1e-14);
+  EXPECT_NEAR(cell.image_spin(w, up).z, w.z, 1e-15);
+  const Vec3 back = cell.original_frame_vector(cell.image_velocity(v, up), up);
+  EXPECT_NEAR(norm(back - v), 0, 1e-14);
+  // Only the face the particle is near gives an image.
+  int n = 0;
+  cell.for_each_image(x, 0.003, [&](Image im) { EXPECT_EQ(im.rot, 1); ++n; });
+  EXPECT_EQ(n, 1);
+  cell.for_each_image(polar(0.05, kOpening / 2, 0.02), 0.003, [&](Image) { ++n; });
+  EXPECT_EQ(n, 1);
+  // Too close to the axis, a particle would meet its own image: refused with a clear error.
+  EXPECT_THROW(cell.for_each_image(polar(0.004, kOpening / 2, 0.02), 0.003, [](Image) {}), std::invalid_argument);
+}
+
+TEST(Wedge, WrapRotatesSpinAndStoredHistories) {
+  const PeriodicCell cell = wedge();
+  Particles p;
+  p.add(0, kRadius, kDensity, polar(0.05, kOpening + 0.02, 0.01), {1, 0, 0}, {0, 1, 0});
+  p.history_first = {0, 1};
+  ContactHistory h;
+  h.tangential_spring = {1e-5, 0, 0};
+  h.rolling_spring = {0, 2e-5, 0};
+  h.torsion_spring = 3e-6;
+  p.history_store = {{7, h}};
+  wrap_owned(p, cell);
+  EXPECT_NEAR(std::atan2(p.x[0].y, p.x[0].x), 0.02, 1e-13);
+  const Vec3 expect_v{std::cos(-kOpening), std::sin(-kOpening), 0};
+  EXPECT_NEAR(norm(p.v[0] - expect_v), 0, 1e-14);
+  EXPECT_NEAR(norm(p.w[0] - Vec3{-std::sin(-kOpening), std::cos(-kOpening), 0}), 0, 1e-14);
+  const ContactHistory& r = p.history_store[0].history;
+  EXPECT_NEAR(norm(r.tangential_spring - 1e-5 * expect_v), 0, 1e-19);
+  EXPECT_NEAR(r.rolling_spring.x, 2e-5 * std::sin(kOpening), 1e-19);
+  EXPECT_EQ(r.torsion_spring, 3e-6);
+}
+
+// The same sliding pair, once in the middle of the wedge and once crossing the face phi =
+// opening while in contact (a grain is wrapped at a rebuild, the contact then goes through a
+// rotated image, and the spring stored with the lower id is rotated with it): in the local
+// polar frame both runs agree to round-off, during the contact and after it. Without rotating
+// the stored spring on wrapping they differ at the percent level.
+TEST(Wedge, PairAcrossTheFacesFeelsTheSameForcesAsAwayFromThem) {
+  const double dt = contact_time() / 50;
+  struct State { Vec3 polar_x, v, w, f, t; };
+  auto run = [&](double phi0, int steps) {
+    Simulation sim(sliding_pair(phi0), wedge(), split_bottom_contact(0.3), dt, 2e-4);
+    for (int s = 0; s < steps; ++s) sim.step();
+    std::vector<State> out(2);
+    const Particles& p = sim.particles();
+    for (std::size_t i = 0; i < p.n_owned; ++i) {
+      const Vec3& x = p.x[i];
+      out[p.id[i]] = {{std::hypot(x.x, x.y), std::atan2(x.y, x.x), x.z}, local(p.v[i], x), local(p.w[i], x),
+                      local(p.f[i], x), local(p.t[i], x)};
+    }
+    return out;
+  };
+  // At 0.5 m/s the pair crosses the face after about 20 steps; the contact lasts about 50.
+  for (int steps : {35, 300}) {
+    const auto mid = run(kOpening / 2 - 0.003, steps);
+    const auto across = run(kOpening - 0.003, steps);
+    for (int g = 0; g < 2; ++g) {
+      EXPECT_LT(across[g].polar_x.y, 0.5 * kOpening) << "grain " << g << " should have been wrapped";
+      EXPECT_NEAR(std::remainder(across[g].polar_x.y - mid[g].polar_x.y - 0.5 * kOpening, kOpening), 0, 1e-11);
+      EXPECT_NEAR(mid[g].polar_x.x, across[g].polar_x.x, 1e-13);
+      EXPECT_NEAR(mid[g].polar_x.z, across[g].polar_x.z, 1e-13);
+      auto same = [&](const Vec3& a, const Vec3& b, const char* what) {
+        EXPECT_LT(norm(a - b), 1e-9 * norm(a) + 1e-300) << what << " of grain " << g << " after " << steps << " steps";
+      };
+      same(mid[g].v, across[g].v, "velocity");
+      same(mid[g].w, across[g].w, "spin");
+      if (steps == 35) {
+        same(mid[g].f, across[g].f, "force");
+        same(mid[g].t, across[g].t, "torque");
+      }
+    }
+    if (steps == 35) {
+      // In contact, with a loaded tangential spring (the torque comes from it alone).
+      EXPECT_GT(norm(mid[0].f), 1e-4);
+      EXPECT_GT(norm(mid[0].t), 1e-3 * norm(mid[0].f) * kRadius);
+    }
+  }
+}
+
+TEST(Wedge, AngularMomentumAboutTheAxisIsConserved) {
+  // An agitated frictional gas-to-cluster in the wedge, no walls, no gravity: torques about z
+  // balance pair by pair, also through rotated images.
+  SplitBottomConfig c;
+  c.common.particles.mean_diameter = 2 * kRadius;
+  c.common.particles.polydispersity = 2;
+  c.common.particles.density = kDensity;
+  c.inner_radius = 0.03;
+  c.outer_radius = 0.06;
+  c.split_radius = 0.045;
+  c.opening = kOpening;
+  c.wall_particle_diameter = 2 * kRadius;
+  Particles p;
+  insert_grains(p, c, 300, 0.0, 0.012, 5);
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> g(0.0, 0.3);
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    p.v[i] = {g(rng), g(rng), g(rng)};
+    p.w[i] = {100 * g(rng), 100 * g(rng), 100 * g(rng)};
+  }
+  Simulation sim(std::move(p), wedge(), split_bottom_contact(0.3), contact_time() / 50, 2e-4);
+  auto lz = [&] {
+    const Particles& q = sim.particles();
+    double L = 0;
+    for (std::size_t i = 0; i < q.n_owned; ++i)
+      L += q.mass[i] * (q.x[i].x * q.v[i].y - q.x[i].y * q.v[i].x) + q.w[i].z / q.inv_inertia[i];
+    return L;
+  };
+  double scale = 0;
+  for (std::size_t i = 0; i < sim.particles().n_owned; ++i)
+    scale += sim.particles().mass[i] * norm(sim.particles().x[i]) * norm(sim.particles().v[i]);
+  const double L0 = lz();
+  long image_contacts = 0;
+  struct Count : Observer {
+    long* n;
+    explicit Count(long* c) : n(c) { interval = 1; }
+    void observe(const Simulation& s) override {
+      for (int k : s.contact_sums().ghost_contacts) *n += k;
+    }
+  };
+  sim.add_observer(std::make_shared<Count>(&image_contacts));
+  sim.run(1500);
+  EXPECT_GT(image_contacts, 100) << "contacts through the rotated images must have been exercised";
+  EXPECT_NEAR((lz() - L0) / scale, 0, 1e-12);
+}
+
+TEST(Walls, RotatingWallParticleMovesOnItsCircle) {
+  const double omega = 2 * kPi * 0.75, dt = contact_time() / 50, r = 0.1, z = 0.004, phi0 = 0.4;
+  Particles p;
+  p.add(0, kRadius, kDensity, polar(r, phi0, z));
+  attach_to_wall(p, 0, Motion::rotating);
+  Simulation sim(std::move(p), wedge(), split_bottom_contact(), dt, 2e-4);
+  sim.set_gravity({0, 0, -9.81});
+  sim.add_control(std::make_unique<PrescribedRotation>(omega));
+  const long steps = 40000;  // 0.6 s: 0.45 turns, several passes through the wedge's faces
+  for (long s = 0; s < steps; ++s) {
+    sim.step();
+    if (s % 1000 == 0) {
+      const Vec3& x = sim.particles().x[0];
+      ASSERT_NEAR(std::hypot(x.x, x.y), r, 1e-12 * r);
+      ASSERT_EQ(x.z, z);
+    }
+  }
+  const Particles& q = sim.particles();
+  const double phi = std::atan2(q.x[0].y, q.x[0].x);
+  EXPECT_NEAR(std::remainder(phi - (phi0 + omega * steps * dt), kOpening), 0, 1e-9);
+  EXPECT_NEAR(norm(q.v[0] - cross(Vec3{0, 0, omega}, q.x[0])), 0, 1e-12);
+  EXPECT_NEAR(norm(q.w[0] - Vec3{0, 0, omega}), 0, 1e-12);
+  EXPECT_GT(sim.neighbors().n_rebuilds(), 10u);
+}
+
+namespace {
+
+// A grain dropped on a floor comes to rest; returns its overlap with the floor.
+double rest_overlap_on(bool rough) {
+  const double dt = contact_time() / 50, g = 9.81;
+  Particles p;
+  PeriodicCell box({0.02, 0.02, 0.02}, {false, false, false});
+  if (rough) {
+    p.add(0, kRadius, kDensity, {0.01, 0.01, 0.0});  // the floor: one fixed wall particle
+    attach_to_wall(p, 0, Motion::fixed);
+  }
+  p.add(1, kRadius, kDensity, {0.01, 0.01, (rough ? 2 : 1) * kRadius + 2e-4});
+  Simulation sim(std::move(p), box, split_bottom_contact(), dt, 2e-4);
+  sim.set_gravity({0, 0, -g});
+  if (!rough)
+    sim.add_force_contribution(std::make_shared<SmoothWalls>(split_bottom_contact(), std::vector<CylinderWall>{},
+                                                             std::vector<SplitFloor>{{0.0, 1.0, 0.0, 0.0}}));
+  sim.run(std::lround(0.15 / dt));  // 0.15 s: about 70 damping times of the contact
+  const Particles& q = sim.particles();
+  for (std::size_t i = 0; i < q.n_owned; ++i)
+    if (q.id[i] == 1) {
+      EXPECT_LT(norm(q.v[i]), 1e-9);
+      return (rough ? 2 : 1) * kRadius - q.x[i].z;
+    }
+  return NAN;
+}
+
+}  // namespace
+
+TEST(Walls, GrainRestsOnFixedRoughFloorAtStaticOverlap) {
+  const double expect = sphere_mass(kRadius, kDensity) * 9.81 / kK;
+  EXPECT_NEAR(rest_overlap_on(true) / expect, 1.0, 1e-6);
+}
+
+TEST(Walls, GrainRestsOnSmoothFloorAtStaticOverlap) {
+  const double expect = sphere_mass(kRadius, kDensity) * 9.81 / kK;
+  EXPECT_NEAR(rest_overlap_on(false) / expect, 1.0, 1e-6);
+}
+
+// A grain on the rotating part of the smooth floor is dragged along by friction until it rolls
+// without slipping (a ball on a turntable: its surface at the contact moves with the floor),
+// held by the loaded tangential spring of its wall contact; it passes through the periodic faces. The wall contact's history
+// must survive every pair-list rebuild and be rotated when the grain is wrapped: then the
+// trajectory does not depend on when rebuilds happen (skin), to round-off.
+TEST(Walls, SmoothWallHistoryFollowsTheGrainThroughRebuildsAndFaces) {
+  const double dt = contact_time() / 50, omega = 3.0, r = 0.1;
+  auto run = [&](double skin) {
+    Particles p;
+    p.add(0, kRadius, kDensity, polar(r, 0.45, kRadius - sphere_mass(kRadius, kDensity) * 9.81 / kK));
+    Simulation sim(std::move(p), wedge(), split_bottom_contact(0.5), dt, skin);
+    sim.set_gravity({0, 0, -9.81});
+    sim.add_force_contribution(std::make_shared<SmoothWalls>(split_bottom_contact(0.5), std::vector<CylinderWall>{},
+                                                             std::vector<SplitFloor>{{0.0, 0.085, 0.0, omega}}));
+    sim.run(std::lround(0.4 / dt));  // 1.2 rad: through the faces twice
+    return std::make_tuple(sim.particles().x[0], sim.particles().v[0], sim.particles().w[0],
+                           sim.neighbors().n_rebuilds());
+  };
+  const auto [x1, v1, w1, n1] = run(2e-4);
+  const auto [x2, v2, w2, n2] = run(7e-5);
+  EXPECT_GT(n2, n1 + 10);
+  EXPECT_LT(norm(x1 - x2), 1e-12);
+  EXPECT_LT(norm(v1 - v2), 1e-9 * norm(v1));
+  // Rolling without slipping: at the contact point (bottom of the grain) the grain's surface
+  // moves with the floor, while its centre lags behind the floor (2/7 of its speed at first).
+  const Vec3 bottom = x1 - Vec3{0, 0, x1.z};
+  const Vec3 floor_velocity = cross(Vec3{0, 0, omega}, bottom);
+  EXPECT_LT(norm(v1 + cross(w1, Vec3{0, 0, -x1.z}) - floor_velocity), 1e-3 * omega * r);
+  EXPECT_GT(norm(v1 - floor_velocity), 0.3 * omega * r);
+}
+
+TEST(ErfFit, RecoversCentreAndWidthWithHonestErrors) {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  std::vector<double> r, y, s;
+  for (int k = 0; k < 40; ++k) {
+    const double x = 0.02 + k * 0.0025;
+    r.push_back(x);
+    y.push_back(0.5 + 0.5 * std::erf((x - 0.07) / 0.012) + noise(rng));
+    s.push_back(0.01);
+  }
+  const ErfFitResult f = fit_erf_profile(r, y, s, 0.06, 0.02);
+  ASSERT_TRUE(f.converged);
+  EXPECT_NEAR(f.centre, 0.07, 4 * f.centre_err);
+  EXPECT_NEAR(f.width, 0.012, 4 * f.width_err);
+  EXPECT_LT(f.centre_err, 1e-3);
+  EXPECT_GT(f.centre_err, 1e-5);
+}

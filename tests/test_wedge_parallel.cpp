@@ -1,0 +1,109 @@
+// The split-bottom wedge on 2 ranks follows the serial run: rotated images, wall particles that
+// rotate through the periodic faces and across the rank boundary, smooth walls and gravity, with the particle set conserved. Run with mpirun -np 2.
+#include <gtest/gtest.h>
+#include <mpi.h>
+
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <random>
+
+#include "cases/split_bottom/split_bottom.hpp"
+#include "contact/parameter_helpers.hpp"
+
+using namespace rheodem;
+
+namespace {
+
+SplitBottomConfig small_cell() {
+  SplitBottomConfig c;
+  ParticleInputs& p = c.common.particles;
+  p.mean_diameter = 2.2e-3;
+  p.polydispersity = 2;
+  p.density = 2000;
+  ContactParams& cp = c.common.contact;
+  cp.normal.k1 = cp.normal.k2max = 100;
+  const double meff = 0.5 * sphere_mass(1.1e-3, 2000);
+  cp.normal.gamma = dashpot_for_restitution(100, 0.469, meff);
+  cp.tangential = {28.6, 0.286 * cp.normal.gamma, 0.3, 0.3};  // strong friction: springs matter
+  c.common.dt = std::numbers::pi * std::sqrt(meff / 100) / 50;
+  c.common.skin = 2.2e-4;
+  c.common.seed = 4;
+  c.inner_radius = 0.02;
+  c.split_radius = 0.045;
+  c.outer_radius = 0.06;
+  c.opening = std::numbers::pi / 6;
+  c.wall_particle_diameter = 2.2e-3;
+  c.fill_height = 0.012;
+  c.count = grains_for_height(c, c.fill_height);
+  c.insertion_volume_fraction = 0.3;
+  c.gravity = 9.81;
+  return c;
+}
+
+// Owned state by global id, gathered on every rank: position, velocity.
+std::map<std::int64_t, std::array<double, 6>> gather(const Simulation& sim) {
+  const Particles& p = sim.particles();
+  std::vector<double> mine;
+  for (std::size_t i = 0; i < p.n_owned; ++i)
+    mine.insert(mine.end(), {double(p.id[i]), p.x[i].x, p.x[i].y, p.x[i].z, p.v[i].x, p.v[i].y, p.v[i].z});
+  std::vector<double> all = mine;
+  if (sim.domain().parallel()) {
+    int n = static_cast<int>(mine.size()), size = sim.domain().size();
+    std::vector<int> counts(size), offsets(size);
+    MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, sim.domain().comm());
+    int total = 0;
+    for (int r = 0; r < size; ++r) { offsets[r] = total; total += counts[r]; }
+    all.resize(total);
+    MPI_Allgatherv(mine.data(), n, MPI_DOUBLE, all.data(), counts.data(), offsets.data(), MPI_DOUBLE, sim.domain().comm());
+  }
+  std::map<std::int64_t, std::array<double, 6>> out;
+  for (std::size_t k = 0; k < all.size(); k += 7)
+    out[static_cast<std::int64_t>(all[k])] = {all[k + 1], all[k + 2], all[k + 3], all[k + 4], all[k + 5], all[k + 6]};
+  return out;
+}
+
+}  // namespace
+
+TEST(WedgeParallel, TwoRanksAlongXFollowTheSerialRun) {
+  const SplitBottomConfig c = small_cell();
+  auto make = [&](Domain dom) {
+    SplitBottomSetup s = build_split_bottom(c, dom);
+    // Agitate the grains so that they collide at once, also through the periodic faces.
+    std::mt19937_64 rng(9);
+    std::normal_distribution<double> g(0.0, 0.2);
+    Particles& p = s.sim.particles();
+    std::map<std::int64_t, Vec3> kick;
+    for (std::int64_t id = 0; id < s.wall_particles + c.count; ++id) kick[id] = {g(rng), g(rng), g(rng)};
+    for (std::size_t i = 0; i < p.n_owned; ++i)
+      if (motion_of(p, i) == Motion::free) p.v[i] = kick[p.id[i]];
+    start_rotation(s, 2 * std::numbers::pi * 2.0);  // fast, so wall particles cross faces and ranks
+    return s;
+  };
+  SplitBottomSetup serial = make(Domain{});
+  SplitBottomSetup parallel = make(Domain(MPI_COMM_WORLD, {2, 1, 1}));
+  const long n = serial.sim.global_count();
+  EXPECT_EQ(parallel.sim.global_count(), n);
+  for (int s = 0; s < 400; ++s) {
+    serial.sim.step();
+    parallel.sim.step();
+    ASSERT_EQ(parallel.sim.global_count(), n) << "step " << s;
+  }
+  const auto a = gather(serial.sim), b = gather(parallel.sim);
+  ASSERT_EQ(a.size(), b.size());
+  double worst = 0;
+  for (const auto& [id, s] : a)
+    for (int d = 0; d < 6; ++d) worst = std::max(worst, std::abs(s[d] - b.at(id)[d]));
+  EXPECT_LT(worst, 1e-10);
+  EXPECT_GT(serial.sim.neighbors().n_rebuilds(), 3u);
+}
+
+int main(int argc, char** argv) {
+  MPI_Init(&argc, &argv);
+  ::testing::InitGoogleTest(&argc, argv);
+  const int rc = RUN_ALL_TESTS();
+  int worst = rc;
+  MPI_Allreduce(&rc, &worst, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+  MPI_Finalize();
+  return worst;
+}
