@@ -13,6 +13,7 @@
 #include "cases/split_bottom/erf_fit.hpp"
 #include "cases/split_bottom/split_bottom.hpp"
 #include "contact/parameter_helpers.hpp"
+#include "core/config.hpp"
 #include "core/simulation.hpp"
 
 using namespace rheodem;
@@ -309,4 +310,50 @@ TEST(ErfFit, RecoversCentreAndWidthWithHonestErrors) {
   EXPECT_NEAR(f.width, 0.012, 4 * f.width_err);
   EXPECT_LT(f.centre_err, 1e-3);
   EXPECT_GT(f.centre_err, 1e-5);
+}
+
+namespace {
+
+SplitBottomConfig read_split_bottom(const std::vector<std::string>& extra) {
+  Config cfg = Config::from_string(R"(
+[scene]
+type = "split_bottom"
+[particles]
+mean_diameter = 2.2e-3
+density = 2000
+[contact]
+stiffness = 100
+restitution = 0.469
+)", extra);
+  return read_split_bottom_config(cfg);
+}
+
+std::string error_of(const std::vector<std::string>& extra) {
+  try {
+    read_split_bottom(extra);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(SplitBottomConfig, NumberOfGrainsFollowsFromTheHeightAndBack) {
+  const SplitBottomConfig c = read_split_bottom({"geometry.fill_height=0.04"});
+  // 0.6 of the 30 degree annular sector (R_i = 14.7 mm, R_o = 110 mm) 40 mm high, over the mean
+  // volume of diameters uniform in [d_min, 2 d_min] with mean 2.2 mm.
+  const double d1 = 2 * 2.2e-3 / 3, mean_d3 = 15 * d1 * d1 * d1 / 4;
+  const double n = 0.6 * (kPi / 12) * (0.110 * 0.110 - 0.0147 * 0.0147) * 0.04 / (kPi / 6 * mean_d3);
+  EXPECT_NEAR(static_cast<double>(c.count), n, 0.5);
+  const SplitBottomConfig back = read_split_bottom({"particles.count=" + std::to_string(c.count)});
+  EXPECT_NEAR(back.fill_height, 0.04, 0.04 / n);
+}
+
+TEST(SplitBottomConfig, BadInputsNameTheKeyAndWhatIsAllowed) {
+  EXPECT_NE(error_of({"geometry.wedge_angle_degrees=120"}).find("geometry.wedge_angle_degrees"), std::string::npos);
+  EXPECT_NE(error_of({"geometry.split_radius=0.2"}).find("inner_radius < split_radius < outer_radius"), std::string::npos);
+  EXPECT_NE(error_of({"particles.count=100", "geometry.fill_height=0.04"}).find("contradict"), std::string::npos);
+  EXPECT_NE(error_of({"run.time=1", "measure.start_time=2"}).find("measure.start_time"), std::string::npos);
+  EXPECT_NE(error_of({"geometry.fill_heigth=0.04"}).find("fill_heigth"), std::string::npos);
 }

@@ -86,6 +86,8 @@ void write_split_bottom_output(const std::shared_ptr<RunFile>& file, const Split
   file->write_array("/split_bottom/band_centre/cells", cells);
   file->write_attributes("/split_bottom",
       {{"grains", static_cast<double>(r.grains)}, {"wall_particles", static_cast<double>(r.wall_particles)},
+       {"final_count", static_cast<double>(r.final_count)}, {"inner_radius", c.inner_radius},
+       {"split_radius", c.split_radius}, {"outer_radius", c.outer_radius},
        {"target_height", r.target_height}, {"settled_height", r.settled_height},
        {"surface_z", r.surface.z}, {"surface_centre", r.surface.centre}, {"surface_centre_err", r.surface.centre_err},
        {"surface_width", r.surface.width}, {"surface_width_err", r.surface.width_err},
