@@ -24,7 +24,10 @@ class PeriodicCell {
 
   const Vec3& length() const { return length_; }
   bool periodic(int d) const { return periodic_[d]; }
-  double volume() const { return length_.x * length_.y * length_.z; }
+  // The cell's volume; a wedge's is the sector of radius L_x (its bounding box's length in x).
+  double volume() const {
+    return wedge_ ? 0.5 * opening_ * length_.x * length_.x * length_.z : length_.x * length_.y * length_.z;
+  }
 
   // --- Lees-Edwards -------------------------------------------------------------------------
   void enable_lees_edwards(double shear_rate, double initial_offset = 0);

@@ -70,6 +70,7 @@ TEST(Wedge, ImagesRotatePositionVelocitySpinAndForcesBack) {
   const PeriodicCell cell = wedge();
   const Vec3 x = polar(0.05, 0.01, 0.02), v{1, 2, 3}, w{-1, 0.5, 2};
   const Image up{0, 0, 0, 1};
+  EXPECT_NEAR(cell.volume(), 0.5 * kOpening * 0.12 * 0.12 * 0.05, 1e-15);  // the sector, not its bounding box
   EXPECT_NEAR(std::atan2(cell.image_position(x, up).y, cell.image_position(x, up).x), 0.01 + kOpening, 1e-14);
   EXPECT_NEAR(norm(cell.image_velocity(v, up)), norm(v), 1e-14);
   EXPECT_NEAR(cell.image_spin(w, up).z, w.z, 1e-15);
