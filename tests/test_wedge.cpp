@@ -357,4 +357,7 @@ TEST(SplitBottomConfig, BadInputsNameTheKeyAndWhatIsAllowed) {
   EXPECT_NE(error_of({"particles.count=100", "geometry.fill_height=0.04"}).find("contradict"), std::string::npos);
   EXPECT_NE(error_of({"run.time=1", "measure.start_time=2"}).find("measure.start_time"), std::string::npos);
   EXPECT_NE(error_of({"geometry.fill_heigth=0.04"}).find("fill_heigth"), std::string::npos);
+  // d = 3.3 mm at R_i = 14.7 mm: grains near the inner wall would touch their own images.
+  EXPECT_NE(error_of({"particles.mean_diameter=3.3e-3"}).find("geometry.inner_radius"), std::string::npos);
+  EXPECT_EQ(error_of({"particles.mean_diameter=3.3e-3", "geometry.inner_radius=0.02"}), "");
 }

@@ -32,6 +32,18 @@ SplitBottomConfig read_split_bottom_config(Config& cfg) {
   c.opening = degrees * std::numbers::pi / 180;
   c.fill_volume_fraction = cfg.get_double("geometry.fill_volume_fraction", 0.6, Range::left_open(0.3, 0.74));
   c.wall_particle_diameter = cfg.get_double("geometry.wall_particle_diameter", d, Range::positive());
+  {
+    // Every particle must be farther than the interaction range from at least one periodic face,
+    // or it would meet its own image (PeriodicCell::for_each_image refuses that at run time, on
+    // whichever rank holds the particle). The innermost particles sit on the inner cylinder.
+    const double r_max = 0.5 * std::max(c.common.particles.d_max(), c.wall_particle_diameter);
+    const double range = 2 * r_max + c.common.skin, reach = c.inner_radius * std::sin(0.5 * c.opening);
+    if (reach < range)
+      throw ConfigError("config: the wedge is too narrow at the inner cylinder: 'geometry.inner_radius' = " +
+                        num(c.inner_radius) + " times sin(wedge_angle_degrees / 2) = " + num(reach) +
+                        " must be at least the interaction range 2 r_max + skin = " + num(range) +
+                        "; raise the inner radius or the wedge angle, or use smaller particles");
+  }
   if (count_given) {
     c.count = c.common.particles.count;
     c.fill_height = height_for_grains(c, c.count);
