@@ -15,7 +15,7 @@ BinnedRZFields::BinnedRZFields(RZGrid grid, double opening) : grid_(grid), openi
 
 namespace {
 
-// Deviatoric invariant sqrt(J2) and pressure of a stress tensor (any basis: both are invariants).
+// Deviatoric invariant sqrt(J2) and pressure of a stress tensor.
 void invariants(const Mat3& s, double& pressure, double& shear) {
   pressure = s.trace() / 3.0;
   double j2 = 0;
@@ -54,8 +54,19 @@ void BinnedRZFields::sample(const Simulation& sim) {
     b[1] += (x.x * p.v[a].y - x.y * p.v[a].x) / r2;  // v_phi / r
     b[2] += 4.0 / 3.0 * std::numbers::pi * p.radius[a] * p.radius[a] * p.radius[a];
     if (have_sums) {
+      // In the local (r, phi, z) basis: the Cartesian components of the stress turn with phi,
+      // and summing them over the angle would cancel part of the shear stress (more so the
+      // wider the wedge). Q V Q^T with the rows of Q the local unit vectors.
+      const double rr = std::sqrt(r2), cs = x.x / rr, sn = x.y / rr;
+      const double Q[3][3] = {{cs, sn, 0}, {-sn, cs, 0}, {0, 0, 1}};
+      const Mat3& V = sums.virial[a];
       for (int u = 0; u < 3; ++u)
-        for (int w = 0; w < 3; ++w) b[3 + 3 * u + w] += sums.virial[a].m[u][w];
+        for (int w = 0; w < 3; ++w) {
+          double q = 0;
+          for (int k = 0; k < 3; ++k)
+            for (int l = 0; l < 3; ++l) q += Q[u][k] * V.m[k][l] * Q[w][l];
+          b[3 + 3 * u + w] += q;
+        }
       b[12] += sums.contacts[a];
     }
   }

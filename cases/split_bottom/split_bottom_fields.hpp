@@ -5,7 +5,8 @@
 // TEMPORARY IMPLEMENTATION (BinnedRZFields): simple binning of particle centres (each grain
 // counts wholly in the bin of its centre, each contact's virial in the bin of its owner).
 // To be replaced by the coarse-graining module's cylindrical (r, z) fields at merge
-// (analysis/, another branch): a class with the same RZFieldSource interface.
+// (analysis/, another branch): a class with the same RZFieldSource interface. Tensors are
+// summed in the local (r, phi, z) basis of each grain.
 #include <vector>
 
 #include "core/simulation.hpp"
