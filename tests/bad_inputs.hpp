@@ -90,6 +90,13 @@ inline const std::vector<BadCase>& bad_inputs() {
     {"zero stress target (pressure)", {"shear.p_star=0"}, {"shear.p_star", "0"}},
     {"negative time-series interval", {"output.time_series_strain=-0.1"}, {"output.time_series_strain", "-0.1"}},
     {"output file not a string", {"output.file=3"}, {"output.file", "string"}},
+    {"bad size distribution", {"particles.distribution=\"lognormal\""}, {"particles.distribution", "lognormal", "bidisperse"}},
+    {"polydispersity with a bidisperse mixture", {"particles.distribution=\"bidisperse\"", "particles.polydispersity=2"},
+     {"particles.polydispersity", "size_ratio"}},
+    {"bidisperse volume share 1", {"particles.distribution=\"bidisperse\"", "particles.large_volume_share=1"},
+     {"particles.large_volume_share", "(0, 1)"}},
+    {"bidisperse size ratio 20", {"particles.distribution=\"bidisperse\"", "particles.size_ratio=20"},
+     {"particles.size_ratio", "20", "[1, 10]"}},
   };
   return cases;
 }
