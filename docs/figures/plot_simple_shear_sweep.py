@@ -31,6 +31,7 @@ MODELS = {
     "power": lambda I, ps, p: p["C0"] * (1 - (I / p["I_C"]) ** p["beta"]) * soft(ps, p["p_star_C"], p["alpha"]),
     "sqrt": lambda I, ps, p: p["C0"] * (1 - np.sqrt(I / p["I_C"])) * soft(ps, p["p_star_C"], p["alpha"]),
     "exp": lambda I, ps, p: p["C0"] * np.exp(-(I / p["I_C"]) ** p["beta"]) * soft(ps, p["p_star_C"], p["alpha"]),
+    "additive": lambda I, ps, p: p["C0"] * (1 + (ps / p["p_star_C"]) ** p["alpha"] - (I / p["I_C"]) ** p["beta"]),
 }
 
 
