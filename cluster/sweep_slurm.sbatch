@@ -6,7 +6,10 @@
 # resubmitted array resumes. Override any default on the sbatch command line, e.g.
 #   sbatch --ntasks=4 --cpus-per-task=8 --time=48:00:00 --partition=long ...
 # Environment: RHEODEM (default build/rheodem, relative to the submit directory), LAUNCHER
-# (default srun --mpi=pmix, SRUN_MPI picks another PMI; e.g. LAUNCHER="mpirun -np \$SLURM_NTASKS" where srun cannot start Open MPI).
+# (default "mpirun -np $SLURM_NTASKS --map-by slot:PE=$OMP_NUM_THREADS --bind-to core"; where the
+# site's srun starts Open MPI through PMIx: LAUNCHER="srun --mpi=pmix"). With Debian's packages
+# on one node, srun --mpi=pmix started 1-rank runs but a 2-rank run hung in start-up, while
+# mpirun ran 1 and 2 ranks (tests/test_sweep_slurm.sh, docs/sweeps.md).
 #SBATCH --job-name=rheodem-sweep
 #SBATCH --ntasks=1
 #SBATCH --cpus-per-task=1
@@ -21,7 +24,8 @@ rheodem=${RHEODEM:-build/rheodem}
 export OMP_NUM_THREADS=${SLURM_CPUS_PER_TASK:-1}
 export OMP_PROC_BIND=${OMP_PROC_BIND:-close} OMP_PLACES=${OMP_PLACES:-cores}
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
-launcher=${LAUNCHER:-srun --mpi=${SRUN_MPI:-pmix} --ntasks=${SLURM_NTASKS:-1} --cpus-per-task=${OMP_NUM_THREADS} --cpu-bind=cores}
+# Open MPI's mpirun reads the allocation from SLURM; each rank gets its --cpus-per-task cores.
+launcher=${LAUNCHER:-mpirun -np ${SLURM_NTASKS:-1} --map-by slot:PE=${OMP_NUM_THREADS} --bind-to core}
 
 line=$("$rheodem" sweep plan "$sweep" "$@" --point "$SLURM_ARRAY_TASK_ID" --pending --tsv --exe "$launcher $rheodem")
 if [ -z "$line" ]; then echo "point $SLURM_ARRAY_TASK_ID is finished already"; exit 0; fi

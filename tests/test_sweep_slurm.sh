@@ -15,6 +15,11 @@ done
 T=$(mktemp -d /tmp/rheodem_slurm.XXXXXX); chmod 700 "$T"
 pids=()
 cleanup() {
+  # Cancel what is left of the test's jobs first, so no job step outlives the daemons.
+  if [ -n "${SLURM_CONF:-}" ] && [ -n "$(squeue -h 2> /dev/null)" ]; then
+    scancel --user="$(id -un)" 2> /dev/null || true
+    for i in $(seq 20); do [ -z "$(squeue -h 2> /dev/null)" ] && break; sleep 0.5; done
+  fi
   for p in "${pids[@]}"; do kill "$p" 2> /dev/null || true; done
   for p in "${pids[@]}"; do wait "$p" 2> /dev/null || true; done
   [ "${KEEP:-0}" = 1 ] || rm -rf "$T"
@@ -35,6 +40,9 @@ pids+=($!)
 
 host=$(hostname -s)
 port=$((20000 + $$ % 20000))
+# At least 2 CPUs for the 2-rank points (config_overrides lets a 1-core machine claim 2); not
+# nproc, which follows OMP_NUM_THREADS.
+cpus=$(getconf _NPROCESSORS_ONLN); [ "$cpus" -ge 2 ] || cpus=2
 mem=$(awk '/MemTotal/ {print int($2 / 1024 * 0.9)}' /proc/meminfo)
 mkdir -p "$T/state" "$T/spool" "$T/out"
 cat > "$T/slurm.conf" <<CONF
@@ -65,7 +73,7 @@ SelectType=select/cons_tres
 SelectTypeParameters=CR_Core
 SlurmdParameters=config_overrides
 ReturnToService=2
-NodeName=$host NodeAddr=127.0.0.1 CPUs=$(nproc) RealMemory=$mem State=UNKNOWN
+NodeName=$host NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$mem State=UNKNOWN
 PartitionName=test Nodes=$host Default=YES MaxTime=INFINITE State=UP
 CONF
 export SLURM_CONF=$T/slurm.conf
@@ -83,7 +91,7 @@ echo "SLURM up: node $host idle, port $port"
 
 export RHEODEM=$rheodem OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 bash cluster/sweep_submit.sh tests/sweep_tiny.toml --out-dir "$T/out" --table "$T/out/table.h5" \
-  --output="$T/out/slurm-%A_%a.out" --time=00:10:00 --mem-per-cpu=500M | tee "$T/submit.txt"
+  --output="$T/out/slurm-%A_%a.out" --time=00:10:00 --mem-per-cpu=500M --ntasks=2 | tee "$T/submit.txt"
 job=$(cat "$T/out/table.jobid")
 for i in $(seq 240); do
   [ -z "$(squeue -h 2> /dev/null)" ] && [ -f "$T/out/table.csv" ] && break
@@ -91,10 +99,11 @@ for i in $(seq 240); do
 done
 [ -f "$T/out/table.csv" ] || fail "no table after 120 s (jobs left: $(squeue -h | wc -l))"
 echo "array job $job done"; cat "$T/out/table.collect.out"
-# every task ran exactly its own point
+# every task ran exactly its own point, on 2 MPI ranks (--ntasks=2: a domain decomposition)
 for k in 0 1 2 3; do
-  grep -q "^task $k: point " "$T/out/slurm-${job}_$k.out" || fail "task $k did not run its point"
+  grep -q "^task $k: point .* on 2 rank(s)" "$T/out/slurm-${job}_$k.out" || fail "task $k did not run its point on 2 ranks"
 done
+[ "$(grep -l 'domain decomposition: 2 x 1 x 1' "$T"/out/w2_*.log | wc -l)" = 4 ] || fail "not every point ran on 2 ranks"
 [ "$(tail -n +2 "$T/out/table.csv" | wc -l)" = 4 ] || fail "the table should have 4 rows"
 grep -q "missing\|failed" "$T/out/table.collect.out" && fail "collect reports missing or failed points"
 # physical sanity of every row: the steady state of a dense sheared packing
