@@ -61,7 +61,11 @@ std::string docs_table() {
   int k = 0;
   for (const BadCase& c : bad_inputs()) {
     std::string input = c.text;
-    for (const auto& set : c.sets) input += (input.empty() ? "" : " ") + std::string("--set ") + set;
+    for (const auto& set : c.sets) {
+      if (!input.empty()) input += ' ';
+      input += "--set ";
+      input += set;
+    }
     o << "| " << ++k << " | " << cell(c.name) << " | `" << cell(input) << "` | "
       << cell(error_of(c.text.empty() ? kValid : c.text, c.sets)) << " |\n";
   }
