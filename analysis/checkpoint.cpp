@@ -141,7 +141,12 @@ template <> hid_t mem_type<std::uint32_t>() { return H5T_NATIVE_UINT32; }
 class Writer {
  public:
   explicit Writer(const std::string& path) : path_(path) {
-    file_ = own(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose, "create the file");
+    // File format of HDF5 1.8 or later: superblock and object headers carry checksums, so a
+    // corrupted file fails a checksum instead of reaching HDF5's parsers with bad sizes
+    // (fuzzing the reader found crashes inside libhdf5 1.10 on corrupted version-0 headers).
+    Handle fapl = own(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "create a file access list");
+    if (H5Pset_libver_bounds(fapl, H5F_LIBVER_V18, H5F_LIBVER_LATEST) < 0) fail("select the HDF5 1.8 file format");
+    file_ = own(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl), H5Fclose, "create the file");
   }
   hid_t file() const { return file_; }
 
