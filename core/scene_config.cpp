@@ -184,7 +184,7 @@ void read_output(Config& cfg, SceneConfig& s) {
 // sub-box at least one halo width; checked here so that a run that cannot work is rejected
 // before any output is written.
 void check_box_fits(const SceneConfig& s) {
-  if (!s.particles.start_file.empty()) return;
+  if (s.type != "simple_shear" || !s.particles.start_file.empty()) return;  // periodic cuboid scenes only
   const double a = s.particles.d_min(), b = s.particles.d_max();
   const double mean_d3 = b > a ? (b * b * b * b - a * a * a * a) / (4 * (b - a)) : a * a * a;
   const double L = std::cbrt(s.particles.count * std::numbers::pi / 6 * mean_d3 / 0.64);

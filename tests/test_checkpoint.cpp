@@ -317,6 +317,7 @@ TEST(Checkpoint, TruncatedForeignAndOtherVersionFilesGiveClearErrorsAndChangeNot
   for (const auto& e : fs::directory_iterator(d)) after[e.path().string()] = file_bytes(e.path().string());
   EXPECT_TRUE(before == after) << "a failed read changed a file";
   EXPECT_EQ(newest_valid_checkpoint(d + "/prep.h5", MPI_COMM_WORLD), c0);
+  MPI_Barrier(MPI_COMM_WORLD);  // every rank has listed the directory before rank 0 tidies it
   if (world_rank() == 0) fs::remove(d + "/prep.ckpt.999999999999.h5");
 }
 
