@@ -52,6 +52,7 @@ class RunGuard : public Observer {
   // `extras` adds what the scene and its observers must keep (called when a checkpoint is taken).
   RunGuard(RunGuardSetup setup, MPI_Comm comm, std::function<void(CheckpointExtras&)> extras);
   void observe(const Simulation& sim) override;
+  bool wants_stress() const override { return false; }  // checks particles, copies state
 
   bool stop_requested() const { return stop_; }
   int stopped_by_signal() const { return stop_signal_; }

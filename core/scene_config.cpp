@@ -236,7 +236,7 @@ void read_checkpointing(Config& cfg, SceneConfig& s) {
   c.interval_minutes = cfg.get_double("checkpoint.interval_minutes", 0.0, Range::non_negative());
   c.keep = cfg.get_int("checkpoint.keep", 3, 1, 1000);
   c.on_signal = cfg.get_bool("checkpoint.on_signal", true);
-  c.signal_check_interval = cfg.get_int("checkpoint.signal_check_interval", 1, 1, 1000000);
+  c.signal_check_interval = cfg.get_int("checkpoint.signal_check_interval", 10, 1, 1000000);
   c.invariant_interval = cfg.get_int("checkpoint.invariant_check_interval", 100, 1, 1000000000);
 }
 

@@ -49,7 +49,7 @@ struct CheckpointInputs {
   double interval_minutes = 0;        // wall time; 0: not by time
   std::int64_t keep = 3;              // newest checkpoints kept beside the output
   bool on_signal = true;              // SIGTERM/SIGINT/SIGUSR1: checkpoint and exit (code 3)
-  std::int64_t signal_check_interval = 1;  // steps between collective signal checks
+  std::int64_t signal_check_interval = 10;  // steps between collective signal checks
   std::int64_t invariant_interval = 100;   // steps between NaN/velocity/particle-set checks
 };
 

@@ -172,7 +172,7 @@ bool Simulation::sums_wanted_next_step() const {
   for (const auto& c : controls_)
     if (c->needs_stress_every_step()) return true;
   for (const auto& o : observers_)
-    if ((step_ + 1) % o->interval == 0) return true;
+    if (o->wants_stress() && (step_ + 1) % o->interval == 0) return true;
   return false;
 }
 

@@ -76,6 +76,10 @@ struct Observer {
   // True if observe() reads Simulation::recorded_contacts() (per-contact forces): the steps it
   // observes then keep their pair forces (see PairForceBuffer::keep); other steps pay nothing.
   virtual bool wants_pair_forces() const { return false; }
+  // True if observe() reads the stress (measure(), measure_stress()): the step it observes then
+  // sums the contact virial, which costs a pass and an allreduce. An observer that only looks at
+  // particles (invariant checks, checkpoints) says false.
+  virtual bool wants_stress() const { return true; }
   virtual void finish(const Simulation&) {}
 };
 
