@@ -297,25 +297,28 @@ std::vector<int> Simulation::contact_numbers() const {
 Measurement Simulation::measure() const {
   Measurement m = measure_stress();
   m.elastic_energy = domain_.sum(elastic_energy_(p_, nl_, contact_));
-  // Rattlers: repeatedly drop particles with fewer than 4 contacts and their contacts. Flags
-  // travel to the ghosts so every rank sees the same network.
+  // Rattlers: repeatedly drop grains with fewer than 4 contacts and their contacts. Flags
+  // travel to the ghosts so every rank sees the same network. Wall particles are supports, never
+  // rattlers, and are not counted: their contacts with grains count for the grains.
   const auto links = contact_links();
   std::vector<double> rattler(p_.size(), 0.0);
   std::vector<double> z = count_contacts(links, {});
   for (;;) {
     long changed = 0;
     for (std::size_t i = 0; i < p_.n_owned; ++i)
-      if (!rattler[i] && z[i] < 4) { rattler[i] = 1; ++changed; }
+      if (is_grain(i) && !rattler[i] && z[i] < 4) { rattler[i] = 1; ++changed; }
     if (domain_.sum(changed) == 0) break;
     halo_.forward_copy(rattler, domain_);
     z = count_contacts(links, rattler);
   }
-  long n_rattlers = 0;
+  long n_rattlers = 0, n_grains = 0;
   double z_sum = 0;
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    if (!is_grain(i)) continue;
+    ++n_grains;
     if (rattler[i]) ++n_rattlers; else z_sum += z[i];
   }
-  const long n_all = domain_.sum(static_cast<long>(p_.n_owned));
+  const long n_all = domain_.sum(n_grains);
   n_rattlers = domain_.sum(n_rattlers);
   z_sum = domain_.sum(z_sum);
   const long n_load = n_all - n_rattlers;
@@ -327,10 +330,14 @@ Measurement Simulation::measure() const {
 Measurement Simulation::measure_stress() const {
   Measurement m;
   const double V = cell_.volume();
-  // Velocity fluctuations about the shear profile, with their mean removed (Galilean invariant).
+  // Only the grains (species 0, integrated) enter the kinetic stress, the energies, the mean
+  // velocity and the solid volume. Wall particles (boundaries/walls.hpp: fixed or rotating) move
+  // as prescribed, with zero inverse mass and inertia: their motion is the boundary's, not part
+  // of the grains' fluctuation energy (and 1 / inv_inertia would be infinite).
   Vec3 mean_v;
   double mass = 0;
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    if (!is_grain(i)) continue;
     Vec3 v = p_.v[i];
     v.x -= streaming_rate_ * p_.x[i].y;
     mean_v += p_.mass[i] * v;
@@ -345,6 +352,7 @@ Measurement Simulation::measure_stress() const {
   if (mass > 0) mean_v *= 1.0 / mass;
   double solid = 0;
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    if (!is_grain(i)) continue;
     Vec3 v = p_.v[i];
     v.x -= streaming_rate_ * p_.x[i].y;
     v -= mean_v;

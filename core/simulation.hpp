@@ -184,6 +184,8 @@ class Simulation {
   std::vector<std::pair<std::uint32_t, std::uint32_t>> contact_links() const;
   std::vector<double> count_contacts(const std::vector<std::pair<std::uint32_t, std::uint32_t>>& links,
                                      const std::vector<double>& excluded) const;
+  // A free, integrated grain (species 0); wall particles (boundaries/walls.hpp) are not.
+  bool is_grain(std::size_t i) const { return p_.species[i] == 0; }
 
   Particles p_;
   PeriodicCell cell_;

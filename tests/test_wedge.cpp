@@ -225,6 +225,50 @@ TEST(Walls, RotatingWallParticleMovesOnItsCircle) {
   EXPECT_GT(sim.neighbors().n_rebuilds(), 10u);
 }
 
+// Wall particles move as prescribed with zero inverse mass and inertia: measure() leaves them
+// out of the grains' energies, kinetic stress and solid volume (before, their rotational energy
+// 1 / inv_inertia * w^2 made every measurement NaN).
+TEST(Walls, MeasurementCountsOnlyTheGrains) {
+  const double dt = contact_time() / 50, u = 0.03, spin = 40, omega = 2 * kPi * 0.5;
+  Particles p;
+  p.add(0, kRadius, kDensity, polar(0.05, 0.2, 0.01));   // grains, far apart: no contacts
+  p.add(1, kRadius, kDensity, polar(0.05, 0.35, 0.02));
+  p.add(2, kRadius, kDensity, polar(0.1, 0.3, 0.004));   // a rotating and a fixed wall particle
+  p.add(3, kRadius, kDensity, polar(0.08, 0.1, 0.004));
+  p.v[0] = {0, 0, u};
+  p.v[1] = {0, 0, -u};
+  p.w[0] = {0, spin, 0};
+  p.w[1] = {spin, 0, 0};
+  attach_to_wall(p, 2, Motion::rotating);
+  attach_to_wall(p, 3, Motion::fixed);
+  Simulation sim(std::move(p), wedge(), split_bottom_contact(), dt, 2e-4);
+  const double g = 9.81;
+  sim.set_gravity({0, 0, -g});
+  sim.add_control(std::make_unique<PrescribedRotation>(omega));
+  sim.run(20);
+  const Particles& q = sim.particles();
+  double m = 0, inertia = 0, potential = 0, u_now[2] = {0, 0}, wall_speed = 0;
+  for (std::size_t i = 0; i < q.n_owned; ++i) {
+    if (q.id[i] == 2) wall_speed = norm(q.v[i]);
+    if (q.id[i] >= 2) continue;
+    m = q.mass[i];
+    inertia = 1 / q.inv_inertia[i];
+    potential += q.mass[i] * g * q.x[i].z;
+    u_now[q.id[i]] = q.v[i].z;
+  }
+  ASSERT_NEAR(wall_speed, omega * 0.1, 1e-9);  // the rotating wall particle moves
+  const Measurement r = sim.measure();
+  // Gravity kicks both grains alike, so their velocities about the mean stay +-u.
+  EXPECT_NEAR(u_now[0] - u_now[1], 2 * u, 1e-12);
+  EXPECT_NEAR(r.kinetic_energy, m * u * u, 1e-9 * m * u * u);
+  EXPECT_NEAR(r.rotational_energy, inertia * spin * spin, 1e-9 * inertia * spin * spin);
+  EXPECT_NEAR(r.potential_energy, potential, 1e-9 * potential);
+  const double grain_volume = 4.0 / 3.0 * kPi * kRadius * kRadius * kRadius;
+  EXPECT_NEAR(r.volume_fraction, 2 * grain_volume / wedge().volume(), 1e-12);
+  EXPECT_NEAR(r.kinetic_stress.m[2][2], 2 * m * u * u / wedge().volume(), 1e-9 * m * u * u / wedge().volume());
+  EXPECT_EQ(r.rattler_fraction, 1.0);  // two free grains without contacts; the walls are not counted
+}
+
 namespace {
 
 // A grain dropped on a floor comes to rest; returns its overlap with the floor.
