@@ -1,8 +1,7 @@
 #pragma once
 // Least-squares fit of the split-bottom velocity profile at one height,
 //   omega(r) / Omega = 1/2 + 1/2 erf((r - R_c) / W),
-// by Levenberg-Marquardt on the two parameters (Eigen). Kept on its own so it can be switched
-// to the project's generic least-squares fitter when that lands.
+// through the project's generic fitter (analysis/least_squares.hpp, fit_curve).
 #include <vector>
 
 namespace rheodem {
