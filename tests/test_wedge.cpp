@@ -12,6 +12,7 @@
 #include "boundaries/wrap.hpp"
 #include "cases/split_bottom/erf_fit.hpp"
 #include "cases/split_bottom/split_bottom.hpp"
+#include "cases/split_bottom/split_bottom_fields.hpp"
 #include "contact/parameter_helpers.hpp"
 #include "core/config.hpp"
 #include "core/simulation.hpp"
@@ -355,6 +356,41 @@ TEST(ErfFit, RecoversCentreAndWidthWithHonestErrors) {
   EXPECT_NEAR(f.width, 0.012, 4 * f.width_err);
   EXPECT_LT(f.centre_err, 1e-3);
   EXPECT_GT(f.centre_err, 1e-5);
+}
+
+// The scene's (r, z) fields come from the CG module: a rigid rotation v = Omega x r of a lattice
+// of small grains in the wedge gives omega = v_phi / r = Omega at every node and no strain rate.
+// The CG velocity is a kernel-weighted mean over a few hundred grains, whose mean radius is off
+// the node's by about w / sqrt(N): omega/Omega scatters by ~0.5% (1% at the innermost node), and
+// the strain rate r d(omega)/dr, a difference of neighbouring nodes times r/dr, by a few % of
+// Omega (one-sided at the end nodes: up to 0.2 Omega). A missing 1/r, the wrong basis, or a
+// strain rate without the -V_phi/r term (which gives Omega) are far outside.
+TEST(SplitBottomFields, RigidRotationHasUniformOmegaAndNoStrainRate) {
+  const double a = 1.2e-3, radius = 0.5e-3, omega = 3.0;
+  Particles p;
+  std::uint32_t id = 0;
+  for (double x = 0; x < 0.081; x += a)
+    for (double y = 0; y < 0.081; y += a)
+      for (double z = 0.5 * a; z < 0.02; z += a) {
+        const double r = std::hypot(x, y), phi = std::atan2(y, x);
+        if (r < 0.03 || r > 0.08 || phi >= kOpening - 1e-9) continue;
+        p.add(id++, radius, kDensity, {x, y, z}, {-omega * y, omega * x, 0});
+      }
+  Simulation sim(std::move(p), wedge(kOpening, 0.09), split_bottom_contact(), contact_time() / 50, 1e-4);
+  const RZGrid grid{8, 2, 0.035, 0.075, 0.005, 0.015};
+  auto fields = std::make_shared<CGRZFields>(grid, kOpening, 2e-3, 2 * radius, kDensity, kK);
+  sim.add_observer(std::make_shared<FieldSampler>(fields, 1, 0.0));
+  sim.run(1);
+  const RZFields f = fields->fields(sim);
+  ASSERT_GT(f.samples, 0);
+  for (int k = 0; k < grid.nz; ++k)
+    for (int i = 0; i < grid.nr; ++i) {
+      const int c = grid.index(i, k);
+      EXPECT_GT(f.count[c], 100);
+      const bool end = i == 0 || i == grid.nr - 1;
+      EXPECT_NEAR(f.omega[c] / omega, 1.0, 2e-2) << "node r = " << grid.r_centre(i) << ", z = " << grid.z_centre(k);
+      EXPECT_LT(f.strain_rate[c] / omega, end ? 0.3 : 0.1) << "node r = " << grid.r_centre(i) << ", z = " << grid.z_centre(k);
+    }
 }
 
 namespace {

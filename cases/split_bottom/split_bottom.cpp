@@ -302,7 +302,8 @@ SplitBottomResult run_split_bottom(const SplitBottomConfig& c, std::shared_ptr<R
   const long measure_from = std::lround(c.measure_start / c.common.dt);
   const long sample_every = std::max<long>(1, std::lround(c.sample_interval / c.common.dt));
   RZGrid grid{c.bins_r, c.bins_z, c.inner_radius, c.outer_radius, 0.0, c.fill_height};
-  auto fields = std::make_shared<BinnedRZFields>(grid, c.opening);
+  auto fields = std::make_shared<CGRZFields>(grid, c.opening, c.cg_width, in.mean_diameter, in.density,
+                                             c.common.contact.normal.k1);
   sim.add_observer(std::make_shared<SeriesObserver>(file, std::max<long>(1, std::lround(c.series_interval / c.common.dt)), t_start));
   t0 = std::chrono::steady_clock::now();
   sim.add_observer(std::make_shared<ProgressObserver>("rotation", steps, !talk));
@@ -326,7 +327,7 @@ SplitBottomResult run_split_bottom(const SplitBottomConfig& c, std::shared_ptr<R
   };
   res.surface = band_at(res.settled_height - 1.5 * in.mean_diameter);
   res.mid_height = band_at(0.5 * res.settled_height);
-  res.local = band_centre_rheology(f, c.band_rate_fraction, in.mean_diameter, in.density, c.common.contact.normal.k1);
+  res.local = band_centre_rheology(f, c.band_rate_fraction);
   write_split_bottom_output(file, c, res, f);
   return res;
 }

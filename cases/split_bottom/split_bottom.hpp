@@ -45,6 +45,7 @@ struct SplitBottomConfig {
   double series_interval = 0;           // s between time-series rows
   // (r, z) grid and band analysis
   int bins_r = 0, bins_z = 0;
+  double cg_width = 0;               // Gaussian CG kernel width w (m)
   double band_rate_fraction = 0.5;   // band centre: strain rate > this * maximum at that height
   std::string output_file;
   bool quiet = false;
@@ -104,8 +105,8 @@ struct SplitBottomResult {
 };
 
 struct RZFields;
-std::vector<LocalRheology> band_centre_rheology(const RZFields& f, double rate_fraction, double diameter,
-                                                double density, double stiffness);
+// I, p*, phi, mu, C of the CG fields averaged over the band-centre nodes of each height.
+std::vector<LocalRheology> band_centre_rheology(const RZFields& f, double rate_fraction);
 // /split_bottom in the run file: fields on the grid, band fits, local rheology, cost.
 void write_split_bottom_output(const std::shared_ptr<RunFile>& file, const SplitBottomConfig& c,
                                const SplitBottomResult& r, const RZFields& f);

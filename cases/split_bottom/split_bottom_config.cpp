@@ -71,6 +71,9 @@ SplitBottomConfig read_split_bottom_config(Config& cfg) {
   const double dr_default = 2.0 * d, span_r = c.outer_radius - c.inner_radius;
   c.bins_r = static_cast<int>(cfg.get_int("measure.bins_r", std::max<std::int64_t>(4, std::llround(span_r / dr_default)), 4, 10000));
   c.bins_z = static_cast<int>(cfg.get_int("measure.bins_z", std::max<std::int64_t>(2, std::llround(c.fill_height / dr_default)), 2, 10000));
+  // w = d/2: a Gaussian of standard deviation w per axis widens an erf band of width W to
+  // sqrt(W^2 + 2 w^2), less than a 2d bin's sqrt(W^2 + 2 (2d)^2 / 12).
+  c.cg_width = cfg.get_double("measure.cg_width", 0.5 * d, Range::positive());
   c.band_rate_fraction = cfg.get_double("measure.band_rate_fraction", 0.5, Range::left_open(0, 1));
   c.output_file = cfg.get_string("output.file", "split_bottom.h5");
   c.quiet = cfg.get_bool("output.quiet", false);

@@ -1,14 +1,12 @@
 #pragma once
-// Time-averaged, angle-averaged fields of the split-bottom cell on an (r, z) grid, behind a
-// small interface so the measurement does not depend on how the fields are made.
-//
-// TEMPORARY IMPLEMENTATION (BinnedRZFields): simple binning of particle centres (each grain
-// counts wholly in the bin of its centre, each contact's virial in the bin of its owner).
-// To be replaced by the coarse-graining module's cylindrical (r, z) fields at merge
-// (analysis/, another branch): a class with the same RZFieldSource interface. Tensors are
-// summed in the local (r, phi, z) basis of each grain.
+// Time-averaged, angle-averaged fields of the split-bottom cell on an (r, z) grid, from the
+// coarse-graining module's cylindrical coordinates (analysis/cg.hpp, coordinates "rz" about the
+// cell's axis, over the wedge's opening): the scene's one CG mechanism. Vectors and tensors are
+// in the local (r, phi, z) basis.
+#include <memory>
 #include <vector>
 
+#include "analysis/cg.hpp"
 #include "core/simulation.hpp"
 
 namespace rheodem {
@@ -24,47 +22,54 @@ struct RZGrid {
   std::size_t size() const { return static_cast<std::size_t>(nr) * nz; }
 };
 
-// Fields per cell, averaged over angle and over the samples taken (empty cells: count 0).
+// Fields per node (the CG nodes sit at the cell centres of the grid), averaged over angle and
+// over the samples taken.
 struct RZFields {
   RZGrid grid;
   long samples = 0;
-  std::vector<double> count;         // grains per sample
-  std::vector<double> omega;         // mean angular velocity v_phi / r of the grains
-  std::vector<double> omega_err;     // its standard error over the samples (uncorrelated estimate)
+  std::vector<double> count;            // grains per sample in the node's cell: n * opening * r dr dz
+  std::vector<double> omega;            // v_phi / r of the CG velocity
+  std::vector<double> omega_err;        // its standard error over the samples (uncorrelated estimate)
   std::vector<double> volume_fraction;
-  std::vector<double> pressure;      // contact stress, compressive positive: tr(sigma) / 3
-  std::vector<double> shear_stress;  // sqrt(J2) of the deviatoric contact stress
-  std::vector<double> coordination;  // contacts per grain
-  std::vector<double> strain_rate;   // r |grad omega| (from the omega field, central differences)
+  std::vector<double> pressure;         // tr(sigma) / 3 of the CG stress (kinetic + contact), compressive positive
+  std::vector<double> shear_stress;     // sqrt(s:s / 2), s the deviatoric stress
+  std::vector<double> coordination;     // contacts per particle
+  std::vector<double> strain_rate;      // sqrt(2 D':D') of the CG strain rate (cylindrical formulas)
+  std::vector<double> inertial_number;  // strain_rate d / sqrt(p / rho_p)
+  std::vector<double> p_star;           // p d / k
+  std::vector<double> mu;               // shear_stress / pressure
 };
 
 // Anything that turns samples of a running simulation into RZFields.
 class RZFieldSource {
  public:
   virtual ~RZFieldSource() = default;
-  // Takes one sample; collective (all ranks call it at the same step).
+  // Takes one sample; collective (all ranks call it at the same step). Needs the step's pair
+  // forces (Simulation::recorded_contacts).
   virtual void sample(const Simulation& sim) = 0;
   // The averages so far, identical on every rank; collective.
   virtual RZFields fields(const Simulation& sim) const = 0;
 };
 
-// TEMPORARY: binning of particle data (see the note at the top).
-class BinnedRZFields : public RZFieldSource {
+// The CG (r, z) fields. Wall particles are deposited like grains (they have a mass and a
+// prescribed velocity: 0 on the fixed walls, Omega x r on the rotating ones), so nodes within a
+// kernel reach of the rough walls see the wall layer; the band lies away from the walls.
+class CGRZFields : public RZFieldSource {
  public:
-  // opening: the wedge angle (for the bin volumes).
-  BinnedRZFields(RZGrid grid, double opening);
+  // opening: the wedge angle; width: the Gaussian kernel's w; the material scales for I and p*.
+  CGRZFields(RZGrid grid, double opening, double width, double mean_diameter, double particle_density,
+             double stiffness);
   void sample(const Simulation& sim) override;
   RZFields fields(const Simulation& sim) const override;
 
  private:
   RZGrid grid_;
   double opening_;
-  long samples_ = 0;
-  // running sums over samples (this rank's grains)
-  std::vector<double> n_, omega_, omega1_sample_, omega2_sample_, occupied_, solid_, pressure_, shear_, contacts_;
+  cg::CoarseGraining cg_;
 };
 
-// An observer that samples a field source every `interval` steps from time `from` on.
+// An observer that samples a field source every `interval` steps from time `from` on, keeping
+// the pair forces of the steps it samples (the CG contact stress needs them).
 class FieldSampler : public Observer {
  public:
   FieldSampler(std::shared_ptr<RZFieldSource> source, long every, double from)
@@ -72,6 +77,7 @@ class FieldSampler : public Observer {
   void observe(const Simulation& sim) override {
     if (sim.time() >= from_) source_->sample(sim);
   }
+  bool wants_pair_forces() const override { return true; }
 
  private:
   std::shared_ptr<RZFieldSource> source_;

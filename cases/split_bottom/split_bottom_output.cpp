@@ -6,8 +6,7 @@
 
 namespace rheodem {
 
-std::vector<LocalRheology> band_centre_rheology(const RZFields& f, double rate_fraction, double diameter,
-                                                double density, double stiffness) {
+std::vector<LocalRheology> band_centre_rheology(const RZFields& f, double rate_fraction) {
   std::vector<LocalRheology> out;
   const RZGrid& g = f.grid;
   for (int k = 0; k < g.nz; ++k) {
@@ -16,17 +15,18 @@ std::vector<LocalRheology> band_centre_rheology(const RZFields& f, double rate_f
     double max_rate = 0;
     for (int i = 0; i < g.nr; ++i) {
       const int c = g.index(i, k);
-      if (f.count[c] >= 0.5) max_rate = std::max(max_rate, f.strain_rate[c]);
+      if (f.count[c] >= 0.5 && std::isfinite(f.strain_rate[c])) max_rate = std::max(max_rate, f.strain_rate[c]);
     }
     for (int i = 0; i < g.nr && max_rate > 0; ++i) {
       const int c = g.index(i, k);
-      if (f.count[c] < 0.5 || f.strain_rate[c] <= rate_fraction * max_rate || f.pressure[c] <= 0) continue;
-      const double p = f.pressure[c];
+      if (f.count[c] < 0.5 || !(f.strain_rate[c] > rate_fraction * max_rate) || !(f.pressure[c] > 0) ||
+          !std::isfinite(f.inertial_number[c] + f.mu[c] + f.volume_fraction[c] + f.coordination[c]))
+        continue;
       L.strain_rate += f.strain_rate[c];
-      L.I += f.strain_rate[c] * diameter / std::sqrt(p / density);
-      L.p_star += p * diameter / stiffness;
+      L.I += f.inertial_number[c];
+      L.p_star += f.p_star[c];
       L.phi += f.volume_fraction[c];
-      L.mu += f.shear_stress[c] / p;
+      L.mu += f.mu[c];
       L.C += f.coordination[c];
       ++L.cells;
     }
@@ -62,6 +62,9 @@ void write_split_bottom_output(const std::shared_ptr<RunFile>& file, const Split
   file->write_array("/split_bottom/fields/shear_stress", f.shear_stress);
   file->write_array("/split_bottom/fields/coordination", f.coordination);
   file->write_array("/split_bottom/fields/strain_rate", f.strain_rate);
+  file->write_array("/split_bottom/fields/inertial_number", f.inertial_number);
+  file->write_array("/split_bottom/fields/p_star", f.p_star);
+  file->write_array("/split_bottom/fields/mu", f.mu);
   std::vector<double> z, cen, cen_e, wid, wid_e, ok;
   for (const BandFit& b : r.bands) {
     z.push_back(b.z); cen.push_back(b.centre); cen_e.push_back(b.centre_err);
@@ -95,9 +98,9 @@ void write_split_bottom_output(const std::shared_ptr<RunFile>& file, const Split
        {"mid_width", r.mid_height.width}, {"mid_width_err", r.mid_height.width_err},
        {"fill_steps", static_cast<double>(r.fill_steps)}, {"rotation_steps", static_cast<double>(r.rotation_steps)},
        {"fill_seconds", r.fill_seconds}, {"rotation_seconds", r.rotation_seconds},
-       {"particle_steps_per_second", r.particle_steps_per_second}, {"samples", static_cast<double>(f.samples)}},
-      {{"fields", "TEMPORARY simple binning of particle centres (to be replaced by the CG (r, z) fields); "
-                  "contact stress only; row major k * nr + i"}});
+       {"particle_steps_per_second", r.particle_steps_per_second}, {"samples", static_cast<double>(f.samples)}, {"cg_width", c.cg_width}},
+      {{"fields", "coarse-grained (analysis/cg.hpp, coordinates rz, Gaussian kernel of width cg_width) at the "
+                  "grid's nodes; stress = kinetic + contact; row major k * nr + i"}});
   file->flush();
 }
 
