@@ -12,6 +12,7 @@
 #include "boundaries/wrap.hpp"
 #include "cases/split_bottom/erf_fit.hpp"
 #include "cases/split_bottom/split_bottom.hpp"
+#include "cases/split_bottom/split_bottom_fields.hpp"
 #include "contact/parameter_helpers.hpp"
 #include "core/config.hpp"
 #include "core/simulation.hpp"
@@ -225,6 +226,50 @@ TEST(Walls, RotatingWallParticleMovesOnItsCircle) {
   EXPECT_GT(sim.neighbors().n_rebuilds(), 10u);
 }
 
+// Wall particles move as prescribed with zero inverse mass and inertia: measure() leaves them
+// out of the grains' energies, kinetic stress and solid volume (before, their rotational energy
+// 1 / inv_inertia * w^2 made every measurement NaN).
+TEST(Walls, MeasurementCountsOnlyTheGrains) {
+  const double dt = contact_time() / 50, u = 0.03, spin = 40, omega = 2 * kPi * 0.5;
+  Particles p;
+  p.add(0, kRadius, kDensity, polar(0.05, 0.2, 0.01));   // grains, far apart: no contacts
+  p.add(1, kRadius, kDensity, polar(0.05, 0.35, 0.02));
+  p.add(2, kRadius, kDensity, polar(0.1, 0.3, 0.004));   // a rotating and a fixed wall particle
+  p.add(3, kRadius, kDensity, polar(0.08, 0.1, 0.004));
+  p.v[0] = {0, 0, u};
+  p.v[1] = {0, 0, -u};
+  p.w[0] = {0, spin, 0};
+  p.w[1] = {spin, 0, 0};
+  attach_to_wall(p, 2, Motion::rotating);
+  attach_to_wall(p, 3, Motion::fixed);
+  Simulation sim(std::move(p), wedge(), split_bottom_contact(), dt, 2e-4);
+  const double g = 9.81;
+  sim.set_gravity({0, 0, -g});
+  sim.add_control(std::make_unique<PrescribedRotation>(omega));
+  sim.run(20);
+  const Particles& q = sim.particles();
+  double m = 0, inertia = 0, potential = 0, u_now[2] = {0, 0}, wall_speed = 0;
+  for (std::size_t i = 0; i < q.n_owned; ++i) {
+    if (q.id[i] == 2) wall_speed = norm(q.v[i]);
+    if (q.id[i] >= 2) continue;
+    m = q.mass[i];
+    inertia = 1 / q.inv_inertia[i];
+    potential += q.mass[i] * g * q.x[i].z;
+    u_now[q.id[i]] = q.v[i].z;
+  }
+  ASSERT_NEAR(wall_speed, omega * 0.1, 1e-9);  // the rotating wall particle moves
+  const Measurement r = sim.measure();
+  // Gravity kicks both grains alike, so their velocities about the mean stay +-u.
+  EXPECT_NEAR(u_now[0] - u_now[1], 2 * u, 1e-12);
+  EXPECT_NEAR(r.kinetic_energy, m * u * u, 1e-9 * m * u * u);
+  EXPECT_NEAR(r.rotational_energy, inertia * spin * spin, 1e-9 * inertia * spin * spin);
+  EXPECT_NEAR(r.potential_energy, potential, 1e-9 * potential);
+  const double grain_volume = 4.0 / 3.0 * kPi * kRadius * kRadius * kRadius;
+  EXPECT_NEAR(r.volume_fraction, 2 * grain_volume / wedge().volume(), 1e-12);
+  EXPECT_NEAR(r.kinetic_stress.m[2][2], 2 * m * u * u / wedge().volume(), 1e-9 * m * u * u / wedge().volume());
+  EXPECT_EQ(r.rattler_fraction, 1.0);  // two free grains without contacts; the walls are not counted
+}
+
 namespace {
 
 // A grain dropped on a floor comes to rest; returns its overlap with the floor.
@@ -311,6 +356,41 @@ TEST(ErfFit, RecoversCentreAndWidthWithHonestErrors) {
   EXPECT_NEAR(f.width, 0.012, 4 * f.width_err);
   EXPECT_LT(f.centre_err, 1e-3);
   EXPECT_GT(f.centre_err, 1e-5);
+}
+
+// The scene's (r, z) fields come from the CG module: a rigid rotation v = Omega x r of a lattice
+// of small grains in the wedge gives omega = v_phi / r = Omega at every node and no strain rate.
+// The CG velocity is a kernel-weighted mean over a few hundred grains, whose mean radius is off
+// the node's by about w / sqrt(N): omega/Omega scatters by ~0.5% (1% at the innermost node), and
+// the strain rate r d(omega)/dr, a difference of neighbouring nodes times r/dr, by a few % of
+// Omega (one-sided at the end nodes: up to 0.2 Omega). A missing 1/r, the wrong basis, or a
+// strain rate without the -V_phi/r term (which gives Omega) are far outside.
+TEST(SplitBottomFields, RigidRotationHasUniformOmegaAndNoStrainRate) {
+  const double a = 1.2e-3, radius = 0.5e-3, omega = 3.0;
+  Particles p;
+  std::uint32_t id = 0;
+  for (double x = 0; x < 0.081; x += a)
+    for (double y = 0; y < 0.081; y += a)
+      for (double z = 0.5 * a; z < 0.02; z += a) {
+        const double r = std::hypot(x, y), phi = std::atan2(y, x);
+        if (r < 0.03 || r > 0.08 || phi >= kOpening - 1e-9) continue;
+        p.add(id++, radius, kDensity, {x, y, z}, {-omega * y, omega * x, 0});
+      }
+  Simulation sim(std::move(p), wedge(kOpening, 0.09), split_bottom_contact(), contact_time() / 50, 1e-4);
+  const RZGrid grid{8, 2, 0.035, 0.075, 0.005, 0.015};
+  auto fields = std::make_shared<CGRZFields>(grid, kOpening, 2e-3, 2 * radius, kDensity, kK);
+  sim.add_observer(std::make_shared<FieldSampler>(fields, 1, 0.0));
+  sim.run(1);
+  const RZFields f = fields->fields(sim);
+  ASSERT_GT(f.samples, 0);
+  for (int k = 0; k < grid.nz; ++k)
+    for (int i = 0; i < grid.nr; ++i) {
+      const int c = grid.index(i, k);
+      EXPECT_GT(f.count[c], 100);
+      const bool end = i == 0 || i == grid.nr - 1;
+      EXPECT_NEAR(f.omega[c] / omega, 1.0, 2e-2) << "node r = " << grid.r_centre(i) << ", z = " << grid.z_centre(k);
+      EXPECT_LT(f.strain_rate[c] / omega, end ? 0.3 : 0.1) << "node r = " << grid.r_centre(i) << ", z = " << grid.z_centre(k);
+    }
 }
 
 namespace {
