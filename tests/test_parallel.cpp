@@ -205,7 +205,9 @@ TEST(Parallel, RankWithEmptySubDomainFollowsSerialTrajectory) {
   Simulation serial = make(Domain{});
   Simulation parallel = make(Domain(MPI_COMM_WORLD, {2, 1, 1}));
   long owned = static_cast<long>(parallel.particles().n_owned);
-  if (world_rank() == 1) EXPECT_EQ(owned, 0) << "rank 1 should start empty";
+  if (world_rank() == 1) {
+    EXPECT_EQ(owned, 0) << "rank 1 should start empty";
+  }
   const long n = serial.global_count();
   for (int s = 0; s < 200; ++s) {
     serial.step();
