@@ -153,7 +153,8 @@ def cluster_estimate(R):
     base = R.get("dt_0.02")
     if base is None:
         return []
-    sec_per_ps = base["shear_seconds"] / base["particle_steps"]
+    # The least-contended run on this shared machine is the best estimate of one core's cost.
+    sec_per_ps = min(r["shear_seconds"] / r["particle_steps"] for r in R.values() if r["N"] >= 2048)
     with h5py.File(base["path"], "r") as f:
         cfg = tomllib.loads(f["config"][()].decode())
     dtv = cfg["derived"]["dt"]
@@ -172,7 +173,8 @@ def cluster_estimate(R):
     total *= 2  # w = 2 and w = 3
     slow *= 2
     return ["### Cost of the paper-range sweep", "",
-            f"Measured {sec_per_ps * 1e9:.0f} ns per particle-step on one core (N = 4096, the t_c/50 run; "
+            f"Measured {sec_per_ps * 1e9:.0f} ns per particle-step on one core (the fastest of these runs; "
+            "a quiet machine gives ~210 ns on SS4096, docs/results.md, so this is an upper bound; "
             f"dt = {dtv:.3g} in the scene's units). A run of strain 4 at shear rate gamma_dot needs "
             f"4 / (gamma_dot dt) steps. The grid gamma_dot in {rates} x p* in {pstars} x w in (2, 3), "
             f"N = 4096, strain 4: **{total / 3600:.0f} core-hours**, of which {slow / 3600:.0f} are the "
