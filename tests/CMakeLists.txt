@@ -47,9 +47,12 @@ add_test(NAME test_sweep_resume COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_swee
 # A real single-node SLURM (munged, slurmctld, slurmd) runs the tiny sweep as a job array;
 # skipped (77) only without the slurm-wlm/munge binaries, which cluster/setup.sh installs.
 add_test(NAME test_sweep_slurm COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_sweep_slurm.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
-set_tests_properties(test_sweep_resume test_sweep_slurm PROPERTIES
+# The same SLURM (tests/slurm_local.sh) signals a cluster/checkpointed_job.sbatch job, which
+# checkpoints, requeues itself, resumes and finishes bitwise equal to an uninterrupted run.
+add_test(NAME test_checkpointed_job_slurm COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_checkpointed_job_slurm.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_sweep_resume test_sweep_slurm test_checkpointed_job_slurm PROPERTIES
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1" TIMEOUT 300)
-set_tests_properties(test_sweep_slurm PROPERTIES SKIP_RETURN_CODE 77)
+set_tests_properties(test_sweep_slurm test_checkpointed_job_slurm PROPERTIES SKIP_RETURN_CODE 77)
 # Coarse graining: serial physics tests, and 2 ranks vs serial plus the parallel HDF5 output.
 rheodem_test(test_cg test_cg.cpp)
 add_executable(test_cg_parallel test_cg_parallel.cpp)

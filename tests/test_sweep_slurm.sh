@@ -1,93 +1,28 @@
 #!/usr/bin/env bash
-# End-to-end SLURM test: starts a single-node SLURM on this machine (munged, slurmctld and
-# slurmd with a generated slurm.conf, all under a temporary directory, as root without
-# systemd), submits the 4-point tiny sweep as a job array with cluster/sweep_submit.sh, waits,
-# and checks the collected table. Stops the daemons at the end.
+# End-to-end SLURM test: starts a single-node SLURM on this machine (tests/slurm_local.sh:
+# munged, slurmctld and slurmd with a generated slurm.conf under a temporary directory),
+# submits the 4-point tiny sweep as a job array with cluster/sweep_submit.sh, waits, and checks
+# the collected table. Stops the daemons at the end.
 #   tests/test_sweep_slurm.sh RHEODEM SOURCE_DIR
 # Exit 77 (ctest: skipped) only when the SLURM or munge binaries are missing; cluster/setup.sh
 # installs them (Debian slurm-wlm, munge), so CI always runs this test.
 set -euo pipefail
 rheodem=$(realpath "$1"); cd "$2"
-for b in munged mungekey slurmctld slurmd sbatch squeue sinfo scontrol; do
-  command -v "$b" > /dev/null || { echo "SKIP: '$b' not found; install Debian slurm-wlm and munge (bash cluster/setup.sh does)"; exit 77; }
-done
-[ "$(id -u)" = 0 ] || { echo "SKIP: the single-node SLURM test starts slurmd and must run as root"; exit 77; }
+source tests/slurm_local.sh
+slurm_local_require
 T=$(mktemp -d /tmp/rheodem_slurm.XXXXXX); chmod 700 "$T"
-pids=()
 cleanup() {
-  # Cancel what is left of the test's jobs first, so no job step outlives the daemons.
-  if [ -n "${SLURM_CONF:-}" ] && [ -n "$(squeue -h 2> /dev/null)" ]; then
-    scancel --user="$(id -un)" 2> /dev/null || true
-    for i in $(seq 20); do [ -z "$(squeue -h 2> /dev/null)" ] && break; sleep 0.5; done
-  fi
-  for p in "${pids[@]}"; do kill "$p" 2> /dev/null || true; done
-  for p in "${pids[@]}"; do wait "$p" 2> /dev/null || true; done
+  slurm_local_stop
   [ "${KEEP:-0}" = 1 ] || rm -rf "$T"
 }
 trap cleanup EXIT
 fail() {
   echo "FAIL: $*" >&2
-  for f in "$T"/*.log "$T"/out/*.out "$T"/out/*.log; do [ -f "$f" ] && { echo "== $f"; tail -n 20 "$f"; }; done >&2
+  { slurm_local_logs; for f in "$T"/out/*.out "$T"/out/*.log; do [ -f "$f" ] && { echo "== $f"; tail -n 20 "$f"; }; done; } >&2
   exit 1
 }
-
-# munge: a fresh key and socket of our own, so nothing system-wide is touched.
-mungekey --create --keyfile="$T/munge.key" 2> /dev/null || dd if=/dev/urandom of="$T/munge.key" bs=1024 count=1 2> /dev/null
-chmod 600 "$T/munge.key"
-munged --foreground --force --socket="$T/munge.socket" --key-file="$T/munge.key" --pid-file="$T/munged.pid" \
-  --log-file="$T/munged.log" --seed-file="$T/munged.seed" > "$T/munged.stdout.log" 2>&1 &
-pids+=($!)
-
-host=$(hostname -s)
-port=$((20000 + $$ % 20000))
-# At least 2 CPUs for the 2-rank points (config_overrides lets a 1-core machine claim 2); not
-# nproc, which follows OMP_NUM_THREADS.
-cpus=$(getconf _NPROCESSORS_ONLN); [ "$cpus" -ge 2 ] || cpus=2
-mem=$(awk '/MemTotal/ {print int($2 / 1024 * 0.9)}' /proc/meminfo)
-mkdir -p "$T/state" "$T/spool" "$T/out"
-cat > "$T/slurm.conf" <<CONF
-ClusterName=rheodemtest
-SlurmctldHost=$host(127.0.0.1)
-SlurmctldPort=$port
-SlurmdPort=$((port + 1))
-SlurmUser=root
-SlurmdUser=root
-AuthType=auth/munge
-CredType=cred/munge
-AuthInfo=socket=$T/munge.socket
-StateSaveLocation=$T/state
-SlurmdSpoolDir=$T/spool
-SlurmctldPidFile=$T/slurmctld.pid
-SlurmdPidFile=$T/slurmd.pid
-SlurmctldLogFile=$T/slurmctld.log
-SlurmdLogFile=$T/slurmd.log
-ProctrackType=proctrack/linuxproc
-TaskPlugin=task/none
-JobAcctGatherType=jobacct_gather/none
-AccountingStorageType=accounting_storage/none
-JobCompType=jobcomp/none
-MpiDefault=none
-SwitchType=switch/none
-SchedulerType=sched/backfill
-SelectType=select/cons_tres
-SelectTypeParameters=CR_Core
-SlurmdParameters=config_overrides
-ReturnToService=2
-NodeName=$host NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$mem State=UNKNOWN
-PartitionName=test Nodes=$host Default=YES MaxTime=INFINITE State=UP
-CONF
-export SLURM_CONF=$T/slurm.conf
-slurmctld -D -c -f "$SLURM_CONF" > "$T/slurmctld.stdout.log" 2>&1 &
-pids+=($!)
-slurmd -D -f "$SLURM_CONF" > "$T/slurmd.stdout.log" 2>&1 &
-pids+=($!)
-for i in $(seq 60); do
-  state=$(sinfo -h -N -o %T 2> /dev/null | head -n 1 || true)
-  [ "$state" = idle ] && break
-  sleep 0.5
-done
-[ "$state" = idle ] || fail "the single-node SLURM did not come up (node state '$state')"
-echo "SLURM up: node $host idle, port $port"
+mkdir -p "$T/out"
+slurm_local_start "$T" || fail "SLURM start"
 
 export RHEODEM=$rheodem OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 bash cluster/sweep_submit.sh tests/sweep_tiny.toml --out-dir "$T/out" --table "$T/out/table.h5" \
