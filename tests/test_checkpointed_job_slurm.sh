@@ -89,15 +89,18 @@ grep -q "^rheodem exit code 3$" "$T/job.log" || fail "the signalled run did not 
 grep -q "^checkpoint written; requeueing job $job$" "$T/job.log" || fail "the job did not requeue itself"
 ckpt=$(ls "$T"/job.ckpt.*.h5 2> /dev/null | head -n 1)
 [ -n "$ckpt" ] || fail "no checkpoint beside the output after the signal"
-echo "exit code 3, checkpoint $(basename "$ckpt"), requeued"
+echo "exit code 3, checkpoint $(basename "$ckpt"), the job requeues itself"
 
 # The uninterrupted reference run, outside SLURM, while the job waits to start again.
 mpirun -np 2 --oversubscribe "$rheodem" run "$T/ref/job.toml" > "$T/ref/ref.log" 2>&1 &
 ref_pid=$!
 
-for i in $(seq 120); do [ "$(job_field JobState)" = COMPLETED ] && break; sleep 0.5; done
+for i in $(seq 120); do
+  case "$(job_field JobState)" in COMPLETED | FAILED | CANCELLED | TIMEOUT | NODE_FAIL | OUT_OF_MEMORY) break ;; esac
+  sleep 0.5
+done
 state=$(job_field JobState)
-[ "$state" = COMPLETED ] || fail "the requeued job did not complete within 60 s (state $state)"
+[ "$state" = COMPLETED ] || fail "the job did not complete after its requeue (state $state after up to 60 s, restarts $(job_field Restarts))"
 [ "$(job_field Restarts)" = 1 ] || fail "expected 1 restart of the job, SLURM says $(job_field Restarts)"
 [ "$(job_field ExitCode)" = 0:0 ] || fail "the resumed job's exit code is $(job_field ExitCode)"
 grep -q "^restart from $ckpt" "$T/job.log" || fail "the requeued job did not resume from $ckpt"
