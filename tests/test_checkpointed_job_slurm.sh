@@ -6,6 +6,11 @@
 # SLURM starts it again, it resumes from the checkpoint and finishes. Its final state must equal
 # that of an uninterrupted run of the same config (same ranks and threads) bitwise.
 #   tests/test_checkpointed_job_slurm.sh RHEODEM SOURCE_DIR
+# SIGNAL=time_limit (not in ctest, ~2.5 min): SLURM sends the signal itself, from a real time
+# limit (--time=1 --signal=B:USR1@45; slurmctld checks every 30 s, so it comes 15-45 s into each
+# start), on a longer run (strain 30: ~50 s of shear on an idle 2-core machine, minutes on a
+# busy one) that is requeued once or more before it finishes; it fails if the run ends before
+# the first signal (a machine much faster than that).
 # Exit 77 (ctest: skipped) only when the SLURM or munge binaries are missing or we are not root.
 set -euo pipefail
 rheodem=$(realpath "$1"); cd "$2"
@@ -18,6 +23,12 @@ cleanup() {
   slurm_local_stop
   [ "${KEEP:-0}" = 1 ] || rm -rf "$T"
 }
+mode=${SIGNAL:-scancel}
+case "$mode" in
+  scancel) strain=0.5 limit=(--time=00:10:00) ;;
+  time_limit) strain=30.0 limit=(--time=1 --signal=B:USR1@45) ;;
+  *) echo "SIGNAL must be scancel or time_limit, not '$mode'" >&2; exit 2 ;;
+esac
 trap cleanup EXIT
 fail() {
   echo "FAIL: $*" >&2
@@ -28,7 +39,7 @@ fail() {
 # Requeued jobs wait 5 s (instead of 120) before they may start again.
 slurm_local_start "$T" --requeue-delay 5 || fail "SLURM start"
 
-# A tiny scene: 256 spheres, a few seconds of shear on 2 ranks. Not quiet, so the log shows
+# A tiny scene: 256 spheres, a few seconds of shear on 2 ranks (strain 0.5). Not quiet, so the log shows
 # when the shear has begun. interval_steps: no periodic checkpoint falls inside this run, but
 # both runs write a final one, the state compared below.
 write_config() {  # write_config OUTPUT_FILE
@@ -47,7 +58,7 @@ inertial_number = 0.1
 [preparation]
 pressure_tolerance = 0.1
 [run]
-strain = 0.5
+strain = $strain
 [steady]
 min_strain = 0.1
 window_strain = 0.3
@@ -63,9 +74,9 @@ write_config "$T/job.h5" > "$T/job.toml"
 write_config "$T/ref/job.h5" > "$T/ref/job.toml"
 
 export RHEODEM=$rheodem OMP_NUM_THREADS=1 OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
-# --time=10 min: SLURM's own signal (300 s before the limit) would come after 5 min, long after
-# this test; the signal below stands in for it.
-job=$(sbatch --parsable --ntasks=2 --time=00:10:00 --mem-per-cpu=500M --output="$T/job.log" \
+# scancel: --time=10 min, so SLURM's own signal (300 s before the limit) would come after
+# 5 min, long after this test; the signal below stands in for it.
+job=$(sbatch --parsable --ntasks=2 "${limit[@]}" --mem-per-cpu=500M --output="$T/job.log" \
   cluster/checkpointed_job.sbatch "$T/job.toml")
 job=${job%%;*}
 echo "submitted job $job"
@@ -81,32 +92,36 @@ for i in $(seq 120); do
 done
 grep -q "^shear: step" "$T/job.log" 2> /dev/null || fail "the job did not start shearing within 60 s"
 [ -e "$T/job.h5" ] || fail "the job is shearing but wrote no output file"
-scancel --signal=USR1 --batch "$job" || fail "scancel --signal=USR1 --batch $job"
-echo "sent SIGUSR1 to the batch shell of job $job"
+if [ "$mode" = scancel ]; then
+  scancel --signal=USR1 --batch "$job" || fail "scancel --signal=USR1 --batch $job"
+  echo "sent SIGUSR1 to the batch shell of job $job"
+fi
 
-for i in $(seq 60); do grep -q "^checkpoint written; requeueing" "$T/job.log" && break; sleep 0.5; done
-grep -q "^rheodem exit code 3$" "$T/job.log" || fail "the signalled run did not exit with code 3"
+for i in $(seq 120); do grep -q "^checkpoint written; requeueing" "$T/job.log" && break; sleep 0.5; done
+grep -q "^rheodem exit code 3$" "$T/job.log" || fail "the signalled run did not exit with code 3 (SIGNAL=time_limit: did the run end before SLURM signalled it?)"
 grep -q "^checkpoint written; requeueing job $job$" "$T/job.log" || fail "the job did not requeue itself"
-ckpt=$(ls "$T"/job.ckpt.*.h5 2> /dev/null | head -n 1)
-[ -n "$ckpt" ] || fail "no checkpoint beside the output after the signal"
+ckpt=$(sed -n 's/^rheodem: SIGUSR1 received: checkpoint \([^ ]*\) written.*/\1/p' "$T/job.log" | head -n 1)
+[ -n "$ckpt" ] && [ -f "$ckpt" ] || fail "no checkpoint beside the output after the signal"
 echo "exit code 3, checkpoint $(basename "$ckpt"), the job requeues itself"
 
 # The uninterrupted reference run, outside SLURM, while the job waits to start again.
 mpirun -np 2 --oversubscribe "$rheodem" run "$T/ref/job.toml" > "$T/ref/ref.log" 2>&1 &
 ref_pid=$!
 
-for i in $(seq 120); do
+for i in $(seq 360); do
   case "$(job_field JobState)" in COMPLETED | FAILED | CANCELLED | TIMEOUT | NODE_FAIL | OUT_OF_MEMORY) break ;; esac
   sleep 0.5
 done
 state=$(job_field JobState)
-[ "$state" = COMPLETED ] || fail "the job did not complete after its requeue (state $state after up to 60 s, restarts $(job_field Restarts))"
-[ "$(job_field Restarts)" = 1 ] || fail "expected 1 restart of the job, SLURM says $(job_field Restarts)"
+[ "$state" = COMPLETED ] || fail "the job did not complete after its requeue (state $state after up to 180 s, restarts $(job_field Restarts))"
+restarts=$(job_field Restarts)
+[ "$mode" = scancel ] && [ "$restarts" != 1 ] && fail "expected 1 restart of the job, SLURM says $restarts"
+[ "$restarts" -ge 1 ] || fail "SLURM did not restart the job (Restarts=$restarts)"
 [ "$(job_field ExitCode)" = 0:0 ] || fail "the resumed job's exit code is $(job_field ExitCode)"
 grep -q "^restart from $ckpt" "$T/job.log" || fail "the requeued job did not resume from $ckpt"
 grep -q "^rheodem exit code 0$" "$T/job.log" || fail "the resumed run did not exit with code 0"
 grep -q "^steady state" "$T/job.log" || fail "the resumed run printed no steady-state summary"
-echo "job $job requeued once, resumed from its checkpoint and completed"
+echo "job $job requeued $restarts time(s), resumed from its checkpoint(s) and completed"
 
 wait "$ref_pid" || fail "the reference run failed"
 ref_pid=""
