@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 
 namespace rheodem {
@@ -14,12 +15,18 @@ ProgressObserver::ProgressObserver(std::string phase, long total_steps, bool qui
 
 void ProgressObserver::observe(const Simulation& sim) {
   if (quiet_) return;
-  if (start_step_ < 0) { start_step_ = sim.step_count() - interval; t0_ = std::chrono::steady_clock::now(); }
   const auto now = std::chrono::steady_clock::now();
+  if (start_step_ < 0) {
+    start_step_ = sim.step_count() - interval;
+    first_seen_ = now;
+    first_seen_step_ = sim.step_count();
+  }
   const long done = sim.step_count() - start_step_;
-  const double secs = std::chrono::duration<double>(now - t0_).count();
-  const double rate = secs > 0 ? done / secs : 0;
-  const double eta = rate > 0 ? (total_ - done) / rate : 0;
+  // Rate from the steps timed since the first observation (before it, the clock and the step
+  // count did not start together: a restart or a phase that begins mid-run).
+  const double secs = std::chrono::duration<double>(now - first_seen_).count();
+  const double rate = secs > 0 ? (sim.step_count() - first_seen_step_) / secs : 0;
+  const double eta = rate > 0 ? std::max(0.0, (total_ - done) / rate) : 0;
   if (tty_) {
     if (std::chrono::duration<double>(now - last_print_).count() < 0.5) return;
     std::fprintf(stderr, "\r%s: step %ld/%ld  t = %.4g  %.0f steps/s  ETA %.0f s   ", phase_.c_str(), done, total_,

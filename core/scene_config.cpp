@@ -179,7 +179,8 @@ void read_simple_shear(Config& cfg, SceneConfig& s) {
   s.steady_min_strain = cfg.get_double("steady.min_strain", 1.0, Range::non_negative());
   s.steady_window_strain = cfg.get_double("steady.window_strain", 2.0, Range::positive());
   s.steady_tolerance = cfg.get_double("steady.tolerance", 0.02, Range::positive());
-  if (s.steady_min_strain + s.steady_window_strain > s.strain)
+  // (with a round-off margin: 0.1 + 0.2 must fit in a run of 0.3)
+  if (s.steady_min_strain + s.steady_window_strain > s.strain * (1 + 1e-9))
     throw ConfigError("config: 'steady.min_strain' + 'steady.window_strain' = " +
                       num(s.steady_min_strain + s.steady_window_strain) + " exceeds 'run.strain' = " + num(s.strain) +
                       ": the run would end before a steady window could be averaged");

@@ -190,3 +190,10 @@ TEST(Config, EveryBadInputThroughTheCommandLineKeepsEarlierOutput) {
   }
   fs::remove_all(root);
 }
+
+TEST(Config, SteadyWindowThatFillsTheRunExactlyIsAccepted) {
+  // 0.1 + 0.2 > 0.3 in floating point: a window that ends exactly at the end of the run is valid.
+  Config cfg = Config::from_string(kValid, {"run.strain=0.3", "steady.min_strain=0.1", "steady.window_strain=0.2"},
+                                   "test.toml");
+  EXPECT_NO_THROW(read_scene_config(cfg));
+}
