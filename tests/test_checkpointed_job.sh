@@ -23,7 +23,7 @@ inertial_number = 0.05
 [preparation]
 pressure_tolerance = 0.1
 [run]
-strain = 0.5
+strain = 5.0   # long enough (~2 s on an idle core) that the signal always arrives before the end
 [steady]
 min_strain = 0.1
 window_strain = 0.3

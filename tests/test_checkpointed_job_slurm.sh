@@ -25,7 +25,7 @@ cleanup() {
 }
 mode=${SIGNAL:-scancel}
 case "$mode" in
-  scancel) strain=0.5 limit=(--time=00:10:00) ;;
+  scancel) strain=5.0 limit=(--time=00:10:00) ;;  # ~2 s of shear on an idle machine: time to signal it
   time_limit) strain=30.0 limit=(--time=1 --signal=B:USR1@45) ;;
   *) echo "SIGNAL must be scancel or time_limit, not '$mode'" >&2; exit 2 ;;
 esac
@@ -39,7 +39,7 @@ fail() {
 # Requeued jobs wait 5 s (instead of 120) before they may start again.
 slurm_local_start "$T" --requeue-delay 5 || fail "SLURM start"
 
-# A tiny scene: 256 spheres, a few seconds of shear on 2 ranks (strain 0.5). Not quiet, so the log shows
+# A tiny scene: 256 spheres, a few seconds of shear on 2 ranks (strain 5). Not quiet, so the log shows
 # when the shear has begun. interval_steps: no periodic checkpoint falls inside this run, but
 # both runs write a final one, the state compared below.
 write_config() {  # write_config OUTPUT_FILE
