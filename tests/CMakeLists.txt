@@ -25,7 +25,7 @@ add_test(NAME test_run_file_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_run_fil
 set_tests_properties(test_run_file_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
 
 # Domain decomposition: 1 rank vs 2 ranks, migration of histories, sheared images across ranks.
-add_executable(test_parallel test_parallel.cpp)
+add_executable(test_parallel test_parallel.cpp mpi_test_main.cpp)
 target_link_libraries(test_parallel PRIVATE rheodem_engine GTest::gtest)
 add_test(NAME test_parallel_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_parallel>)
 set_tests_properties(test_parallel_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
@@ -55,13 +55,13 @@ set_tests_properties(test_sweep_resume test_sweep_slurm test_checkpointed_job_sl
 set_tests_properties(test_sweep_slurm test_checkpointed_job_slurm PROPERTIES SKIP_RETURN_CODE 77)
 # Coarse graining: serial physics tests, and 2 ranks vs serial plus the parallel HDF5 output.
 rheodem_test(test_cg test_cg.cpp)
-add_executable(test_cg_parallel test_cg_parallel.cpp)
+add_executable(test_cg_parallel test_cg_parallel.cpp mpi_test_main.cpp)
 target_link_libraries(test_cg_parallel PRIVATE rheodem_engine GTest::gtest)
 add_test(NAME test_cg_parallel_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_cg_parallel>)
 set_tests_properties(test_cg_parallel_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
 # Split-bottom cell: wedge images, wall particles, smooth walls, band fit.
 rheodem_test(test_wedge test_wedge.cpp)
-add_executable(test_wedge_parallel test_wedge_parallel.cpp)
+add_executable(test_wedge_parallel test_wedge_parallel.cpp mpi_test_main.cpp)
 target_link_libraries(test_wedge_parallel PRIVATE rheodem_engine GTest::gtest)
 add_test(NAME test_wedge_parallel_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_wedge_parallel>)
 set_tests_properties(test_wedge_parallel_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")

@@ -113,7 +113,9 @@ TEST(CoarseGrainingParallel, WrittenFieldsReadBack) {
       EXPECT_EQ(nd, f.components[q] > 1 ? 4 : 3);
       ASSERT_GE(H5Dread(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, got.data()), 0);
       for (std::size_t k = 0; k < want.size(); ++k)
-        if (!std::isnan(want[k])) ASSERT_EQ(got[k], want[k]) << name << " value " << k;
+        if (!std::isnan(want[k])) {
+          ASSERT_EQ(got[k], want[k]) << name << " value " << k;
+        }
       H5Sclose(space);
       H5Dclose(ds);
     }
@@ -190,14 +192,4 @@ TEST(CoarseGrainingParallel, PostprocessingReproducesLiveKinematicFields) {
                                   std::string("test_cg_post_out_cg_grid.xdmf")})
       std::remove(f.c_str());
   }
-}
-
-int main(int argc, char** argv) {
-  MPI_Init(&argc, &argv);
-  ::testing::InitGoogleTest(&argc, argv);
-  const int rc = RUN_ALL_TESTS();
-  int worst = rc;
-  MPI_Allreduce(&rc, &worst, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
-  MPI_Finalize();
-  return worst;
 }

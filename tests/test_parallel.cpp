@@ -13,13 +13,13 @@
 #include "cases/packing.hpp"
 #include "contact/parameter_helpers.hpp"
 #include "core/simulation.hpp"
+#include "tests/gather_state.hpp"
 
 using namespace rheodem;
 
 namespace {
 
 int world_rank() { int r; MPI_Comm_rank(MPI_COMM_WORLD, &r); return r; }
-int world_size() { int r; MPI_Comm_size(MPI_COMM_WORLD, &r); return r; }
 
 ContactParams frictional() {
   ContactParams cp;
@@ -44,29 +44,7 @@ Packing dense_scene(std::uint64_t seed) {
   return out;
 }
 
-// Positions and velocities of all particles by global id, gathered on every rank.
-std::map<std::int64_t, std::array<double, 6>> gather_state(const Simulation& sim) {
-  const Particles& p = sim.particles();
-  std::vector<double> mine;
-  for (std::size_t i = 0; i < p.n_owned; ++i)
-    mine.insert(mine.end(), {double(p.id[i]), p.x[i].x, p.x[i].y, p.x[i].z, p.v[i].x, p.v[i].y, p.v[i].z});
-  int n = static_cast<int>(mine.size()), size = world_size();
-  std::vector<int> counts(size), offsets(size);
-  const MPI_Comm comm = sim.domain().parallel() ? sim.domain().comm() : MPI_COMM_SELF;
-  if (comm == MPI_COMM_SELF) { counts.assign(1, n); offsets.assign(1, 0); size = 1; }
-  else MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
-  int total = 0;
-  for (int r = 0; r < size; ++r) { offsets[r] = total; total += counts[r]; }
-  std::vector<double> all(total);
-  MPI_Allgatherv(mine.data(), n, MPI_DOUBLE, all.data(), counts.data(), offsets.data(), MPI_DOUBLE, comm);
-  std::map<std::int64_t, std::array<double, 6>> out;
-  for (int k = 0; k < total; k += 7) {
-    const auto id = static_cast<std::int64_t>(all[k]);
-    EXPECT_EQ(out.count(id), 0u) << "particle " << id << " owned twice";
-    out[id] = {all[k + 1], all[k + 2], all[k + 3], all[k + 4], all[k + 5], all[k + 6]};
-  }
-  return out;
-}
+using rheodem::test::gather_state;
 
 double max_position_difference(const std::map<std::int64_t, std::array<double, 6>>& a,
                                const std::map<std::int64_t, std::array<double, 6>>& b) {
@@ -221,14 +199,4 @@ TEST(Parallel, RankWithEmptySubDomainFollowsSerialTrajectory) {
   EXPECT_LT(diff, 1e-10);
   EXPECT_EQ(mp.contacts, ms.contacts);
   EXPECT_NEAR(mp.elastic_energy / ms.elastic_energy, 1.0, 1e-10);
-}
-
-int main(int argc, char** argv) {
-  MPI_Init(&argc, &argv);
-  ::testing::InitGoogleTest(&argc, argv);
-  const int rc = RUN_ALL_TESTS();
-  int worst = rc;
-  MPI_Allreduce(&rc, &worst, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
-  MPI_Finalize();
-  return worst;
 }

@@ -9,6 +9,7 @@
 #include <random>
 
 #include "cases/split_bottom/split_bottom.hpp"
+#include "tests/gather_state.hpp"
 #include "contact/parameter_helpers.hpp"
 
 using namespace rheodem;
@@ -41,28 +42,6 @@ SplitBottomConfig small_cell() {
   return c;
 }
 
-// Owned state by global id, gathered on every rank: position, velocity.
-std::map<std::int64_t, std::array<double, 6>> gather(const Simulation& sim) {
-  const Particles& p = sim.particles();
-  std::vector<double> mine;
-  for (std::size_t i = 0; i < p.n_owned; ++i)
-    mine.insert(mine.end(), {double(p.id[i]), p.x[i].x, p.x[i].y, p.x[i].z, p.v[i].x, p.v[i].y, p.v[i].z});
-  std::vector<double> all = mine;
-  if (sim.domain().parallel()) {
-    int n = static_cast<int>(mine.size()), size = sim.domain().size();
-    std::vector<int> counts(size), offsets(size);
-    MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, sim.domain().comm());
-    int total = 0;
-    for (int r = 0; r < size; ++r) { offsets[r] = total; total += counts[r]; }
-    all.resize(total);
-    MPI_Allgatherv(mine.data(), n, MPI_DOUBLE, all.data(), counts.data(), offsets.data(), MPI_DOUBLE, sim.domain().comm());
-  }
-  std::map<std::int64_t, std::array<double, 6>> out;
-  for (std::size_t k = 0; k < all.size(); k += 7)
-    out[static_cast<std::int64_t>(all[k])] = {all[k + 1], all[k + 2], all[k + 3], all[k + 4], all[k + 5], all[k + 6]};
-  return out;
-}
-
 }  // namespace
 
 TEST(WedgeParallel, TwoRanksAlongXFollowTheSerialRun) {
@@ -89,21 +68,11 @@ TEST(WedgeParallel, TwoRanksAlongXFollowTheSerialRun) {
     parallel.sim.step();
     ASSERT_EQ(parallel.sim.global_count(), n) << "step " << s;
   }
-  const auto a = gather(serial.sim), b = gather(parallel.sim);
+  const auto a = rheodem::test::gather_state(serial.sim), b = rheodem::test::gather_state(parallel.sim);
   ASSERT_EQ(a.size(), b.size());
   double worst = 0;
   for (const auto& [id, s] : a)
     for (int d = 0; d < 6; ++d) worst = std::max(worst, std::abs(s[d] - b.at(id)[d]));
   EXPECT_LT(worst, 1e-10);
   EXPECT_GT(serial.sim.neighbors().n_rebuilds(), 3u);
-}
-
-int main(int argc, char** argv) {
-  MPI_Init(&argc, &argv);
-  ::testing::InitGoogleTest(&argc, argv);
-  const int rc = RUN_ALL_TESTS();
-  int worst = rc;
-  MPI_Allreduce(&rc, &worst, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
-  MPI_Finalize();
-  return worst;
 }
