@@ -261,6 +261,7 @@ struct RunFile::Impl {
                         const std::vector<std::pair<std::string, double>>& numbers,
                         const StringPairs& strings);
   void write_array(const std::string& dset_path, std::span<const double> values);
+  Handle replaceable_parent(const std::string& dset_path, std::string& parent, std::string& name);
   void write_distributed(const std::string& dset_path, const std::vector<std::size_t>& dims,
                          std::span<const double> values);
   void grow_vertex_index(Rows r);
@@ -564,16 +565,23 @@ void RunFile::Impl::write_attributes(const std::string& grp_path,
   for (const auto& [name, value] : broadcast(strings, comm)) put_string(grp, name, value);
 }
 
-void RunFile::Impl::write_array(const std::string& dset_path, std::span<const double> values) {
+// The parent group of dset_path (created if missing), with any earlier dataset of that name
+// removed so it can be written anew; `parent` and `name` are the two parts of the path.
+Handle RunFile::Impl::replaceable_parent(const std::string& dset_path, std::string& parent, std::string& name) {
   auto parts = split_path(dset_path);
-  if (parts.empty())
-    throw std::invalid_argument("RunFile '" + path + "': no dataset name in '" + dset_path + "'");
-  const std::string name = parts.back();
+  if (parts.empty()) throw std::invalid_argument("RunFile '" + path + "': no dataset name in '" + dset_path + "'");
+  name = parts.back();
   parts.pop_back();
-  std::string parent;
+  parent.clear();
   for (const auto& p : parts) parent += "/" + p;
   Handle grp = group(parent);
   if (exists(grp, name)) check(H5Ldelete(grp, name.c_str(), H5P_DEFAULT), "replace " + dset_path);
+  return grp;
+}
+
+void RunFile::Impl::write_array(const std::string& dset_path, std::span<const double> values) {
+  std::string parent, name;
+  Handle grp = replaceable_parent(dset_path, parent, name);
   // Rank 0 holds the whole array, every other rank an empty block.
   const hsize_t n = values.size();
   const Rows r{n, 0, rank == 0 ? n : 0};
@@ -582,20 +590,14 @@ void RunFile::Impl::write_array(const std::string& dset_path, std::span<const do
 
 void RunFile::Impl::write_distributed(const std::string& dset_path, const std::vector<std::size_t>& dims,
                                       std::span<const double> values) {
-  auto parts = split_path(dset_path);
-  if (parts.empty() || dims.empty())
-    throw std::invalid_argument("RunFile '" + path + "': no dataset name or shape for '" + dset_path + "'");
+  if (dims.empty()) throw std::invalid_argument("RunFile '" + path + "': no shape for '" + dset_path + "'");
   std::size_t total = 1;
   for (std::size_t d : dims) total *= d;
   if (total != values.size())
     throw std::invalid_argument("RunFile '" + path + "': " + dset_path + " has " + std::to_string(values.size()) +
                                 " values for a shape of " + std::to_string(total));
-  const std::string name = parts.back();
-  parts.pop_back();
-  std::string parent;
-  for (const auto& p : parts) parent += "/" + p;
-  Handle grp = group(parent);
-  if (exists(grp, name)) check(H5Ldelete(grp, name.c_str(), H5P_DEFAULT), "replace " + dset_path);
+  std::string parent, name;
+  Handle grp = replaceable_parent(dset_path, parent, name);
   int size = 1;
   MPI_Comm_size(comm, &size);
   const std::vector<hsize_t> file_dims(dims.begin(), dims.end());
