@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <algorithm>
 #include <numbers>
 
 #include "cases/packing.hpp"
@@ -38,12 +39,14 @@ int main(int argc, char** argv) {
   Simulation sim(std::move(p), cell, cp, 1.0190811e-4, 0.1);
   sim.set_streaming_profile(rate);
   sim.run(50);  // let the first violent overlaps relax a little before timing
+  const std::size_t rebuilds_before = sim.neighbors().n_rebuilds();
   const auto t0 = std::chrono::steady_clock::now();
   sim.run(steps);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
   const double rss = ru.ru_maxrss * 1024.0;
-  std::printf("N=%ld steps=%ld loop_s=%.3f ns_per_particle_step=%.1f rss_MB=%.1f bytes_per_particle=%.0f pairs_per_particle=%.2f\n",
-              n, steps, secs, secs / steps / n * 1e9, rss / 1e6, rss / n, double(sim.neighbors().n_pairs()) / n);
+  std::printf("N=%ld steps=%ld loop_s=%.3f ns_per_particle_step=%.1f rss_MB=%.1f bytes_per_particle=%.0f pairs_per_particle=%.2f steps_per_rebuild=%.1f\n",
+              n, steps, secs, secs / steps / n * 1e9, rss / 1e6, rss / n, double(sim.neighbors().n_pairs()) / n,
+              double(steps) / std::max<std::size_t>(1, sim.neighbors().n_rebuilds() - rebuilds_before));
 }

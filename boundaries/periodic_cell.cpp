@@ -43,6 +43,13 @@ void PeriodicCell::start_halo_build() {
   length_drift_ = 0;
 }
 
+Mat3 PeriodicCell::affine_deformation_since(const PeriodicCell& at_build) const {
+  Mat3 M;
+  for (int d = 0; d < 3; ++d) M.m[d][d] = length_[d] / at_build.length_[d] - 1.0;
+  if (lees_edwards_) M.m[0][1] = drift_ / at_build.length_.y;  // drift_ restarts at each halo build
+  return M;
+}
+
 int PeriodicCell::wrap(Vec3& x, Vec3& v) const {
   if (wedge_) {
     // At most one turn per rebuild: particles move far less than the wedge's width between them.

@@ -44,9 +44,16 @@ class PeriodicCell {
   // Stress control: a box length changes, positions are remapped affinely by the caller.
   void set_length(int d, double L) { length_drift_ += std::abs(L - length_[d]); length_[d] = L; }
 
-  // How far any image may have moved relative to its original since the last halo build,
-  // beyond the particles' own displacements. The neighbour list adds this to its skin test.
-  double image_drift() const { return std::abs(drift_) + length_drift_; }
+  // The mean flow's deformation since `at_build` (this cell at the last halo build), as the
+  // map M with x(t) = (I + M) x(build) for a point carried by it: the box stretches on the
+  // diagonal and, with Lees-Edwards faces, the offset's drift over L_y as the shear dx/dy
+  // (streaming particles move by gamma_dot y dt, the upper images by gamma_dot L_y dt). Every
+  // image moves exactly with M, except that the offset at build is not stretched with L_x:
+  // image_drift_beyond_affine bounds that part.
+  Mat3 affine_deformation_since(const PeriodicCell& at_build) const;
+  double image_drift_beyond_affine(const PeriodicCell& at_build) const {
+    return lees_edwards_ ? offset_at_build_ * std::abs(length_.x / at_build.length_.x - 1.0) : 0.0;
+  }
 
   // Called when the halo is rebuilt: folds the drift into the wrapped offset.
   void start_halo_build();
@@ -122,7 +129,7 @@ class PeriodicCell {
   double shear_rate_ = 0;
   double offset_at_build_ = 0;  // in [0, L_x)
   double drift_ = 0;
-  double length_drift_ = 0;  // sum of |change| of box lengths since the build
+  double length_drift_ = 0;  // sum of |change| of box lengths since the build (kept in checkpoints)
 };
 
 template <class Emit>

@@ -94,10 +94,16 @@ std::vector<std::uint32_t> NeighborList::spatial_order(const Particles& p, const
   return order;
 }
 
-double NeighborList::max_displacement(const Particles& p) const {
+double NeighborList::max_nonaffine_displacement(const Particles& p, const Mat3& M) const {
   double m2 = 0;
 #pragma omp parallel for reduction(max : m2) schedule(static)
-  for (std::size_t i = 0; i < x_at_build_.size(); ++i) m2 = std::max(m2, norm2(p.x[i] - x_at_build_[i]));
+  for (std::size_t i = 0; i < x_at_build_.size(); ++i) {
+    const Vec3& b = x_at_build_[i];
+    const Vec3 affine{M.m[0][0] * b.x + M.m[0][1] * b.y + M.m[0][2] * b.z,
+                      M.m[1][0] * b.x + M.m[1][1] * b.y + M.m[1][2] * b.z,
+                      M.m[2][0] * b.x + M.m[2][1] * b.y + M.m[2][2] * b.z};
+    m2 = std::max(m2, norm2(p.x[i] - b - affine));
+  }
   return std::sqrt(m2);
 }
 

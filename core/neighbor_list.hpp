@@ -5,7 +5,8 @@
 //   must be owned; j may be owned or a ghost. The same rule decides which rank computes a pair.
 // - Per-pair cut-off r_i + r_j + skin, so a wide size distribution (w = 3) costs what its
 //   actual neighbours cost, not what a cell sized by the largest particle would suggest.
-// - Rebuilt only when 2 * (largest displacement since the build) + (image drift) > skin.
+// - Rebuilt only when a pair not listed could have come into contact (Simulation decides, from
+//   the displacements since the build relative to the mean flow: max_nonaffine_displacement).
 // - Contact histories live in the list (one per pair) and are carried across rebuilds by
 //   global id through Particles::history_store.
 #include <cstdint>
@@ -27,11 +28,9 @@ class NeighborList {
   // Builds the list over all particles in p (owned + ghosts) contained in [lo, hi).
   void build(const Particles& p, const Vec3& lo, const Vec3& hi);
 
-  // Largest displacement of an owned particle since the last build.
-  double max_displacement(const Particles& p) const;
-  bool needs_rebuild(const Particles& p, double image_drift) const {
-    return 2.0 * max_displacement(p) + image_drift > skin_;
-  }
+  // Largest displacement of an owned particle since the last build beyond the affine map M of
+  // the mean flow: max |x - x_build - M x_build| (M = 0: the plain displacement).
+  double max_nonaffine_displacement(const Particles& p, const Mat3& M) const;
 
   // Order of owned particles by cell (z, y, x) of a grid of the given cell size over
   // [lo, hi): neighbours in space become neighbours in memory.

@@ -95,6 +95,25 @@ void Simulation::rebuild() {
   if (incidence_built_) nl_.build_incidence(p_.size());
 }
 
+// Could a pair that is not listed have come into contact since the build? Relative to the mean
+// flow's map M (PeriodicCell::affine_deformation_since), two particles (or a particle and an image)
+// at separation r_b at the build are now at (I + M) r_b + (their non-affine displacements), of
+// length >= (1 - |M|) |r_b| - 2 max|non-affine|. An unlisted pair had |r_b| >= R + skin, with R
+// = r_i + r_j <= 2 r_max, so it cannot touch while 2 max|non-affine| + |M| (2 r_max + skin) stays
+// below the skin (|M|: the Frobenius norm, >= the spectral norm). Testing the absolute
+// displacement instead would count the streaming velocity gamma_dot L_y / 2 of the particles
+// near the sheared faces and the offset drift: a rebuild every ~200 steps in SS4096, and more
+// often the larger the box, where neighbours only move apart at gamma_dot (r_i + r_j).
+// Every rank takes the same decision: the displacement is reduced over ranks.
+bool Simulation::pair_list_outdated() const {
+  const Mat3 M = cell_.affine_deformation_since(cell_at_build_);
+  double m2 = 0;
+  for (const auto& row : M.m)
+    for (double v : row) m2 += v * v;
+  const double affine_reach = std::sqrt(m2) * halo_width_ + cell_.image_drift_beyond_affine(cell_at_build_);
+  return 2.0 * domain_.max(nl_.max_nonaffine_displacement(p_, M)) + affine_reach > nl_.skin();
+}
+
 void Simulation::compute_forces(bool want_sums) {
   const std::size_t n = p_.size();
 #pragma omp parallel for schedule(static)
@@ -208,8 +227,7 @@ void Simulation::step() {
   kick_and_drift(0.5 * dt_, dt_);
   cell_.advance(dt_);
   for (auto& c : controls_) c->apply(*this, dt_);
-  // Every rank must take the same decision: the largest displacement is global.
-  if (2.0 * domain_.max(nl_.max_displacement(p_)) + cell_.image_drift() > nl_.skin()) rebuild();
+  if (pair_list_outdated()) rebuild();
   if (predict_) predict_velocities();
   halo_.update(p_, cell_, domain_);
   compute_forces(sums_wanted_next_step());

@@ -176,6 +176,7 @@ class Simulation {
 
  private:
   void rebuild();
+  bool pair_list_outdated() const;
   void compute_forces(bool want_sums);
   void kick(double half_dt);
   void kick_and_drift(double half_dt, double dt);

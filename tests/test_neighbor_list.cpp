@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <set>
 #include <tuple>
@@ -188,4 +189,55 @@ TEST(LeesEdwards, PairAcrossShearedFaceFeelsSameForceAsUnshearedPair) {
   EXPECT_NEAR(fa.z, fb.z, 1e-12 * norm(fb));
   const Vec3 fa1 = force_on(a, 1);
   EXPECT_NEAR(norm(fa1 + fa), 0.0, 1e-12 * norm(fb));  // Newton's third law across the face
+}
+
+// The rebuild test measures displacements relative to the mean flow (shear and box stretch):
+// between rebuilds no pair may come into contact that the list does not hold. Grains that
+// feel no contact force (zero stiffness) and overlap freely, moving with the shear plus a small
+// constant fluctuation velocity: nearly all relative motion is the mean flow's, so a test that
+// ignored the affine part would rebuild almost never and miss the contacts the flow brings
+// (checked by breaking it). The box breathes in y (stress control's remap) and in x. At every
+// step the contacts of the listed pairs must equal the brute-force contacts.
+TEST(NeighborList, NoContactMissedBetweenRebuildsUnderShearAndRemap) {
+  Packing pk = random_packing(400, 2.0 / 3.0, 4.0 / 3.0, 1.0, 0.30, 21);  // w = 2
+  const Vec3 box = pk.box;
+  const Particles& gas = pk.particles;
+  const double grow = std::cbrt(0.60 / 0.30), rate = 3.0;
+  std::mt19937_64 rng(8);
+  std::normal_distribution<double> g(0.0, 0.05);
+  Particles p;
+  for (std::size_t i = 0; i < gas.n_owned; ++i)
+    p.add(gas.id[i], grow * gas.radius[i], 1.0, gas.x[i], {rate * gas.x[i].y + g(rng), g(rng), g(rng)});
+  PeriodicCell cell(box, {true, true, true});
+  cell.enable_lees_edwards(rate, 0.37 * box.x);
+  ContactParams ghostly;  // zero stiffness, no friction: every particle keeps its velocity
+  ghostly.normal.k1 = ghostly.normal.k2max = 0;
+  ghostly.normal.gamma = 0;
+  ghostly.tangential = {0, 0, 0, 0};
+  Simulation sim(std::move(p), cell, ghostly, 2e-4, 0.1);
+  sim.set_streaming_profile(rate);
+  sim.initialise();
+  const long rebuilds_at_start = sim.neighbors().n_rebuilds();
+  long compared_contacts = 0;
+  for (int s = 1; s <= 1500; ++s) {
+    if (s % 7 == 0) sim.remap_length(1, sim.cell().length().y * (1.0 + 2e-3 * std::sin(0.01 * s)));
+    if (s % 11 == 0) sim.remap_length(0, sim.cell().length().x * (1.0 - 1e-3 * std::cos(0.013 * s)));
+    sim.step();
+    const Particles& q = sim.particles();
+    PairSet listed;
+    const NeighborList& nl = sim.neighbors();
+    for (std::size_t i = 0; i < q.n_owned; ++i)
+      for (std::uint32_t k = nl.first(i); k < nl.first(i + 1); ++k) {
+        const std::uint32_t j = nl.partner(k);
+        const double rs = q.radius[i] + q.radius[j];
+        if (norm2(q.x[i] - q.x[j]) < rs * rs) listed.insert(std::minmax(q.id[i], q.id[j]));
+      }
+    const PairSet touching = brute_force_pairs(q, sim.cell(), 0.0);
+    ASSERT_EQ(listed, touching) << "step " << s << ": a contact is missing from the pair list";
+    compared_contacts += static_cast<long>(touching.size());
+  }
+  const long rebuilds = sim.neighbors().n_rebuilds() - rebuilds_at_start;
+  std::printf("1500 steps, %ld rebuilds, %ld contacts compared\n", rebuilds, compared_contacts);
+  EXPECT_GT(compared_contacts, 1500L * 400) << "the overlapping packing must be dense";
+  EXPECT_GE(rebuilds, 5) << "the test must cross rebuilds";
 }
