@@ -41,4 +41,20 @@ Received exchange_known(const Domain& dom, std::vector<std::vector<double>>& sen
   return alltoallv(dom, send, &recv_count);
 }
 
+void exchange_messages(const Domain& dom, const std::vector<Message>& sends, const std::vector<Message>& recvs) {
+  std::vector<MPI_Request> req;
+  req.reserve(sends.size() + recvs.size());
+  for (const Message& m : recvs) {
+    if (m.count == 0) continue;
+    req.emplace_back();
+    MPI_Irecv(m.data, m.count, MPI_DOUBLE, m.rank, m.tag, dom.comm(), &req.back());
+  }
+  for (const Message& m : sends) {
+    if (m.count == 0) continue;
+    req.emplace_back();
+    MPI_Isend(m.data, m.count, MPI_DOUBLE, m.rank, m.tag, dom.comm(), &req.back());
+  }
+  MPI_Waitall(static_cast<int>(req.size()), req.data(), MPI_STATUSES_IGNORE);
+}
+
 }  // namespace rheodem

@@ -21,6 +21,17 @@ Received exchange(const Domain& dom, std::vector<std::vector<double>>& send);
 // between rebuilds): no count exchange, only the data.
 Received exchange_known(const Domain& dom, std::vector<std::vector<double>>& send, const std::vector<int>& recv_count);
 
+// Point-to-point messages between the ranks that have something for each other, straight from
+// and into the caller's arrays (halo refreshes every step: no collective over all ranks, no
+// staging copies). Every receive is posted before the sends; returns when all have completed.
+struct Message {
+  int rank;
+  double* data;
+  int count;  // doubles
+  int tag;
+};
+void exchange_messages(const Domain& dom, const std::vector<Message>& sends, const std::vector<Message>& recvs);
+
 inline double pack_int(std::int64_t v) { return std::bit_cast<double>(v); }
 inline std::int64_t unpack_int(double v) { return std::bit_cast<std::int64_t>(v); }
 

@@ -40,10 +40,15 @@ class Halo {
     Image image;
   };
   static constexpr int kState = 9, kForce = 6;  // doubles per ghost in refreshes and force returns
+  static constexpr int kTagState = 40, kTagForce = 50;  // message tags (three and two blocks)
+  static_assert(sizeof(Vec3) == 3 * sizeof(double), "ghost blocks are sent as raw Vec3 arrays");
   std::vector<std::vector<Entry>> send_;  // per destination rank, in send order
   std::vector<int> recv_first_;           // per source rank: first ghost slot (relative to n_owned)
   std::vector<int> recv_count_;           // per source rank: ghosts received
   std::size_t n_ghosts_ = 0;
+  std::size_t n_remote_sent_ = 0;  // entries of send_ for other ranks
+  // Reused every step (refreshes and force returns), so the steps allocate nothing.
+  mutable std::vector<double> send_buffer_, receive_buffer_;
 };
 
 template <class Cell>
@@ -63,6 +68,9 @@ void Halo::build(Particles& p, const Cell& cell, const Domain& dom, double width
     route(Image{});
     cell.for_each_image(p.x[i], width, route);
   }
+  n_remote_sent_ = 0;
+  for (int r = 0; r < n_ranks; ++r)
+    if (r != me) n_remote_sent_ += send_[r].size();
   std::vector<std::vector<double>> out(n_ranks);
   for (int r = 0; r < n_ranks; ++r) {
     out[r].reserve(send_[r].size() * kParticleDoubles);
@@ -108,66 +116,70 @@ void Halo::update(Particles& p, const Cell& cell, const Domain& dom) const {
     }
   }
   if (!dom.parallel()) return;
-  std::vector<std::vector<double>> out(n_ranks);
+  // To each rank: the images' positions, velocities and spins as three blocks, received
+  // straight into that rank's ghost slots of p.x, p.v and p.w (Vec3 is three doubles).
+  send_buffer_.resize(n_remote_sent_ * kState);
+  std::vector<Message> sends, recvs;
+  double* b = send_buffer_.data();
   for (int r = 0; r < n_ranks; ++r) {
     if (r == me) continue;
-    out[r].reserve(send_[r].size() * kState);
-    for (const Entry& e : send_[r]) {
-      const Vec3 x = cell.image_position(p.x[e.local], e.image), v = cell.image_velocity(p.v[e.local], e.image),
-                 w = cell.image_spin(p.w[e.local], e.image);
-      out[r].insert(out[r].end(), {x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z});
+    const std::vector<Entry>& list = send_[r];
+    const int n = static_cast<int>(list.size());
+    Vec3* x = reinterpret_cast<Vec3*>(b);
+    Vec3* v = x + n;
+    Vec3* w = v + n;
+    for (int k = 0; k < n; ++k) {
+      const Entry& e = list[k];
+      x[k] = cell.image_position(p.x[e.local], e.image);
+      v[k] = cell.image_velocity(p.v[e.local], e.image);
+      w[k] = cell.image_spin(p.w[e.local], e.image);
     }
+    for (int q = 0; q < 3; ++q) sends.push_back({r, b + 3 * n * q, 3 * n, kTagState + q});
+    b += kState * n;
+    const std::size_t a = n0 + recv_first_[r];
+    const int m = 3 * recv_count_[r];
+    recvs.push_back({r, &(p.x.data() + a)->x, m, kTagState});
+    recvs.push_back({r, &(p.v.data() + a)->x, m, kTagState + 1});
+    recvs.push_back({r, &(p.w.data() + a)->x, m, kTagState + 2});
   }
-  std::vector<int> expect(n_ranks);
-  for (int r = 0; r < n_ranks; ++r) expect[r] = r == me ? 0 : recv_count_[r] * kState;
-  const Received in = exchange_known(dom, out, expect);
-  for (int r = 0; r < n_ranks; ++r) {
-    if (r == me) continue;
-    const double* b = in.data.data() + in.offset[r];
-    for (int k = 0; k < recv_count_[r]; ++k, b += kState) {
-      const std::size_t a = n0 + recv_first_[r] + k;
-      p.x[a] = {b[0], b[1], b[2]};
-      p.v[a] = {b[3], b[4], b[5]};
-      p.w[a] = {b[6], b[7], b[8]};
-    }
-  }
+  exchange_messages(dom, sends, recvs);
 }
 
 template <class Cell>
 void Halo::reverse_forces(Particles& p, const Cell& cell, const Domain& dom) const {
   const int me = dom.rank(), n_ranks = dom.size();
   const std::size_t n0 = p.n_owned;
-  std::vector<std::vector<double>> out(n_ranks);
-  Received in;
+  // The forces and torques on the ghosts from rank r go back to r straight from p.f and p.t;
+  // what comes back for this rank's images lands in two blocks per rank, in send order.
+  std::vector<std::size_t> first(n_ranks, 0);
   if (dom.parallel()) {
+    receive_buffer_.resize(n_remote_sent_ * kForce);
+    std::vector<Message> sends, recvs;
+    std::size_t at = 0;
     for (int r = 0; r < n_ranks; ++r) {
       if (r == me) continue;
-      for (int k = 0; k < recv_count_[r]; ++k) {
-        const std::size_t a = n0 + recv_first_[r] + k;
-        out[r].insert(out[r].end(), {p.f[a].x, p.f[a].y, p.f[a].z, p.t[a].x, p.t[a].y, p.t[a].z});
-      }
+      const std::size_t a = n0 + recv_first_[r];
+      const int m = 3 * recv_count_[r];
+      sends.push_back({r, &(p.f.data() + a)->x, m, kTagForce});
+      sends.push_back({r, &(p.t.data() + a)->x, m, kTagForce + 1});
+      const int n = static_cast<int>(send_[r].size());
+      first[r] = at;
+      recvs.push_back({r, receive_buffer_.data() + at, 3 * n, kTagForce});
+      recvs.push_back({r, receive_buffer_.data() + at + 3 * n, 3 * n, kTagForce + 1});
+      at += kForce * n;
     }
-    std::vector<int> expect(n_ranks);
-    for (int r = 0; r < n_ranks; ++r) expect[r] = r == me ? 0 : static_cast<int>(send_[r].size()) * kForce;
-    in = exchange_known(dom, out, expect);
+    exchange_messages(dom, sends, recvs);
   }
   // Added in rank order, then send order: deterministic for a given decomposition.
   for (int r = 0; r < n_ranks; ++r) {
     const std::vector<Entry>& list = send_[r];
-    for (std::size_t k = 0; k < list.size(); ++k) {
+    const std::size_t n = list.size();
+    const Vec3* f_in = r == me ? p.f.data() + n0 + recv_first_[me] : reinterpret_cast<const Vec3*>(receive_buffer_.data() + first[r]);
+    const Vec3* t_in = r == me ? p.t.data() + n0 + recv_first_[me] : f_in + n;
+    for (std::size_t k = 0; k < n; ++k) {
       const Entry& e = list[k];
-      Vec3 f, t;
-      if (r == me) {
-        const std::size_t a = n0 + recv_first_[me] + k;
-        f = p.f[a];
-        t = p.t[a];
-      } else {
-        const double* b = in.data.data() + in.offset[r] + k * kForce;
-        f = {b[0], b[1], b[2]};
-        t = {b[3], b[4], b[5]};
-      }
-      p.f[e.local] += cell.original_frame_vector(f, e.image);
-      p.t[e.local] += cell.original_frame_vector(t, e.image);
+      p.f[e.local] += cell.original_frame_vector(f_in[k], e.image);
+      p.t[e.local] += cell.original_frame_vector(t_in[k], e.image);
     }
   }
 }
