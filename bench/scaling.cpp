@@ -1,44 +1,63 @@
 // Cost per particle-step and memory per particle against system size on one rank.
-// A dense (phi = 0.64) sheared Lees-Edwards packing of N polydisperse spheres (w = 2, SS4096
-// contact parameters) is run for a fixed number of steps; prints one line:
-//   N=... steps=... loop_s=... ns_per_particle_step=... rss_MB=... bytes_per_particle=...
+// The SS4096 start (../shared/bench/ss4096_start.txt: a sheared, steady Lees-Edwards packing of
+// 4096 polydisperse spheres) tiled n x n x n times, so every size runs the same local flow:
+// the same density, contact network, velocity fluctuations and shear rate (the copies' x
+// velocities follow the streaming profile gamma_dot y of the larger box). SS4096 contact
+// parameters, time step and skin. Prints one line:
+//   N=... steps=... loop_s=... ns_per_particle_step=... rss_MB=... bytes_per_particle=... steps_per_rebuild=...
 // Memory is the peak resident set of the process (getrusage), so the per-particle figure
 // includes fixed costs; compare sizes to see the part that grows with N.
-//   usage: bench_scaling N [steps=300]
+//   usage: bench_scaling COPIES_PER_AXIS [steps=300] [start_file]     (N = 4096 COPIES^3)
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <algorithm>
-#include <numbers>
+#include <string>
 
 #include "cases/packing.hpp"
 #include "core/simulation.hpp"
 
 using namespace rheodem;
 
-int main(int argc, char** argv) {
-  const long n = argc > 1 ? std::atol(argv[1]) : 4096;
-  const long steps = argc > 2 ? std::atol(argv[2]) : 300;
-  Packing gas = random_packing(n, 2.0 / 3.0, 4.0 / 3.0, 1.0, 0.30, 11);
-  const double grow = std::cbrt(0.64 / 0.30);
-  const double rate = 0.316;
+namespace {
+
+Particles tiled(const Packing& start, int copies, double rate) {
+  const Particles& s = start.particles;
+  const Vec3 L = start.box;
   Particles p;
-  for (std::size_t i = 0; i < gas.particles.n_owned; ++i)
-    p.add(gas.particles.id[i], grow * gas.particles.radius[i], 1.0, gas.particles.x[i],
-          {rate * gas.particles.x[i].y, 0, 0});
+  std::int64_t next_id = 0;
+  for (int c = 0; c < copies; ++c)
+    for (int b = 0; b < copies; ++b)
+      for (int a = 0; a < copies; ++a)
+        for (std::size_t i = 0; i < s.n_owned; ++i) {
+          const Vec3 shift{a * L.x, b * L.y, c * L.z};
+          p.add(next_id++, s.radius[i], 1.0, s.x[i] + shift, s.v[i] + Vec3{rate * shift.y, 0, 0}, s.w[i]);
+        }
+  return p;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int copies = argc > 1 ? std::atoi(argv[1]) : 1;
+  const long steps = argc > 2 ? std::atol(argv[2]) : 300;
+  const std::string file = argc > 3 ? argv[3] : "../shared/bench/ss4096_start.txt";
+  const Packing start = read_start_file(file, 1.0);
+  const double rate = 0.316;
+  Particles p = tiled(start, copies, rate);
+  const long n = static_cast<long>(p.n_owned);
   ContactParams cp;
   cp.damping = DampingMode::mass_scaled;
   cp.normal.k1 = cp.normal.k2max = 1e5;
   cp.normal.gamma = 85.628514;
   cp.tangential = {28600, 24.489755, 0.01, 0.01};
-  PeriodicCell cell(gas.box, {true, true, true});
+  PeriodicCell cell(copies * start.box, {true, true, true});
   cell.enable_lees_edwards(rate);
-  Simulation sim(std::move(p), cell, cp, 1.0190811e-4, 0.1);
+  Simulation sim(std::move(p), cell, cp, 1.0190811e-4, 0.2);
   sim.set_streaming_profile(rate);
-  sim.run(50);  // let the first violent overlaps relax a little before timing
+  sim.run(20);  // first rebuild, first-touch of the arrays
   const std::size_t rebuilds_before = sim.neighbors().n_rebuilds();
   const auto t0 = std::chrono::steady_clock::now();
   sim.run(steps);
@@ -46,7 +65,8 @@ int main(int argc, char** argv) {
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
   const double rss = ru.ru_maxrss * 1024.0;
-  std::printf("N=%ld steps=%ld loop_s=%.3f ns_per_particle_step=%.1f rss_MB=%.1f bytes_per_particle=%.0f pairs_per_particle=%.2f steps_per_rebuild=%.1f\n",
+  std::printf("N=%ld steps=%ld loop_s=%.3f ns_per_particle_step=%.1f rss_MB=%.1f bytes_per_particle=%.0f "
+              "pairs_per_particle=%.2f steps_per_rebuild=%.1f\n",
               n, steps, secs, secs / steps / n * 1e9, rss / 1e6, rss / n, double(sim.neighbors().n_pairs()) / n,
               double(steps) / std::max<std::size_t>(1, sim.neighbors().n_rebuilds() - rebuilds_before));
 }
