@@ -14,6 +14,7 @@ rheodem_test(test_config test_config.cpp)
 rheodem_test(test_lammps_crosscheck test_lammps_crosscheck.cpp)
 rheodem_test(test_simple_shear test_simple_shear.cpp)
 rheodem_test(test_hard_cases test_hard_cases.cpp)
+rheodem_test(test_energy_balance test_energy_balance.cpp)
 target_compile_definitions(test_lammps_crosscheck PRIVATE RHEODEM_SHARED_BENCH="${CMAKE_SOURCE_DIR}/../shared/bench")
 set_tests_properties(test_config PROPERTIES ENVIRONMENT "RHEODEM_EXE=$<TARGET_FILE:rheodem>;RHEODEM_SOURCE=${CMAKE_SOURCE_DIR}")
 
