@@ -200,6 +200,12 @@ def main():
                      lambda r: f"1/{1 / r['dt_over_tc']:.0f}")
     md += knob_table("System size", ["N_512", "N_1024", "N_2048", "dt_0.02", "N_8192"], "N_8192", R, "N",
                      lambda r: f"{r['N']}")
+    md += knob_table("Combined reference: the separate references against N = 8192 at t_c/100",
+                     ["dt_0.01", "N_8192", "N_8192_dt_0.01"], "N_8192_dt_0.01", R, "run",
+                     lambda r: f"N = {r['N']}, t_c/{1 / r['dt_over_tc']:.0f}")
+    md += ["The time-step table's reference (N = 4096 at t_c/100) and the size table's (N = 8192 at t_c/50) "
+           "against one run that has both the smallest dt and the largest N: where their differences "
+           "stay within σ, using separate references per knob is valid.", ""] if "N_8192_dt_0.01" in R else []
     md += knob_table("Neighbour skin (speed only: the physics must agree within σ)",
                      ["skin_0.05", "dt_0.02", "skin_0.2", "skin_0.4"], "dt_0.02", R, "skin/d",
                      lambda r: f"{r['skin']}")
