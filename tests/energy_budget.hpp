@@ -20,6 +20,7 @@
 // force evaluations. Then E(t) - E(t0) = shear work - box work - dissipation - numerical loss
 // up to the integration error, with E = fluctuation kinetic + rotational + elastic energy
 // (Simulation::measure()). Serial runs only (one rank); linear normal law, no rolling/torsion.
+// docs/hard_cases.md has the measured budgets and the residual's convergence with dt.
 #include <cmath>
 #include <cstdint>
 #include <map>
@@ -44,8 +45,10 @@ struct EnergyParts {
 
 class EnergyBudget : public Observer {
  public:
-  // Starts integrating at step `start_step` (>= 1: the first step gives the previous-step
-  // state that re-evaluating a contact needs).
+  // Starts integrating at step `start_step` (>= 2: the step before gives the previous-step
+  // state that re-evaluating a contact needs). The run's streaming profile must be its
+  // Lees-Edwards rate (Simulation::set_streaming_profile) and its fluctuation momentum zero:
+  // measure_stress() subtracts the mean velocity, which the power balance does not.
   explicit EnergyBudget(long start_step) : start_step_(start_step) {
     if (start_step < 2) throw std::invalid_argument("EnergyBudget: start_step must be >= 2");
     interval = 1;
