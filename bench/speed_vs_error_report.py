@@ -2,7 +2,9 @@
 """Speed against error (issue 8): tables and plots from the runs of bench/speed_vs_error.
 
 usage: bench/speed_vs_error_report.py RUN_DIR DOCS_DIR [BUILD_DIR]
-Writes DOCS_DIR/speed_vs_error.md and DOCS_DIR/speed_vs_error_{mu,phi,C}.png.
+Writes DOCS_DIR/speed_vs_error.md and DOCS_DIR/speed_vs_error_{mu,phi,C}.png; the split-bottom
+table comes from the runs of bench/split_bottom_dt in RUN_DIR/../split_bottom_dt, if there.
+       bench/speed_vs_error_report.py --split-bottom DIR   prints that table alone.
 
 Error of a quantity q against a reference: |q - q_ref|, shown beside the combined standard
 error sqrt(err^2 + err_ref^2) of the two block averages, so that an error below it reads
@@ -183,7 +185,44 @@ def cluster_estimate(R):
             "(see the size table), halves their cost.", ""]
 
 
+def split_bottom_rows(sb_dir):
+    """R_c and W of the coarse split-bottom cell at each dt (bench/split_bottom_dt), with costs."""
+    lines = ["| dt/t_c | seed | dt (s) | R_c surface (mm) | W surface (mm) | R_c mid (mm) | W mid (mm) | "
+             "fill steps | rotation steps | fill + rotation wall s |", "|---|---|---|---|---|---|---|---|---|---|"]
+    names = sorted((n for n in os.listdir(sb_dir) if n.endswith(".h5")),
+                   key=lambda n: (float(n.split("_")[1].removesuffix(".h5")), n))
+    for name in names:
+        try:
+            with h5py.File(os.path.join(sb_dir, name), "r") as f:
+                a = dict(f["split_bottom"].attrs)
+                cfg = tomllib.loads(f["config"][()].decode())
+        except (OSError, KeyError):  # still running
+            continue
+        d = cfg["derived"]
+        mm = lambda k: f"{1e3 * a[k]:.1f} ± {1e3 * a[k + '_err']:.1f}"
+        lines.append(f"| 1/{1 / d['dt_over_tc_mean_pair']:.0f} | {cfg['scene'].get('seed', 1)} | {d['dt']:.3g} | "
+                     f"{mm('surface_centre')} | {mm('surface_width')} | {mm('mid_centre')} | {mm('mid_width')} | "
+                     f"{int(a['fill_steps'])} | {int(a['rotation_steps'])} | "
+                     f"{a['fill_seconds']:.0f} + {a['rotation_seconds']:.0f} |")
+    return lines
+
+
+def split_bottom_section(sb_dir):
+    if not os.path.isdir(sb_dir):
+        return []
+    return ["### Split bottom: time step (coarse cell)", "",
+            "`bench/split_bottom_dt` (called by `bench/speed_vs_error`): `cases/split_bottom/coarse.toml`, 1 s of "
+            "rotation, fields averaged over 0.4-1 s (as `tests/split_bottom_band.sh`); band centre R_c and width W "
+            "of the erf fit at the surface and at mid-height, errors from the fit. The default dt is t_c/26 (the "
+            "dashpot limit 0.2 m_eff/gamma_n at e = 0.469); t_c/20 needs `time.allow_large_dt`. A second seed at "
+            "the default dt shows the run-to-run scatter; wall times noisy (shared machine).", ""] + \
+        split_bottom_rows(sb_dir) + [""]
+
+
 def main():
+    if sys.argv[1] == "--split-bottom":
+        print("\n".join(split_bottom_rows(sys.argv[2])))
+        return
     run_dir, docs = sys.argv[1], sys.argv[2]
     build_dir = sys.argv[3] if len(sys.argv) > 3 else os.path.join(os.path.dirname(__file__), "..", "build")
     R = runs(run_dir)
@@ -217,6 +256,7 @@ def main():
         md += averaging_table(R["dt_0.01"])
     md += collision_table(build_dir)
     md += cluster_estimate(R)
+    md += split_bottom_section(os.path.join(os.path.dirname(os.path.abspath(run_dir)), "split_bottom_dt"))
     plot(R, [("time step", ["dt_0.1", "dt_0.05", "dt_0.02"], "dt_0.01", "o"),
              ("system size", ["N_512", "N_1024", "N_2048", "dt_0.02"], "N_8192", "s")], docs)
     md += ["Plots: `docs/speed_vs_error_mu.png`, `docs/speed_vs_error_phi.png`, `docs/speed_vs_error_C.png` "
