@@ -185,6 +185,29 @@ def cluster_estimate(R):
             "(see the size table), halves their cost.", ""]
 
 
+def combined_reference_summary(R):
+    """Whether the per-knob references agree with the combined one, in units of the combined error."""
+    ref = R.get("N_8192_dt_0.01")
+    if ref is None:
+        return []
+    parts, worst = [], 0.0
+    for name, label in (("dt_0.01", "N = 4096 at t_c/100 (time-step reference)"),
+                        ("N_8192", "N = 8192 at t_c/50 (size reference)")):
+        if name not in R:
+            continue
+        ratios = []
+        for q, _ in QUANTITIES:
+            d, s = err_vs(R[name], ref, q)
+            ratios.append(f"{q} {d / s:.1f}σ")
+            worst = max(worst, d / s)
+        parts.append(f"{label}: " + ", ".join(ratios))
+    verdict = ("agree with it within their combined errors (all below 2σ): using a separate reference per knob "
+               "is valid" if worst < 2 else "differ from it by more than 2σ somewhere: the per-knob references "
+               "carry an error of the other knob")
+    return ["The per-knob references against one run with both the smallest dt and the largest N. " +
+            "; ".join(parts) + f". They {verdict}.", ""]
+
+
 def split_bottom_rows(sb_dir):
     """R_c and W of the coarse split-bottom cell at each dt (bench/split_bottom_dt), with costs."""
     lines = ["| dt/t_c | seed | dt (s) | R_c surface (mm) | W surface (mm) | R_c mid (mm) | W mid (mm) | "
@@ -207,6 +230,45 @@ def split_bottom_rows(sb_dir):
     return lines
 
 
+def split_bottom_runs(sb_dir):
+    out = []
+    for name in os.listdir(sb_dir):
+        if not name.endswith(".h5"):
+            continue
+        try:
+            with h5py.File(os.path.join(sb_dir, name), "r") as f:
+                a = dict(f["split_bottom"].attrs)
+                cfg = tomllib.loads(f["config"][()].decode())
+        except (OSError, KeyError):
+            continue
+        out.append((cfg["derived"]["dt_over_tc_mean_pair"], cfg["scene"].get("seed", 1), a))
+    return out
+
+
+def split_bottom_summary(sb_dir):
+    """Largest change of R_c and W with dt (seed 1, against its smallest dt) and between seeds at one dt."""
+    runs = split_bottom_runs(sb_dir)
+    keys = ("surface_centre", "surface_width", "mid_centre", "mid_width")
+    seed1 = sorted((r for r in runs if r[1] == 1), key=lambda r: r[0])
+    if len(seed1) < 2:
+        return []
+    ref = seed1[0]
+    dt_change = {k: max(abs(r[2][k] - ref[2][k]) for r in seed1[1:]) for k in keys}
+    line = (f"Against the smallest dt (t_c/{1 / ref[0]:.0f}, seed 1), the larger ones move R_c by at most "
+            f"{1e3 * dt_change['surface_centre']:.1f} mm at the surface and {1e3 * dt_change['mid_centre']:.1f} mm "
+            f"at mid-height, W by {1e3 * dt_change['surface_width']:.1f} and {1e3 * dt_change['mid_width']:.1f} mm")
+    others = [r for r in runs if r[1] != 1]
+    for dt, seed, a in others:
+        same = [r for r in seed1 if abs(r[0] - dt) < 1e-12]
+        if same:
+            b = same[0][2]
+            line += (f"; another seed at t_c/{1 / dt:.0f} moves them by {1e3 * abs(a['surface_centre'] - b['surface_centre']):.1f}, "
+                     f"{1e3 * abs(a['mid_centre'] - b['mid_centre']):.1f}, {1e3 * abs(a['surface_width'] - b['surface_width']):.1f} "
+                     f"and {1e3 * abs(a['mid_width'] - b['mid_width']):.1f} mm (run-to-run scatter of this short run, "
+                     "beyond the fit errors)")
+    return [line + ".", ""]
+
+
 def split_bottom_section(sb_dir):
     if not os.path.isdir(sb_dir):
         return []
@@ -216,7 +278,7 @@ def split_bottom_section(sb_dir):
             "of the erf fit at the surface and at mid-height, errors from the fit. The default dt is t_c/26 (the "
             "dashpot limit 0.2 m_eff/gamma_n at e = 0.469); t_c/20 needs `time.allow_large_dt`. A second seed at "
             "the default dt shows the run-to-run scatter; wall times noisy (shared machine).", ""] + \
-        split_bottom_rows(sb_dir) + [""]
+        split_bottom_rows(sb_dir) + [""] + split_bottom_summary(sb_dir)
 
 
 def main():
@@ -242,9 +304,7 @@ def main():
     md += knob_table("Combined reference: the separate references against N = 8192 at t_c/100",
                      ["dt_0.01", "N_8192", "N_8192_dt_0.01"], "N_8192_dt_0.01", R, "run",
                      lambda r: f"N = {r['N']}, t_c/{1 / r['dt_over_tc']:.0f}")
-    md += ["The time-step table's reference (N = 4096 at t_c/100) and the size table's (N = 8192 at t_c/50) "
-           "against one run that has both the smallest dt and the largest N: where their differences "
-           "stay within σ, using separate references per knob is valid.", ""] if "N_8192_dt_0.01" in R else []
+    md += combined_reference_summary(R)
     md += knob_table("Neighbour skin (speed only: the physics must agree within σ)",
                      ["skin_0.05", "dt_0.02", "skin_0.2", "skin_0.4"], "dt_0.02", R, "skin/d",
                      lambda r: f"{r['skin']}")
