@@ -290,8 +290,8 @@ def main():
     R = runs(run_dir)
     for n in R:
         R[n]["path"] = os.path.join(run_dir, n + ".h5")
-    md = ["# Speed against error (simple shear)", "",
-          "Regenerate: `bench/speed_vs_error` (runs, resumable, ~1 core-hour on the project VM) which ends by calling "
+    md = ["# Speed against error (simple shear; the split-bottom time step at the end)", "",
+          "Regenerate: `bench/speed_vs_error` (runs, resumable, ~1.5 core-hours on the project VM) which ends by calling "
           "`bench/speed_vs_error_report.py bench/out/speed_vs_error docs`. Base point: the default scene "
           "(`cases/simple_shear/default.toml`: N = 4096, w = 2, I = 0.01, p* = 0.01, dt = t_c/50, strain 4, "
           "steady window strain 1-4). Wall times were taken on a shared 2-core VM with other jobs running: "
