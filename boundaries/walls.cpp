@@ -1,5 +1,6 @@
 #include "boundaries/walls.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace rheodem {
@@ -28,7 +29,8 @@ void PrescribedRotation::apply(Simulation& sim, double dt) {
 
 SmoothWalls::SmoothWalls(const ContactParams& contact, std::vector<CylinderWall> cylinders,
                          std::vector<SplitFloor> floors)
-    : cylinders_(std::move(cylinders)), floors_(std::move(floors)) {
+    : cylinders_(std::move(cylinders)), floors_(std::move(floors)),
+      torque_(cylinders_.size() + 2 * floors_.size(), 0.0) {
   select_contact_law(contact, [&](auto law) {
     using Law = decltype(law);
     law_ = [prepared = typename Law::Prepared(contact)](const ContactInput& c, ContactHistory& h) {
@@ -57,12 +59,13 @@ void SmoothWalls::add_forces(Simulation& sim) {
   Particles& p = sim.particles();
   const std::size_t nw = n_walls();
   history_.resize(p.n_owned * nw);
+  std::fill(torque_.begin(), torque_.end(), 0.0);
   const double dt = sim.dt();
   for (std::size_t i = 0; i < p.n_owned; ++i) {
     if (motion_of(p, i) != Motion::free) continue;
     const Vec3 x = p.x[i];
     const double r = p.radius[i];
-    auto touch = [&](std::size_t wall, double overlap, const Vec3& n, double omega) {
+    auto touch = [&](std::size_t wall, std::size_t surface, double overlap, const Vec3& n, double omega) {
       ContactHistory& h = history_[i * nw + wall];
       if (overlap <= 0) {
         h = ContactHistory{};
@@ -71,18 +74,20 @@ void SmoothWalls::add_forces(Simulation& sim) {
       const PairForce f = contact(r, p.mass[i], x, p.v[i], p.w[i], overlap, n, omega, dt, h);
       p.f[i] += f.force;
       p.t[i] += f.torque_i;
+      torque_[surface] -= cross(x, f.force).z + f.torque_i.z;
     };
     const double rho = std::hypot(x.x, x.y);
     const Vec3 radial = rho > 0 ? Vec3{x.x / rho, x.y / rho, 0} : Vec3{1, 0, 0};
     for (std::size_t k = 0; k < cylinders_.size(); ++k) {
       const CylinderWall& c = cylinders_[k];
       const double overlap = c.grains_inside ? rho + r - c.radius : c.radius + r - rho;
-      touch(k, overlap, c.grains_inside ? -radial : radial, c.omega);
+      touch(k, k, overlap, c.grains_inside ? -radial : radial, c.omega);
     }
     for (std::size_t k = 0; k < floors_.size(); ++k) {
       const SplitFloor& f = floors_[k];
-      touch(cylinders_.size() + k, f.height + r - x.z, Vec3{0, 0, 1},
-            rho > f.split_radius ? f.omega_outer : f.omega_inner);
+      const bool outer = rho > f.split_radius;
+      touch(cylinders_.size() + k, cylinders_.size() + 2 * k + (outer ? 1 : 0), f.height + r - x.z, Vec3{0, 0, 1},
+            outer ? f.omega_outer : f.omega_inner);
     }
   }
 }

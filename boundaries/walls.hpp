@@ -78,12 +78,19 @@ class SmoothWalls : public ForceContribution {
   // Total contacts currently touching (this rank).
   long touching() const;
 
+  // Torque about z exerted by this rank's grains on each wall surface in the last force
+  // evaluation: minus the rate of change of the grains' angular momentum about z that the
+  // contact gives them, -(x x F + tau)_z summed over its contacts.
+  double cylinder_torque(std::size_t k) const { return torque_[k]; }
+  double floor_torque(std::size_t k, bool outer) const { return torque_[cylinders_.size() + 2 * k + (outer ? 1 : 0)]; }
+
  private:
   std::size_t n_walls() const { return cylinders_.size() + floors_.size(); }
   std::vector<CylinderWall> cylinders_;
   std::vector<SplitFloor> floors_;
   std::function<PairForce(const ContactInput&, ContactHistory&)> law_;
   std::vector<ContactHistory> history_;  // n_walls per owned particle, by local index
+  std::vector<double> torque_;           // per cylinder, then per floor (inner part, outer part)
 };
 
 }  // namespace rheodem

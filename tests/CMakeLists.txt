@@ -61,6 +61,7 @@ add_test(NAME test_cg_parallel_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_cg_p
 set_tests_properties(test_cg_parallel_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
 # Split-bottom cell: wedge images, wall particles, smooth walls, band fit.
 rheodem_test(test_wedge test_wedge.cpp)
+rheodem_test(test_wall_torque test_wall_torque.cpp)
 add_executable(test_wedge_parallel test_wedge_parallel.cpp mpi_test_main.cpp)
 target_link_libraries(test_wedge_parallel PRIVATE rheodem_engine GTest::gtest)
 add_test(NAME test_wedge_parallel_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_wedge_parallel>)

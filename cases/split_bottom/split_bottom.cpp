@@ -176,18 +176,22 @@ Totals grain_totals(const Simulation& sim) {
 
 class SeriesObserver : public Observer {
  public:
-  SeriesObserver(std::shared_ptr<RunFile> file, long every, double t0) : file_(std::move(file)), t0_(t0) { interval = every; }
+  SeriesObserver(std::shared_ptr<RunFile> file, long every, double t0, std::shared_ptr<WallTorqueMeter> torque)
+      : file_(std::move(file)), t0_(t0), torque_(std::move(torque)) { interval = every; }
   void observe(const Simulation& sim) override {
     const Totals t = grain_totals(sim);
+    const WallTorques w = torque_->take_mean(sim);  // mean since the previous row
     if (file_)
       file_->append_time_series({{"time", sim.time() - t0_}, {"step", static_cast<double>(sim.step_count())},
                                  {"kinetic_energy", t.kinetic}, {"mean_omega", t.omega_mean},
-                                 {"mean_height", t.mean_z}});
+                                 {"mean_height", t.mean_z}, {"torque_fixed_walls", w.fixed},
+                                 {"torque_rotating_walls", w.rotating}});
   }
 
  private:
   std::shared_ptr<RunFile> file_;
   double t0_;
+  std::shared_ptr<WallTorqueMeter> torque_;
 };
 
 // Settles under gravity until the grains' kinetic energy is negligible; returns steps taken.
@@ -304,7 +308,9 @@ SplitBottomResult run_split_bottom(const SplitBottomConfig& c, std::shared_ptr<R
   RZGrid grid{c.bins_r, c.bins_z, c.inner_radius, c.outer_radius, 0.0, c.fill_height};
   auto fields = std::make_shared<CGRZFields>(grid, c.opening, c.cg_width, in.mean_diameter, in.density,
                                              c.common.contact.normal.k1);
-  sim.add_observer(std::make_shared<SeriesObserver>(file, std::max<long>(1, std::lround(c.series_interval / c.common.dt)), t_start));
+  auto torque = std::make_shared<WallTorqueMeter>(setup.walls, sim);
+  sim.add_observer(torque);
+  sim.add_observer(std::make_shared<SeriesObserver>(file, std::max<long>(1, std::lround(c.series_interval / c.common.dt)), t_start, torque));
   t0 = std::chrono::steady_clock::now();
   sim.add_observer(std::make_shared<ProgressObserver>("rotation", steps, !talk));
   sim.add_observer(std::make_shared<FieldSampler>(fields, sample_every, t_start + (measure_from - 0.5) * c.common.dt));

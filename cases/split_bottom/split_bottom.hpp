@@ -111,6 +111,41 @@ std::vector<LocalRheology> band_centre_rheology(const RZFields& f, double rate_f
 void write_split_bottom_output(const std::shared_ptr<RunFile>& file, const SplitBottomConfig& c,
                                const SplitBottomResult& r, const RZFields& f);
 
+// Torque about the axis (N m, in the simulated wedge) exerted by the grains on the fixed walls
+// (inner cylinder and inner bottom disc) and on the rotating ones (outer cylinder and outer
+// bottom ring), each its rough particle layer plus the smooth wall behind it. In steady state
+// they balance, fixed = -rotating within fluctuations (gravity has no torque about z); the
+// full ring's torque is 2 pi / opening times these.
+struct WallTorques {
+  double fixed = 0, rotating = 0;
+};
+// This rank's share, from the forces of the last evaluation: (x x f + t)_z of the owned wall
+// particles and the smooth walls' reaction torques (walls built by build_split_bottom: the
+// inner cylinder first, then the outer one; one split floor).
+WallTorques local_wall_torques(const Simulation& sim, const SmoothWalls& walls);
+
+// Integrates the wall torques over time (trapezoid rule over every step, the rule by which
+// velocity Verlet changes the grains' angular momentum), so that a time-series row carries the
+// mean torque since the previous row rather than one noisy instant.
+class WallTorqueMeter : public Observer {
+ public:
+  // Starts at sim's current step, from its current forces.
+  WallTorqueMeter(std::shared_ptr<const SmoothWalls> walls, const Simulation& sim);
+  void observe(const Simulation& sim) override;
+  bool wants_stress() const override { return false; }
+  // Mean torques since the start or the previous call, summed over ranks (collective); the
+  // instantaneous ones if no time has passed.
+  WallTorques take_mean(const Simulation& sim);
+  // The time integral since the start or the previous take_mean, this rank's share.
+  WallTorques local_integral() const { return integral_; }
+
+ private:
+  std::shared_ptr<const SmoothWalls> walls_;
+  WallTorques last_, integral_;
+  long last_step_ = 0;
+  double since_ = 0;
+};
+
 SplitBottomResult run_split_bottom(const SplitBottomConfig& c, std::shared_ptr<RunFile> file, Domain domain = {});
 
 }  // namespace rheodem

@@ -1,5 +1,7 @@
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 #include "cases/split_bottom/split_bottom.hpp"
 #include "cases/split_bottom/split_bottom_fields.hpp"
@@ -37,6 +39,52 @@ std::vector<LocalRheology> band_centre_rheology(const RZFields& f, double rate_f
     out.push_back(L);
   }
   return out;
+}
+
+WallTorques local_wall_torques(const Simulation& sim, const SmoothWalls& walls) {
+  const Particles& p = sim.particles();
+  WallTorques t;
+  for (std::size_t i = 0; i < p.n_owned; ++i) {
+    const Motion kind = motion_of(p, i);
+    if (kind == Motion::free) continue;
+    // Gravity on a wall particle is along z: no torque about z, so this is the grains' torque.
+    const double about_axis = cross(p.x[i], p.f[i]).z + p.t[i].z;
+    (kind == Motion::fixed ? t.fixed : t.rotating) += about_axis;
+  }
+  t.fixed += walls.cylinder_torque(0) + walls.floor_torque(0, false);
+  t.rotating += walls.cylinder_torque(1) + walls.floor_torque(0, true);
+  return t;
+}
+
+WallTorqueMeter::WallTorqueMeter(std::shared_ptr<const SmoothWalls> walls, const Simulation& sim)
+    : walls_(std::move(walls)), last_(local_wall_torques(sim, *walls_)), last_step_(sim.step_count()),
+      since_(sim.time()) {
+  interval = 1;
+}
+
+void WallTorqueMeter::observe(const Simulation& sim) {
+  if (sim.step_count() == last_step_) return;  // already taken by take_mean at this step
+  if (sim.step_count() != last_step_ + 1)
+    throw std::logic_error("WallTorqueMeter must observe every step (last at " + std::to_string(last_step_) +
+                           ", now " + std::to_string(sim.step_count()) + ")");
+  const WallTorques now = local_wall_torques(sim, *walls_);
+  const double h = 0.5 * sim.dt();
+  integral_.fixed += h * (last_.fixed + now.fixed);
+  integral_.rotating += h * (last_.rotating + now.rotating);
+  last_ = now;
+  last_step_ = sim.step_count();
+}
+
+WallTorques WallTorqueMeter::take_mean(const Simulation& sim) {
+  observe(sim);  // this step, if the meter has not seen it yet (observer order does not matter)
+  const double elapsed = sim.time() - since_;
+  double b[2] = {integral_.fixed, integral_.rotating};
+  if (!(elapsed > 0)) b[0] = last_.fixed, b[1] = last_.rotating;
+  sim.domain().sum_in_place(b, 2);
+  const double scale = elapsed > 0 ? 1 / elapsed : 1;
+  integral_ = {};
+  since_ = sim.time();
+  return {b[0] * scale, b[1] * scale};
 }
 
 void write_split_bottom_output(const std::shared_ptr<RunFile>& file, const SplitBottomConfig& c,
