@@ -113,92 +113,101 @@ TEST(Wedge, WrapRotatesSpinAndStoredHistories) {
 // rotated image, and the spring stored with the lower id is rotated with it): in the local
 // polar frame both runs agree to round-off, during the contact and after it. Without rotating
 // the stored spring on wrapping they differ at the percent level.
+// Both the paper's 30 degree wedge and a 90 degree one, whose images lie outside the cell's
+// bounding box (x < 0 or y < 0) rather than inside it.
 TEST(Wedge, PairAcrossTheFacesFeelsTheSameForcesAsAwayFromThem) {
   const double dt = contact_time() / 50;
-  struct State { Vec3 polar_x, v, w, f, t; };
-  auto run = [&](double phi0, int steps) {
-    Simulation sim(sliding_pair(phi0), wedge(), split_bottom_contact(0.3), dt, 2e-4);
-    for (int s = 0; s < steps; ++s) sim.step();
-    std::vector<State> out(2);
-    const Particles& p = sim.particles();
-    for (std::size_t i = 0; i < p.n_owned; ++i) {
-      const Vec3& x = p.x[i];
-      out[p.id[i]] = {{std::hypot(x.x, x.y), std::atan2(x.y, x.x), x.z}, local(p.v[i], x), local(p.w[i], x),
-                      local(p.f[i], x), local(p.t[i], x)};
-    }
-    return out;
-  };
-  // At 0.5 m/s the pair crosses the face after about 20 steps; the contact lasts about 50.
-  for (int steps : {35, 300}) {
-    const auto mid = run(kOpening / 2 - 0.003, steps);
-    const auto across = run(kOpening - 0.003, steps);
-    for (int g = 0; g < 2; ++g) {
-      EXPECT_LT(across[g].polar_x.y, 0.5 * kOpening) << "grain " << g << " should have been wrapped";
-      EXPECT_NEAR(std::remainder(across[g].polar_x.y - mid[g].polar_x.y - 0.5 * kOpening, kOpening), 0, 1e-11);
-      EXPECT_NEAR(mid[g].polar_x.x, across[g].polar_x.x, 1e-13);
-      EXPECT_NEAR(mid[g].polar_x.z, across[g].polar_x.z, 1e-13);
-      auto same = [&](const Vec3& a, const Vec3& b, const char* what) {
-        EXPECT_LT(norm(a - b), 1e-9 * norm(a) + 1e-300) << what << " of grain " << g << " after " << steps << " steps";
-      };
-      same(mid[g].v, across[g].v, "velocity");
-      same(mid[g].w, across[g].w, "spin");
-      if (steps == 35) {
-        same(mid[g].f, across[g].f, "force");
-        same(mid[g].t, across[g].t, "torque");
+  for (const double opening : {kOpening, kPi / 2}) {
+    SCOPED_TRACE("wedge of " + std::to_string(opening * 180 / kPi) + " degrees");
+    struct State { Vec3 polar_x, v, w, f, t; };
+    auto run = [&](double phi0, int steps) {
+      Simulation sim(sliding_pair(phi0), wedge(opening), split_bottom_contact(0.3), dt, 2e-4);
+      for (int s = 0; s < steps; ++s) sim.step();
+      std::vector<State> out(2);
+      const Particles& p = sim.particles();
+      for (std::size_t i = 0; i < p.n_owned; ++i) {
+        const Vec3& x = p.x[i];
+        out[p.id[i]] = {{std::hypot(x.x, x.y), std::atan2(x.y, x.x), x.z}, local(p.v[i], x), local(p.w[i], x),
+                        local(p.f[i], x), local(p.t[i], x)};
       }
-    }
-    if (steps == 35) {
-      // In contact, with a loaded tangential spring (the torque comes from it alone).
-      EXPECT_GT(norm(mid[0].f), 1e-4);
-      EXPECT_GT(norm(mid[0].t), 1e-3 * norm(mid[0].f) * kRadius);
+      return out;
+    };
+    // At 0.5 m/s the pair crosses the face after about 20 steps; the contact lasts about 50.
+    for (int steps : {35, 300}) {
+      const auto mid = run(opening / 2 - 0.003, steps);
+      const auto across = run(opening - 0.003, steps);
+      for (int g = 0; g < 2; ++g) {
+        EXPECT_LT(across[g].polar_x.y, 0.5 * opening) << "grain " << g << " should have been wrapped";
+        EXPECT_NEAR(std::remainder(across[g].polar_x.y - mid[g].polar_x.y - 0.5 * opening, opening), 0, 1e-11);
+        EXPECT_NEAR(mid[g].polar_x.x, across[g].polar_x.x, 1e-13);
+        EXPECT_NEAR(mid[g].polar_x.z, across[g].polar_x.z, 1e-13);
+        auto same = [&](const Vec3& a, const Vec3& b, const char* what) {
+          EXPECT_LT(norm(a - b), 1e-9 * norm(a) + 1e-300)
+              << what << " of grain " << g << " after " << steps << " steps";
+        };
+        same(mid[g].v, across[g].v, "velocity");
+        same(mid[g].w, across[g].w, "spin");
+        if (steps == 35) {
+          same(mid[g].f, across[g].f, "force");
+          same(mid[g].t, across[g].t, "torque");
+        }
+      }
+      if (steps == 35) {
+        // In contact, with a loaded tangential spring (the torque comes from it alone).
+        EXPECT_GT(norm(mid[0].f), 1e-4);
+        EXPECT_GT(norm(mid[0].t), 1e-3 * norm(mid[0].f) * kRadius);
+      }
     }
   }
 }
 
 TEST(Wedge, AngularMomentumAboutTheAxisIsConserved) {
   // An agitated frictional gas-to-cluster in the wedge, no walls, no gravity: torques about z
-  // balance pair by pair, also through rotated images.
-  SplitBottomConfig c;
-  c.common.particles.mean_diameter = 2 * kRadius;
-  c.common.particles.polydispersity = 2;
-  c.common.particles.density = kDensity;
-  c.inner_radius = 0.03;
-  c.outer_radius = 0.06;
-  c.split_radius = 0.045;
-  c.opening = kOpening;
-  c.wall_particle_diameter = 2 * kRadius;
-  Particles p;
-  insert_grains(p, c, 300, 0.0, 0.012, 5);
-  std::mt19937_64 rng(3);
-  std::normal_distribution<double> g(0.0, 0.3);
-  for (std::size_t i = 0; i < p.n_owned; ++i) {
-    p.v[i] = {g(rng), g(rng), g(rng)};
-    p.w[i] = {100 * g(rng), 100 * g(rng), 100 * g(rng)};
-  }
-  Simulation sim(std::move(p), wedge(), split_bottom_contact(0.3), contact_time() / 50, 2e-4);
-  auto lz = [&] {
-    const Particles& q = sim.particles();
-    double L = 0;
-    for (std::size_t i = 0; i < q.n_owned; ++i)
-      L += q.mass[i] * (q.x[i].x * q.v[i].y - q.x[i].y * q.v[i].x) + q.w[i].z / q.inv_inertia[i];
-    return L;
-  };
-  double scale = 0;
-  for (std::size_t i = 0; i < sim.particles().n_owned; ++i)
-    scale += sim.particles().mass[i] * norm(sim.particles().x[i]) * norm(sim.particles().v[i]);
-  const double L0 = lz();
-  long image_contacts = 0;
-  struct Count : Observer {
-    long* n;
-    explicit Count(long* c) : n(c) { interval = 1; }
-    void observe(const Simulation& s) override {
-      for (int k : s.contact_sums().ghost_contacts) *n += k;
+  // balance pair by pair, also through rotated images; in a 30 and a 90 degree wedge.
+  for (const double opening : {kOpening, kPi / 2}) {
+    SCOPED_TRACE("wedge of " + std::to_string(opening * 180 / kPi) + " degrees");
+    SplitBottomConfig c;
+    c.common.particles.mean_diameter = 2 * kRadius;
+    c.common.particles.polydispersity = 2;
+    c.common.particles.density = kDensity;
+    c.inner_radius = 0.03;
+    c.outer_radius = 0.06;
+    c.split_radius = 0.045;
+    c.opening = opening;
+    c.wall_particle_diameter = 2 * kRadius;
+    Particles p;
+    insert_grains(p, c, std::lround(300 * opening / kOpening), 0.0, 0.012, 5);  // same density
+    std::mt19937_64 rng(3);
+    std::normal_distribution<double> g(0.0, 0.3);
+    for (std::size_t i = 0; i < p.n_owned; ++i) {
+      p.v[i] = {g(rng), g(rng), g(rng)};
+      p.w[i] = {100 * g(rng), 100 * g(rng), 100 * g(rng)};
     }
-  };
-  sim.add_observer(std::make_shared<Count>(&image_contacts));
-  sim.run(1500);
-  EXPECT_GT(image_contacts, 100) << "contacts through the rotated images must have been exercised";
-  EXPECT_NEAR((lz() - L0) / scale, 0, 1e-12);
+    Simulation sim(std::move(p), wedge(opening), split_bottom_contact(0.3), contact_time() / 50, 2e-4);
+    auto lz = [&] {
+      const Particles& q = sim.particles();
+      double L = 0;
+      for (std::size_t i = 0; i < q.n_owned; ++i)
+        L += q.mass[i] * (q.x[i].x * q.v[i].y - q.x[i].y * q.v[i].x) + q.w[i].z / q.inv_inertia[i];
+      return L;
+    };
+    double scale = 0;
+    for (std::size_t i = 0; i < sim.particles().n_owned; ++i)
+      scale += sim.particles().mass[i] * norm(sim.particles().x[i]) * norm(sim.particles().v[i]);
+    const double L0 = lz();
+    long image_contacts = 0;
+    struct Count : Observer {
+      long* n;
+      explicit Count(long* c) : n(c) { interval = 1; }
+      void observe(const Simulation& s) override {
+        for (int k : s.contact_sums().ghost_contacts) *n += k;
+      }
+    };
+    sim.add_observer(std::make_shared<Count>(&image_contacts));
+    sim.run(1500);
+    EXPECT_GT(image_contacts, 100) << "contacts through the rotated images must have been exercised";
+    EXPECT_NEAR((lz() - L0) / scale, 0, 1e-12);
+  }
 }
 
 TEST(Walls, RotatingWallParticleMovesOnItsCircle) {
