@@ -449,4 +449,31 @@ TEST(SplitBottomConfig, BadInputsNameTheKeyAndWhatIsAllowed) {
   // d = 3.3 mm at R_i = 14.7 mm: grains near the inner wall would touch their own images.
   EXPECT_NE(error_of({"particles.mean_diameter=3.3e-3"}).find("geometry.inner_radius"), std::string::npos);
   EXPECT_EQ(error_of({"particles.mean_diameter=3.3e-3", "geometry.inner_radius=0.02"}), "");
+  EXPECT_NE(error_of({"geometry.wedge_angle_degrees=90", "geometry.wall_tile_degrees=40"}).find("geometry.wall_tile_degrees"),
+            std::string::npos);  // 90 / 40 is no whole number of tiles
+  EXPECT_NE(error_of({"geometry.wall_tile_degrees=45"}).find("geometry.wall_tile_degrees"), std::string::npos);  // > 30
+}
+
+// Each ring holds floor(opening r / d_w) wall particles, so a 90 degree wedge's rings are denser
+// than three 30 degree ones (floor(3 x) >= 3 floor(x)). With 30 degree tiles the 90 degree wall
+// layer is the 30 degree one repeated three times: the same particles per area, and the same
+// positions in the first tile.
+TEST(SplitBottomConfig, WallTilesGiveWedgesTheSameWallLayerPerArea) {
+  const double top = 0.045;
+  const Particles w30 = wall_particles(read_split_bottom({}), top);
+  const Particles w90 = wall_particles(read_split_bottom({"geometry.wedge_angle_degrees=90"}), top);
+  const Particles tiled = wall_particles(
+      read_split_bottom({"geometry.wedge_angle_degrees=90", "geometry.wall_tile_degrees=30"}), top);
+  EXPECT_GT(w90.size(), 3 * w30.size());
+  ASSERT_EQ(tiled.size(), 3 * w30.size());
+  std::size_t in_first_tile = 0;
+  for (std::size_t i = 0; i < tiled.size(); ++i) {
+    if (std::atan2(tiled.x[i].y, tiled.x[i].x) >= kOpening - 1e-12) continue;
+    bool found = false;
+    for (std::size_t j = 0; j < w30.size() && !found; ++j)
+      found = norm(tiled.x[i] - w30.x[j]) < 1e-12 && tiled.species[i] == w30.species[j];
+    EXPECT_TRUE(found) << "wall particle " << i << " of the tiled 90 degree layer is not in the 30 degree one";
+    ++in_first_tile;
+  }
+  EXPECT_EQ(in_first_tile, w30.size());
 }

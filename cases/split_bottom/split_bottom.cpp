@@ -97,9 +97,13 @@ Particles wall_particles(const SplitBottomConfig& c, double top) {
     attach_to_wall(p, p.size() - 1, kind);
   };
   // One ring of wall particles at radius r, height z, evenly spaced over the opening (so the
-  // spacing across the periodic faces is the same), shifted by `offset` of a spacing.
+  // spacing across the periodic faces is the same), shifted by `offset` of a spacing. The count
+  // is that of one tile (wall_tile, an integer fraction of the opening) times the tiles, so
+  // wedges tiled alike (30 and 90 degrees with 30 degree tiles) have the same wall layer per area.
   auto ring = [&](double r, double z, double offset, Motion kind) {
-    const int n = std::max(1, static_cast<int>(std::floor(c.opening * r / dw)));
+    const double tile = c.wall_tile > 0 ? c.wall_tile : c.opening;
+    const int n = static_cast<int>(std::lround(c.opening / tile)) *
+                  std::max(1, static_cast<int>(std::floor(tile * r / dw)));
     for (int k = 0; k < n; ++k) add(polar(r, (k + offset) * c.opening / n, z), kind);
   };
   // Bottom: rings at z = 0, the inner disc fixed, the outer ring rotating; no ring straddles R_s.

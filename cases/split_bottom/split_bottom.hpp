@@ -34,6 +34,7 @@ struct SplitBottomConfig {
   double fill_volume_fraction = 0.6; // to turn H into N (and back)
   double insertion_volume_fraction = 0.25;
   double wall_particle_diameter = 0;
+  double wall_tile = 0;              // radians; wall rings repeat per tile of this angle (0: the opening)
   double gravity = 9.81;
   double omega = 0;                  // rad/s
   // phases

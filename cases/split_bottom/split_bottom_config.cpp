@@ -33,6 +33,15 @@ SplitBottomConfig read_split_bottom_config(Config& cfg) {
   c.fill_volume_fraction = cfg.get_double("geometry.fill_volume_fraction", 0.6, Range::left_open(0.3, 0.74));
   c.wall_particle_diameter = cfg.get_double("geometry.wall_particle_diameter", d, Range::positive());
   {
+    const double tile = cfg.get_double("geometry.wall_tile_degrees", degrees, Range::left_open(0, degrees));
+    const double tiles = degrees / tile;
+    if (std::abs(tiles - std::round(tiles)) > 1e-9 * tiles)
+      throw ConfigError("config key 'geometry.wall_tile_degrees' = " + num(tile) +
+                        " must divide 'geometry.wedge_angle_degrees' = " + num(degrees) +
+                        " a whole number of times (the wall rings repeat per tile)");
+    c.wall_tile = tile * std::numbers::pi / 180;
+  }
+  {
     // Every particle must be farther than the interaction range from at least one periodic face,
     // or it would meet its own image (PeriodicCell::for_each_image refuses that at run time, on
     // whichever rank holds the particle). The innermost particles sit on the inner cylinder.
