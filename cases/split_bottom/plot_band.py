@@ -30,7 +30,7 @@ fig.colorbar(m, ax=ax[0], label=r"$\omega/\Omega$")
 ax[0].errorbar(rc[ok] * 1e3, bz[ok] * 1e3, xerr=wd[ok] * 1e3, fmt="w.", capsize=2, label=r"$R_c \pm W$")
 for x, name in ((ri, "$R_i$"), (rs, "$R_s$"), (ro, "$R_o$")):
     ax[0].axvline(x * 1e3, color="k", lw=0.8, ls="--")
-ax[0].set(xlabel="r (mm)", ylabel="z (mm)", title="angular velocity (binned, temporary)")
+ax[0].set(xlabel="r (mm)", ylabel="z (mm)", title="angular velocity (CG, time and angle averaged)")
 ax[0].legend(loc="upper right")
 for k in range(0, len(z), max(1, len(z) // 4)):
     (dots,) = ax[1].plot(r * 1e3, w[k], "o", ms=3, label=f"z = {z[k]*1e3:.0f} mm")
