@@ -454,16 +454,16 @@ TEST(SplitBottomConfig, BadInputsNameTheKeyAndWhatIsAllowed) {
   EXPECT_NE(error_of({"geometry.wall_tile_degrees=45"}).find("geometry.wall_tile_degrees"), std::string::npos);  // > 30
 }
 
-// Each ring holds floor(opening r / d_w) wall particles, so a 90 degree wedge's rings are denser
-// than three 30 degree ones (floor(3 x) >= 3 floor(x)). With 30 degree tiles the 90 degree wall
-// layer is the 30 degree one repeated three times: the same particles per area, and the same
-// positions in the first tile.
+// Each ring of one tile holds floor(tile r / d_w) wall particles, so a 90 degree wedge in one
+// tile has denser rings than three 30 degree ones (floor(3 x) >= 3 floor(x)). With 30 degree
+// tiles, the default for a multiple of 30 degrees, the 90 degree wall layer is the 30 degree
+// one repeated three times: the same particles per area, and the same positions in the first tile.
 TEST(SplitBottomConfig, WallTilesGiveWedgesTheSameWallLayerPerArea) {
   const double top = 0.045;
   const Particles w30 = wall_particles(read_split_bottom({}), top);
-  const Particles w90 = wall_particles(read_split_bottom({"geometry.wedge_angle_degrees=90"}), top);
-  const Particles tiled = wall_particles(
-      read_split_bottom({"geometry.wedge_angle_degrees=90", "geometry.wall_tile_degrees=30"}), top);
+  const Particles w90 = wall_particles(
+      read_split_bottom({"geometry.wedge_angle_degrees=90", "geometry.wall_tile_degrees=90"}), top);
+  const Particles tiled = wall_particles(read_split_bottom({"geometry.wedge_angle_degrees=90"}), top);
   EXPECT_GT(w90.size(), 3 * w30.size());
   ASSERT_EQ(tiled.size(), 3 * w30.size());
   std::size_t in_first_tile = 0;

@@ -33,7 +33,12 @@ SplitBottomConfig read_split_bottom_config(Config& cfg) {
   c.fill_volume_fraction = cfg.get_double("geometry.fill_volume_fraction", 0.6, Range::left_open(0.3, 0.74));
   c.wall_particle_diameter = cfg.get_double("geometry.wall_particle_diameter", d, Range::positive());
   {
-    const double tile = cfg.get_double("geometry.wall_tile_degrees", degrees, Range::left_open(0, degrees));
+    // Default: 30 degree tiles (the paper's wedge) where the wedge is a whole number of them, so
+    // that 30, 60 and 90 degree wedges have the same wall layer (the band moves with its
+    // texture: docs/split_bottom.md); otherwise one tile, the wedge itself.
+    const double thirties = degrees / 30;
+    const bool whole = std::abs(thirties - std::round(thirties)) < 1e-9 * thirties;
+    const double tile = cfg.get_double("geometry.wall_tile_degrees", whole ? 30.0 : degrees, Range::left_open(0, degrees));
     const double tiles = degrees / tile;
     if (std::abs(tiles - std::round(tiles)) > 1e-9 * tiles)
       throw ConfigError("config key 'geometry.wall_tile_degrees' = " + num(tile) +
