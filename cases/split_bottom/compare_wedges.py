@@ -71,7 +71,7 @@ def plot(groups, out):
         for a, q, name in ((ax[0], "centre", "$R_c$"), (ax[1], "width", "$W$")):
             m, e = s[q]
             a.errorbar(m * 1e3, s["z"] * 1e3, xerr=np.nan_to_num(e) * 1e3, fmt="o-", ms=4, capsize=2,
-                       label=f"{label}° ({s['n']} seed{'s' if s['n'] > 1 else ''})")
+                       label=f"{label}{'°' if label.isdigit() else ''} ({s['n']} seed{'s' if s['n'] > 1 else ''})")
             a.set(xlabel=name + " (mm)")
     ax[0].set(ylabel="z (mm)", title="band centre")
     ax[1].set(title="band width")
