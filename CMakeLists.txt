@@ -77,6 +77,7 @@ add_library(rheodem_engine STATIC
   analysis/cg.cpp
   analysis/cg_config.cpp
   analysis/cg_post.cpp
+  analysis/cg_checkpoint.cpp
   cases/packing.cpp
   cases/simple_shear/simple_shear.cpp
   boundaries/wrap.cpp
@@ -85,6 +86,7 @@ add_library(rheodem_engine STATIC
   cases/split_bottom/split_bottom_config.cpp
   cases/split_bottom/split_bottom_fields.cpp
   cases/split_bottom/split_bottom_output.cpp
+  cases/split_bottom/split_bottom_checkpoint.cpp
   cases/split_bottom/erf_fit.cpp
 )
 target_include_directories(rheodem_engine PUBLIC ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})

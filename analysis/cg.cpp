@@ -502,6 +502,8 @@ std::vector<double> CoarseGraining::snapshot_values(const Raw& raw) const {
   return out;
 }
 
+std::size_t CoarseGraining::accumulator_size() const { return nodes_ * kValues; }
+
 void CoarseGraining::accumulate(const Raw& raw) {
   const std::vector<double> v = snapshot_values(raw);
   State& s = state_;
@@ -758,7 +760,7 @@ void Observer::observe(const Simulation& sim) {
   cg_.accumulate(cg_.evaluate(sim));
   const long window = cg_.definition().window;
   if (window > 0 && cg_.state().samples >= window) {
-    if (file_) cg_.write(*file_, sim.cell());
+    write_window(sim);
     cg_.reset();
   }
   seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -767,6 +769,11 @@ void Observer::observe(const Simulation& sim) {
 
 void Observer::finish(const Simulation& sim) {
   if (file_ && cg_.state().samples > 0) cg_.write(*file_, sim.cell());
+}
+
+void Observer::write_window(const Simulation& sim) {
+  if (keep_windows_) written_.push_back({cg_.state(), sim.cell().state()});
+  if (file_) cg_.write(*file_, sim.cell());
 }
 
 }  // namespace rheodem::cg

@@ -78,6 +78,7 @@
 namespace rheodem {
 class RunFile;
 class Config;
+struct CheckpointExtras;
 }
 
 namespace rheodem::cg {
@@ -149,8 +150,8 @@ const std::vector<FieldSpec>& snapshot_fields();
 const std::vector<FieldSpec>& derived_fields();
 
 // Accumulated time average over the evaluations of one window. Everything a checkpoint needs to
-// resume a window (with the Definition): serialise these members as they are (write_state in a
-// future checkpoint module; no pointers, no derived data).
+// resume a window (with the Definition); analysis/cg_checkpoint.cpp stores these members as they
+// are (no pointers, no derived data).
 struct State {
   long samples = 0;
   long first_step = -1, last_step = -1;
@@ -187,6 +188,10 @@ class CoarseGraining {
   void reset() { state_ = State{}; state_.windows_written = written_; }
   const State& state() const { return state_; }
   State& state() { return state_; }
+  // Checkpoint/restart: the accumulator and the number of windows written (the next group's
+  // index) as they were when `s` was taken.
+  void restore(const State& s) { state_ = s; written_ = s.windows_written; }
+  std::size_t accumulator_size() const;  // length of State::mean and m2 once a sample is in
 
   // Means, standard errors and derived fields of the current window.
   Fields result(const PeriodicCell& cell) const;
@@ -223,6 +228,12 @@ class CoarseGraining {
   long written_ = 0;
 };
 
+// Checkpoints (analysis/cg_checkpoint.cpp): the accumulator of `g` (State, with the number of
+// windows written) under KEY.meta, KEY.mean, KEY.m2; load throws CheckpointError if it does not
+// fit g's grid.
+void save_accumulator(const CoarseGraining& g, const std::string& key, CheckpointExtras& x);
+void load_accumulator(CoarseGraining& g, const std::string& key, const CheckpointExtras& x);
+
 // Live CG: evaluates every `interval` steps from `start_step` on, writes each completed window
 // (or, with window = 0, one average at the end of the run). Reports its own cost.
 class Observer : public rheodem::Observer {
@@ -235,12 +246,28 @@ class Observer : public rheodem::Observer {
   double seconds() const { return seconds_; }
   long evaluations() const { return evaluations_; }
 
+  // Checkpoint/restart (analysis/cg_checkpoint.cpp), under keys "cg.<name>.*": the running
+  // accumulator, the counters, and (with keep_written_windows) every window written so far with
+  // the cell it was written with, so that a restarted run, which writes a new output file,
+  // rewrites them bitwise as they were (the time series is replayed the same way).
+  void keep_written_windows() { keep_windows_ = true; }
+  void save(CheckpointExtras& x) const;
+  // Restores the accumulator and counters and writes the stored windows to this observer's file.
+  void load(const CheckpointExtras& x);
+
  private:
+  void write_window(const Simulation& sim);
+  struct WrittenWindow {
+    State state;
+    PeriodicCell::State cell;
+  };
   CoarseGraining cg_;
   std::shared_ptr<RunFile> file_;
   long phase_start_;
   double seconds_ = 0;
   long evaluations_ = 0;
+  bool keep_windows_ = false;
+  std::vector<WrittenWindow> written_;
 };
 
 // Reads [cg.<name>] tables: coordinates, kernel, width, nx/ny/nz (Cartesian) or nr/nz (rz),

@@ -10,8 +10,10 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <numbers>
 #include <numeric>
 #include <set>
+#include <sstream>
 
 #include "analysis/hdf5_handle.hpp"
 
@@ -333,6 +335,7 @@ void write_cell(Writer& w, hid_t parent, const char* name, const PeriodicCell::S
   w.attribute(g, "offset_at_build", c.offset_at_build);
   w.attribute(g, "drift", c.drift);
   w.attribute(g, "length_drift", c.length_drift);
+  w.attribute(g, "wedge_opening", c.wedge_opening);
 }
 
 PeriodicCell::State read_cell(const Reader& r, hid_t parent, const char* name) {
@@ -349,6 +352,12 @@ PeriodicCell::State read_cell(const Reader& r, hid_t parent, const char* name) {
   c.offset_at_build = r.attribute<double>(g, "offset_at_build");
   c.drift = r.attribute<double>(g, "drift");
   c.length_drift = r.attribute<double>(g, "length_drift");
+  // Written since the split-bottom scene is checkpointed; a cuboid cell before.
+  if (H5Aexists(g, "wedge_opening") > 0) c.wedge_opening = r.attribute<double>(g, "wedge_opening");
+  if (!(c.wedge_opening >= 0 && c.wedge_opening <= 0.5 * std::numbers::pi + 1e-12))
+    r.fail(std::string("cell ") + name + " has a bad wedge opening");
+  if (c.wedge_opening > 0 && (c.periodic[0] || c.periodic[1] || c.periodic[2] || c.lees_edwards))
+    r.fail(std::string("cell ") + name + " is a wedge with periodic faces");
   return c;
 }
 
@@ -429,12 +438,15 @@ void fsync_path(const std::string& path, bool directory) {
 }
 
 // Checks the ids are unique and the histories name existing particles; the owner holds the
-// contact with the partner of higher id.
+// contact with the partner of higher id. A negative partner -1 - k is wall k of the scene's
+// force contributions (ForceContribution::stash_histories), at most kMaxWalls of them.
 void validate(const Reader& r, const Particles& p, const HistoryRows& h) {
+  constexpr std::int64_t kMaxWalls = 64;
   std::vector<std::int64_t> ids = p.id;
   std::sort(ids.begin(), ids.end());
   if (std::adjacent_find(ids.begin(), ids.end()) != ids.end()) r.fail("particle ids are not unique");
   for (std::size_t k = 0; k < h.owner.size(); ++k) {
+    if (h.partner[k] < 0 && h.partner[k] >= -kMaxWalls) continue;  // a wall contact
     if (!std::binary_search(ids.begin(), ids.end(), h.partner[k]) || h.partner[k] <= h.owner[k])
       r.fail("contact history " + std::to_string(k) + " names a bad partner id " + std::to_string(h.partner[k]));
   }
@@ -591,6 +603,7 @@ CheckpointData capture_checkpoint(const Simulation& sim) {
   ids.id = src.id;
   ids.n_owned = n;
   sim.neighbors().stash_histories(ids);
+  sim.stash_contribution_histories(ids);  // wall contacts, under negative partner ids
   p.history_first = std::move(ids.history_first);
   p.history_store = std::move(ids.history_store);
   d.cell_now = sim.cell().state();
@@ -641,6 +654,32 @@ void write_checkpoint(const std::string& path, const CheckpointData& d, MPI_Comm
 }
 
 CheckpointData read_checkpoint_serial(const std::string& path) { return read_file(path).d; }
+
+namespace {
+
+// The [section] lines of a resolved config that must agree for a restart.
+std::string physics_part(const std::string& toml) {
+  std::istringstream in(toml);
+  std::string line, section, out;
+  while (std::getline(in, line)) {
+    if (!line.empty() && line[0] == '[') section = line;
+    if (section == "[output]" || section == "[checkpoint]" || section == "[run]") continue;
+    out += line + "\n";
+  }
+  return out;
+}
+
+}  // namespace
+
+void check_restart_config(const std::string& checkpoint_toml, const std::string& config_toml, const std::string& path) {
+  const std::string a = physics_part(checkpoint_toml), b = physics_part(config_toml);
+  if (a == b) return;
+  std::istringstream ia(a), ib(b);
+  std::string la, lb;
+  while (std::getline(ia, la) && std::getline(ib, lb) && la == lb) {}
+  throw CheckpointError("checkpoint '" + path + "' was written with another config: '" + la + "' there, '" + lb +
+                        "' now (only [output], [checkpoint] and [run] may change on restart)");
+}
 
 CheckpointData read_checkpoint(const std::string& path, MPI_Comm comm) {
   int rank = 0, size = 1;
@@ -732,7 +771,8 @@ CheckpointData read_checkpoint(const std::string& path, MPI_Comm comm) {
   return d;
 }
 
-Simulation resume_simulation(CheckpointData& d, const ContactParams& contact, double dt, double skin, Domain domain) {
+Simulation resume_simulation(CheckpointData& d, const ContactParams& contact, double dt, double skin, Domain domain,
+                             const std::function<void(Simulation&)>& before_rebuild) {
   Simulation::ResumeState now;
   now.time = d.time;
   now.step = d.step;
@@ -742,6 +782,7 @@ Simulation resume_simulation(CheckpointData& d, const ContactParams& contact, do
   now.last_virial = d.last_virial;
   now.last_contacts = d.last_contacts;
   Simulation sim(std::move(d.particles), PeriodicCell::from_state(d.cell_at_build), contact, dt, skin, domain);
+  if (before_rebuild) before_rebuild(sim);
   sim.resume(now);
   return sim;
 }

@@ -20,9 +20,9 @@
 //                       position, velocity, angular_velocity, force, torque (N or N x 3),
 //                       history_count (contacts stored with each particle); rows in rank
 //                       order, attribute rank_counts
-//   /histories/*        owner, partner (ids), tangential, rolling (H x 3), torsion,
-//                       max_overlap (H)
-//   /cell/now, /cell/at_build   attributes of PeriodicCell::State
+//   /histories/*        owner, partner (ids; -1 - k: wall k of a ForceContribution), tangential,
+//                       rolling (H x 3), torsion, max_overlap (H)
+//   /cell/now, /cell/at_build   attributes of PeriodicCell::State (wedge_opening: 0 for a cuboid)
 //   /simulation         attributes last_contacts, dataset last_virial (9)
 //   /state              what scenes and observers add (CheckpointExtras): attributes for
 //                       numbers and strings, datasets for arrays
@@ -32,6 +32,7 @@
 #include <mpi.h>
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <stdexcept>
 #include <string>
@@ -93,9 +94,15 @@ CheckpointData read_checkpoint(const std::string& path, MPI_Comm comm);
 // Reads and validates the whole file in this process only (no MPI): for tools and fuzzing.
 CheckpointData read_checkpoint_serial(const std::string& path);
 
-// A Simulation continuing from `d` (moves the particles out of d).
+// A Simulation continuing from `d` (moves the particles out of d). `before_rebuild` adds what
+// the repeated rebuild needs, e.g. the force contributions whose wall-contact histories the
+// checkpoint holds (ForceContribution::restore_histories takes them back during the rebuild).
 Simulation resume_simulation(CheckpointData& d, const ContactParams& contact, double dt, double skin,
-                             Domain domain);
+                             Domain domain, const std::function<void(Simulation&)>& before_rebuild = {});
+
+// Throws CheckpointError if the checkpoint's config differs from `config_toml` in anything
+// but [output], [checkpoint] and [run] (a longer run may continue from a shorter one).
+void check_restart_config(const std::string& checkpoint_toml, const std::string& config_toml, const std::string& path);
 
 // Checkpoint files beside an output file: OUT.h5 -> OUT.ckpt.<step, 12 digits>.h5.
 class CheckpointFiles {

@@ -68,6 +68,11 @@ void RunGuard::checkpoint(const Simulation& sim) {
   last_wall_ = wall_seconds();
 }
 
+void RunGuard::checkpoint_at_end(const Simulation& sim) {
+  const bool periodic = setup_.inputs.interval_steps > 0 || setup_.inputs.interval_minutes > 0;
+  if (setup_.checkpoints && periodic && !stop_) checkpoint(sim);
+}
+
 // Steps are known to every rank; wall time and signals are not, so rank 0's clock and any
 // rank's signal are combined in one allreduce every signal_check_interval steps.
 bool RunGuard::checkpoint_due(const Simulation& sim) {

@@ -13,6 +13,7 @@
 #include <mpi.h>
 
 #include <functional>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -37,6 +38,15 @@ int received_signal();
 // For tests: forget a received signal.
 void clear_received_signal();
 
+// How a scene's run is guarded (checkpoints, signals, invariants) and whether it continues from
+// a checkpoint (analysis/checkpoint.hpp).
+struct RunOptions {
+  MPI_Comm comm = MPI_COMM_NULL;  // MPI_COMM_NULL: no checkpoints, signals or invariant checks
+  std::shared_ptr<CheckpointData> restart;  // continue from this checkpoint (null: start fresh);
+  std::string restart_file;                 // its path, for messages
+  std::string config_toml;        // the resolved config, stored in checkpoints
+};
+
 struct RunGuardSetup {
   CheckpointInputs inputs;
   std::string output_file;   // checkpoints go beside it
@@ -59,6 +69,9 @@ class RunGuard : public Observer {
   const std::string& last_checkpoint() const { return last_path_; }
   // Collective: writes a checkpoint of the current state now.
   void checkpoint(const Simulation& sim);
+  // Collective, when the run has ended: with a periodic interval set and no signal served, a
+  // last checkpoint, so that a finished run can be extended (a longer run on restart).
+  void checkpoint_at_end(const Simulation& sim);
 
  private:
   CheckpointData capture(const Simulation& sim) const;

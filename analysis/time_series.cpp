@@ -25,11 +25,40 @@ void TimeSeriesObserver::observe(const Simulation& sim) {
   last_time_ = s.time;
   const double dissipated = work_ - (e_mech - e0_);
   samples_.push_back(s);
-  const auto row = row_of(sim, s, dissipated);
+  rows_.append(file_.get(), row_of(sim, s, dissipated));
+}
+
+void WrittenRows::append(RunFile* file, const std::vector<std::pair<std::string, double>>& row) {
   if (columns_.empty())
     for (const auto& c : row) columns_.push_back(c.first);
   for (const auto& c : row) rows_.push_back(c.second);
-  if (file_) file_->append_time_series(row);
+  if (file) file->append_time_series(row);
+}
+
+void WrittenRows::save(CheckpointExtras& x, const std::string& key) const {
+  x.arrays[key + ".rows"] = rows_;
+  std::string names;
+  for (const auto& c : columns_) names += c + "\n";
+  x.strings[key + ".columns"] = names;
+}
+
+void WrittenRows::load(const CheckpointExtras& x, const std::string& key, RunFile* file) {
+  columns_.clear();
+  const std::string& names = x.string(key + ".columns");
+  for (std::size_t pos = 0; pos < names.size();) {
+    const std::size_t e = names.find('\n', pos);
+    columns_.push_back(names.substr(pos, e - pos));
+    pos = e + 1;
+  }
+  rows_ = x.array(key + ".rows");
+  if (columns_.empty() ? !rows_.empty() : rows_.size() % columns_.size() != 0)
+    throw CheckpointError("checkpoint: " + key + ".rows does not match its columns");
+  if (!file) return;
+  std::vector<std::pair<std::string, double>> row(columns_.size());
+  for (std::size_t k = 0; k < rows_.size(); k += columns_.size()) {
+    for (std::size_t c = 0; c < columns_.size(); ++c) row[c] = {columns_[c], rows_[k + c]};
+    file->append_time_series(row);
+  }
 }
 
 std::vector<std::pair<std::string, double>> TimeSeriesObserver::row_of(const Simulation& sim, const SystemSample& s,
@@ -90,10 +119,7 @@ void TimeSeriesObserver::save(CheckpointExtras& x) const {
   flat.reserve(samples_.size() * kSampleWidth);
   for (const auto& s : samples_) flatten(s, flat);
   x.arrays["time_series.samples"] = std::move(flat);
-  x.arrays["time_series.rows"] = rows_;
-  std::string names;
-  for (const auto& c : columns_) names += c + "\n";
-  x.strings["time_series.columns"] = names;
+  rows_.save(x, "time_series");
   x.numbers["time_series.work"] = work_;
   x.numbers["time_series.e0"] = e0_;
   x.numbers["time_series.last_power"] = last_power_;
@@ -107,28 +133,13 @@ void TimeSeriesObserver::load(const CheckpointExtras& x) {
   if (flat.size() % kSampleWidth != 0) throw CheckpointError("checkpoint: time_series.samples has a bad length");
   samples_.clear();
   for (std::size_t k = 0; k < flat.size(); k += kSampleWidth) samples_.push_back(unflatten(&flat[k]));
-  columns_.clear();
-  const std::string& names = x.string("time_series.columns");
-  for (std::size_t pos = 0; pos < names.size();) {
-    const std::size_t e = names.find('\n', pos);
-    columns_.push_back(names.substr(pos, e - pos));
-    pos = e + 1;
-  }
-  rows_ = x.array("time_series.rows");
-  if (columns_.empty() ? !rows_.empty() : rows_.size() % columns_.size() != 0)
-    throw CheckpointError("checkpoint: time_series.rows does not match its columns");
   work_ = x.number("time_series.work");
   e0_ = x.number("time_series.e0");
   last_power_ = x.number("time_series.last_power");
   last_time_ = x.number("time_series.last_time");
   first_ = x.number("time_series.first") != 0;
   strain_offset = x.number("time_series.strain_offset");
-  if (!file_) return;
-  std::vector<std::pair<std::string, double>> row(columns_.size());
-  for (std::size_t k = 0; k < rows_.size(); k += columns_.size()) {
-    for (std::size_t c = 0; c < columns_.size(); ++c) row[c] = {columns_[c], rows_[k + c]};
-    file_->append_time_series(row);
-  }
+  rows_.load(x, "time_series", file_.get());
 }
 
 namespace {

@@ -19,6 +19,22 @@ struct SystemSample {
   double mu() const { return m.pressure != 0 ? m.tau / m.pressure : 0; }
 };
 
+// The rows a run has appended to /time_series, kept so that a restarted run, which writes a new
+// output file, can write them again first. Saved in checkpoints as KEY.columns (names, one a
+// line) and KEY.rows (flat).
+class WrittenRows {
+ public:
+  // Appends `row` to the file (if any) and keeps it.
+  void append(RunFile* file, const std::vector<std::pair<std::string, double>>& row);
+  void save(CheckpointExtras& x, const std::string& key) const;
+  // Restores the rows and appends them to `file` (if any).
+  void load(const CheckpointExtras& x, const std::string& key, RunFile* file);
+
+ private:
+  std::vector<std::string> columns_;
+  std::vector<double> rows_;  // every row written, flat
+};
+
 // Energy bookkeeping between samples: the work done by the boundaries (shear and box
 // changes), integrated with the trapezoidal rule over the sampling interval, and the
 // dissipated energy as the balance W_ext - (E_mech - E_mech(0)).
@@ -39,8 +55,7 @@ class TimeSeriesObserver : public Observer {
   std::vector<std::pair<std::string, double>> row_of(const Simulation& sim, const SystemSample& s, double dissipated) const;
   std::shared_ptr<RunFile> file_;
   std::vector<SystemSample> samples_;
-  std::vector<std::string> columns_;  // of the rows written
-  std::vector<double> rows_;          // every row written, flat
+  WrittenRows rows_;
   double work_ = 0, e0_ = 0, last_power_ = 0, last_time_ = 0;
   bool first_ = true;
 };

@@ -57,9 +57,11 @@ class PeriodicCell {
     std::array<bool, 3> periodic{};
     bool lees_edwards = false;
     double shear_rate = 0, offset_at_build = 0, drift = 0, length_drift = 0;
+    double wedge_opening = 0;  // 0: a cuboid cell
   };
   State state() const {
-    return {length_, periodic_, lees_edwards_, shear_rate_, offset_at_build_, drift_, length_drift_};
+    return {length_, periodic_, lees_edwards_, shear_rate_, offset_at_build_, drift_, length_drift_,
+            wedge_ ? opening_ : 0.0};
   }
   static PeriodicCell from_state(const State& s) {
     PeriodicCell c(s.length, s.periodic);
@@ -68,7 +70,8 @@ class PeriodicCell {
     c.offset_at_build_ = s.offset_at_build;
     c.drift_ = s.drift;
     c.length_drift_ = s.length_drift;
-    return c;  // a cuboid cell: checkpoints are written for simple shear only (no wedge state)
+    if (s.wedge_opening > 0) c.enable_wedge(s.wedge_opening);
+    return c;
   }
 
   // --- wedge --------------------------------------------------------------------------------

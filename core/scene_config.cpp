@@ -231,15 +231,6 @@ void check_box_fits(const SceneConfig& s) {
                         std::to_string(static_cast<int>(L / halo)));
 }
 
-void read_checkpointing(Config& cfg, SceneConfig& s) {
-  CheckpointInputs& c = s.checkpoint;
-  c.interval_steps = cfg.get_int("checkpoint.interval_steps", 0, 0);
-  c.interval_minutes = cfg.get_double("checkpoint.interval_minutes", 0.0, Range::non_negative());
-  c.keep = cfg.get_int("checkpoint.keep", 3, 1, 1000);
-  c.on_signal = cfg.get_bool("checkpoint.on_signal", true);
-  c.signal_check_interval = cfg.get_int("checkpoint.signal_check_interval", 10, 1, 1000000);
-  c.invariant_interval = cfg.get_int("checkpoint.invariant_check_interval", 100, 1, 1000000000);
-}
 
 }  // namespace
 
@@ -251,6 +242,16 @@ SceneConfig read_scene_inputs(Config& cfg) {
   read_contact(cfg, s);
   read_time(cfg, s);
   return s;
+}
+
+void read_checkpointing(Config& cfg, SceneConfig& s) {
+  CheckpointInputs& c = s.checkpoint;
+  c.interval_steps = cfg.get_int("checkpoint.interval_steps", 0, 0);
+  c.interval_minutes = cfg.get_double("checkpoint.interval_minutes", 0.0, Range::non_negative());
+  c.keep = cfg.get_int("checkpoint.keep", 3, 1, 1000);
+  c.on_signal = cfg.get_bool("checkpoint.on_signal", true);
+  c.signal_check_interval = cfg.get_int("checkpoint.signal_check_interval", 10, 1, 1000000);
+  c.invariant_interval = cfg.get_int("checkpoint.invariant_check_interval", 100, 1, 1000000000);
 }
 
 SceneConfig read_scene_config(Config& cfg) {

@@ -96,6 +96,8 @@ struct SceneConfig {
 // The inputs every scene shares: scene type and seed, particles, contact law, time step, ranks,
 // skin. Scenes other than simple shear read their own keys after it, then reject unknown keys.
 SceneConfig read_scene_inputs(Config& cfg);
+// The [checkpoint] table into s.checkpoint (every scene that writes checkpoints reads it).
+void read_checkpointing(Config& cfg, SceneConfig& s);
 
 // Reads and validates everything the scene needs; throws ConfigError naming key, value and
 // what is allowed. Afterwards unknown keys are rejected.

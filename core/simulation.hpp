@@ -156,6 +156,11 @@ class Simulation {
   // The cell as it was at the last pair-list rebuild; with the neighbour list's positions at
   // build it lets a restart repeat that rebuild exactly (same order, halo and pair list).
   const PeriodicCell& cell_at_build() const { return cell_at_build_; }
+  // The force contributions' per-particle histories (wall contacts) appended to `p`'s stash,
+  // after the pair list's (p: the owned particles' ids, history_first/history_store filled).
+  void stash_contribution_histories(Particles& p) const {
+    for (const auto& c : contributions_) c->stash_histories(p);
+  }
   struct ResumeState {
     double time = 0;
     long step = 0;

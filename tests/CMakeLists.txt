@@ -38,6 +38,16 @@ add_test(NAME test_checkpoint COMMAND test_checkpoint)
 set_tests_properties(test_checkpoint PROPERTIES ENVIRONMENT "RHEODEM_EXE=$<TARGET_FILE:rheodem>;OMP_NUM_THREADS=1")
 add_test(NAME test_checkpoint_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_checkpoint>)
 set_tests_properties(test_checkpoint_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
+# CG time averages across a restart (1 and 2 ranks), and the split-bottom scene's checkpoints
+# (filling and rotation, walls, smooth-wall histories, (r, z) CG; 1 and 2 ranks, another count).
+foreach(_t test_checkpoint_cg test_split_bottom_checkpoint)
+  add_executable(${_t} ${_t}.cpp mpi_test_main.cpp)
+  target_link_libraries(${_t} PRIVATE rheodem_engine GTest::gtest)
+  add_test(NAME ${_t} COMMAND ${_t})
+  add_test(NAME ${_t}_2ranks COMMAND ${_mpirun} $<TARGET_FILE:${_t}>)
+  set_tests_properties(${_t} ${_t}_2ranks PROPERTIES ENVIRONMENT
+    "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1;RHEODEM_EXE=$<TARGET_FILE:rheodem>")
+endforeach()
 add_test(NAME test_checkpointed_job COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_checkpointed_job.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_checkpointed_job PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
 # Sweeps and fits (analysis/least_squares, analysis/rheology_fit, analysis/sweep, cluster/).

@@ -104,29 +104,7 @@ Simulation prepare(const SceneConfig& s, const Domain& domain, SimpleShearResult
   return sim;
 }
 
-// The [section] lines of a resolved config that must agree for a restart.
-std::string physics_part(const std::string& toml) {
-  std::istringstream in(toml);
-  std::string line, section, out;
-  while (std::getline(in, line)) {
-    if (!line.empty() && line[0] == '[') section = line;
-    if (section == "[output]" || section == "[checkpoint]" || section == "[run]") continue;
-    out += line + "\n";
-  }
-  return out;
-}
-
 }  // namespace
-
-void check_restart_config(const std::string& checkpoint_toml, const std::string& config_toml, const std::string& path) {
-  const std::string a = physics_part(checkpoint_toml), b = physics_part(config_toml);
-  if (a == b) return;
-  std::istringstream ia(a), ib(b);
-  std::string la, lb;
-  while (std::getline(ia, la) && std::getline(ib, lb) && la == lb) {}
-  throw CheckpointError("checkpoint '" + path + "' was written with another config: '" + la + "' there, '" + lb +
-                        "' now (only [output], [checkpoint] and [run] may change on restart)");
-}
 
 SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile> file, Domain domain,
                                    const ShearRunOptions& options) {
@@ -162,9 +140,12 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
   sim.add_observer(series);
   if (file && s.snapshot_interval > 0) sim.add_observer(std::make_shared<SnapshotObserver>(file, s.snapshot_interval));
   // Live coarse graining; its cost is reported beside the shear phase's.
+  // Counted from the start of the shear, also after a restart; checkpoints hold the accumulators.
   std::vector<std::shared_ptr<cg::Observer>> cgs;
   for (const cg::Definition& d : s.cg) {
-    cgs.push_back(std::make_shared<cg::Observer>(d, file, sim.step_count()));
+    cgs.push_back(std::make_shared<cg::Observer>(d, file, shear_start_step));
+    if (guarded) cgs.back()->keep_written_windows();
+    if (ck) cgs.back()->load(ck->extras);
     sim.add_observer(cgs.back());
   }
   const long steps = std::lround(s.strain / (s.shear_rate * s.dt));  // run.steps round-trips exactly
@@ -178,7 +159,7 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
     g.config_toml = options.config_toml;
     g.diameter = s.particles.mean_diameter;
     g.dt_over_tc = s.dt / s.derived.contact_time_mean;
-    guard = std::make_shared<RunGuard>(g, options.comm, [&, series, control](CheckpointExtras& x) {
+    guard = std::make_shared<RunGuard>(g, options.comm, [&, series, control, cgs](CheckpointExtras& x) {
       x.strings["scene.phase"] = "shear";
       x.numbers["scene.shear_start_step"] = static_cast<double>(shear_start_step);
       x.numbers["scene.preparation_steps"] = static_cast<double>(result.preparation_steps);
@@ -188,6 +169,7 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
       x.numbers["stress_control.last_error"] = control ? control->last_error() : 0.0;
       x.numbers["output.snapshots_written"] = file ? static_cast<double>(file->snapshot_count()) : 0.0;
       series->save(x);
+      for (const auto& o : cgs) o->save(x);
     });
     sim.add_observer(guard);
   }
@@ -196,9 +178,7 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
   result.shear_steps = sim.step_count() - shear_start_step;
   result.shear_seconds = seconds_since(t0);
   if (guard) {
-    // A final checkpoint lets a finished run be extended (a longer run.strain on restart).
-    const bool periodic = s.checkpoint.interval_steps > 0 || s.checkpoint.interval_minutes > 0;
-    if (periodic && !guard->stop_requested()) guard->checkpoint(sim);
+    guard->checkpoint_at_end(sim);  // lets a finished run be extended (a longer run.strain on restart)
     result.checkpoint = guard->last_checkpoint();
     if (guard->stop_requested()) {
       result.interrupted = true;

@@ -7,6 +7,7 @@
 
 #include "analysis/checkpoint.hpp"
 #include "analysis/run_file.hpp"
+#include "analysis/run_guard.hpp"
 #include "analysis/time_series.hpp"
 #include "core/scene_config.hpp"
 #include "parallel/domain.hpp"
@@ -23,21 +24,13 @@ struct SimpleShearResult {
   double preparation_seconds = 0, shear_seconds = 0;
 };
 
-// Checkpointing and restart (analysis/checkpoint.hpp, analysis/run_guard.hpp). Checkpoints
-// cover the shear phase (the preparation is repeated from the seed if a run stops before).
-struct ShearRunOptions {
-  MPI_Comm comm = MPI_COMM_NULL;  // MPI_COMM_NULL: no checkpoints, signals or invariant checks
-  std::shared_ptr<CheckpointData> restart;  // continue from this checkpoint (null: start fresh);
-  std::string restart_file;                 // its path, for messages
-  std::string config_toml;        // the resolved config, stored in checkpoints
-};
+// Checkpoints cover the shear phase (the preparation is repeated from the seed if a run stops
+// before); see RunOptions in analysis/run_guard.hpp.
+using ShearRunOptions = RunOptions;
 
 // `domain` decomposes the box over MPI ranks (default: serial).
 SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile> file, Domain domain = {},
                                    const ShearRunOptions& options = {});
 
-// Throws CheckpointError if the checkpoint's config differs from `config_toml` in anything
-// but [output], [checkpoint] and [run] (a longer run may continue from a shorter one).
-void check_restart_config(const std::string& checkpoint_toml, const std::string& config_toml, const std::string& path);
 
 }  // namespace rheodem
