@@ -65,12 +65,12 @@ void print_steady(const SimpleShearResult& r) {
 
 // The checkpoint to continue from: --restart FILE, or with --resume the newest valid one beside
 // the output (none: a fresh run). Read and checked before any output is touched.
-ShearRunOptions restart_options(const SceneConfig& scene, const std::string& config_toml, const std::string& restart,
-                                bool resume, const MpiSession& mpi) {
-  ShearRunOptions o;
+RunOptions restart_options(const std::string& output_file, const std::string& config_toml, const std::string& restart,
+                           bool resume, const MpiSession& mpi) {
+  RunOptions o;
   o.comm = MPI_COMM_WORLD;
   o.config_toml = config_toml;
-  o.restart_file = resume && restart.empty() ? newest_valid_checkpoint(scene.output_file, MPI_COMM_WORLD) : restart;
+  o.restart_file = resume && restart.empty() ? newest_valid_checkpoint(output_file, MPI_COMM_WORLD) : restart;
   if (o.restart_file.empty()) return o;
   o.restart = std::make_shared<CheckpointData>(read_checkpoint(o.restart_file, MPI_COMM_WORLD));
   check_restart_config(o.restart->config_toml, config_toml, o.restart_file);
@@ -110,7 +110,8 @@ void print_split_bottom(const SplitBottomResult& r) {
               r.fill_seconds, r.rotation_steps, r.rotation_seconds, r.particle_steps_per_second);
 }
 
-int run_split_bottom_command(Config& cfg, bool check_only, const MpiSession& mpi) {
+int run_split_bottom_command(Config& cfg, bool check_only, const std::string& restart, bool resume,
+                             const MpiSession& mpi) {
   const SplitBottomConfig scene = read_split_bottom_config(cfg);
   if (mpi.rank() == 0) std::cout << describe(scene) << std::flush;
   if (check_only) {
@@ -120,8 +121,12 @@ int run_split_bottom_command(Config& cfg, bool check_only, const MpiSession& mpi
   Domain domain = mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.common.ranks) : Domain{};
   if (mpi.rank() == 0 && domain.parallel())
     std::printf("domain decomposition: %d x %d x %d ranks\n", domain.dims()[0], domain.dims()[1], domain.dims()[2]);
+  const RunOptions options = restart_options(scene.output_file, cfg.resolved_toml(), restart, resume, mpi);
+  if (options.restart) keep_earlier_output(scene.output_file, options.restart->step, mpi);
+  if (scene.common.checkpoint.on_signal) install_checkpoint_signal_handlers();
   auto file = std::make_shared<RunFile>(scene.output_file, MPI_COMM_WORLD, cfg.resolved_toml(), build_info(mpi.size()));
-  const SplitBottomResult r = run_split_bottom(scene, file, domain);
+  const SplitBottomResult r = run_split_bottom(scene, file, domain, options);
+  if (r.interrupted) return kExitCheckpointedOnSignal;
   if (mpi.rank() == 0) {
     print_split_bottom(r);
     std::printf("output: %s\n", file->path().c_str());
@@ -135,12 +140,8 @@ int run_command(const std::string& config_path, const std::vector<std::string>& 
   if (!out.empty()) overrides.push_back("output.file=\"" + out + "\"");
   Config cfg = Config::from_file(config_path, overrides);
   // scene.type picks the scene's reader and driver.
-  if (cfg.get_choice("scene.type", "simple_shear", {"simple_shear", "split_bottom"}) == "split_bottom") {
-    if (!restart.empty() || resume)
-      throw ConfigError("--restart/--resume: checkpoints are written and read for scene.type = \"simple_shear\" "
-                        "only; the split-bottom scene has none yet");
-    return run_split_bottom_command(cfg, check_only, mpi);
-  }
+  if (cfg.get_choice("scene.type", "simple_shear", {"simple_shear", "split_bottom"}) == "split_bottom")
+    return run_split_bottom_command(cfg, check_only, restart, resume, mpi);
   const SceneConfig scene = read_scene_config(cfg);
   if (mpi.rank() == 0) std::cout << describe(scene) << std::flush;
   if (mpi.rank() == 0)
@@ -152,7 +153,7 @@ int run_command(const std::string& config_path, const std::vector<std::string>& 
   Domain domain = mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks) : Domain{};
   if (mpi.rank() == 0 && domain.parallel())
     std::printf("domain decomposition: %d x %d x %d ranks\n", domain.dims()[0], domain.dims()[1], domain.dims()[2]);
-  const ShearRunOptions options = restart_options(scene, cfg.resolved_toml(), restart, resume, mpi);
+  const RunOptions options = restart_options(scene.output_file, cfg.resolved_toml(), restart, resume, mpi);
   if (options.restart) keep_earlier_output(scene.output_file, options.restart->step, mpi);
   if (scene.checkpoint.on_signal) install_checkpoint_signal_handlers();
   auto file = std::make_shared<RunFile>(scene.output_file, MPI_COMM_WORLD, cfg.resolved_toml(), build_info(mpi.size()));

@@ -4,13 +4,16 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <numbers>
 #include <random>
 #include <stdexcept>
 #include <unordered_map>
 
+#include "analysis/time_series.hpp"
 #include "boundaries/walls.hpp"
 #include "cases/split_bottom/erf_fit.hpp"
+#include "cases/split_bottom/split_bottom_checkpoint.hpp"
 #include "cases/split_bottom/split_bottom_fields.hpp"
 #include "core/progress.hpp"
 #include "core/simulation.hpp"
@@ -174,45 +177,55 @@ Totals grain_totals(const Simulation& sim) {
   return t;
 }
 
+// The rotation phase's time series; the rows are kept for checkpoints (a restarted run writes
+// them to its new output file first).
 class SeriesObserver : public Observer {
  public:
-  SeriesObserver(std::shared_ptr<RunFile> file, long every, double t0) : file_(std::move(file)), t0_(t0) { interval = every; }
+  SeriesObserver(std::shared_ptr<RunFile> file, long every) : file_(std::move(file)) { interval = every; }
+  double t0 = 0;  // time of the rotation start
   void observe(const Simulation& sim) override {
     const Totals t = grain_totals(sim);
-    if (file_)
-      file_->append_time_series({{"time", sim.time() - t0_}, {"step", static_cast<double>(sim.step_count())},
-                                 {"kinetic_energy", t.kinetic}, {"mean_omega", t.omega_mean},
-                                 {"mean_height", t.mean_z}});
+    rows_.append(file_.get(), {{"time", sim.time() - t0}, {"step", static_cast<double>(sim.step_count())},
+                               {"kinetic_energy", t.kinetic}, {"mean_omega", t.omega_mean},
+                               {"mean_height", t.mean_z}});
   }
+  void save(CheckpointExtras& x) const { rows_.save(x, "time_series"); }
+  void load(const CheckpointExtras& x) { rows_.load(x, "time_series", file_.get()); }
 
  private:
   std::shared_ptr<RunFile> file_;
-  double t0_;
+  WrittenRows rows_;
 };
 
-// Settles under gravity until the grains' kinetic energy is negligible; returns steps taken.
-long settle(Simulation& sim, const SplitBottomConfig& c) {
+// Settles under gravity until the grains' kinetic energy is negligible. The test runs every
+// 10 ms of simulated time counted from step 0 (the start of the filling), so a run continued
+// from a checkpoint tests at the same steps; `quiet` counts the passing tests in a row (kept in
+// checkpoints). Returns false if `stop` ended the run early (a checkpoint was written).
+bool settle(Simulation& sim, const SplitBottomConfig& c, long& quiet, const std::function<bool()>& stop) {
   const ParticleInputs& in = c.common.particles;
   const double m = sphere_mass(0.5 * in.mean_diameter, in.density);
   const double tol = c.settle_kinetic_energy * m * std::max(c.gravity, 1e-12) * in.mean_diameter;
   const long chunk = std::max<long>(1, std::lround(0.01 / c.common.dt));  // 10 ms
   const long max_steps = std::lround(c.settle_max_time / c.common.dt);
-  long steps = 0;
-  int quiet = 0;
-  while (steps < max_steps) {
-    sim.run(chunk);
-    steps += chunk;
-    const Totals t = grain_totals(sim);
-    quiet = t.kinetic / std::max(1.0, t.grains) < tol ? quiet + 1 : 0;
-    if (!c.quiet && sim.domain().rank() == 0)
-      std::printf("  fill t = %.3f s: kinetic energy per grain / (m g d) = %.3g, H = 2<z> = %.4g m\n", sim.time(),
-                  t.kinetic / std::max(1.0, t.grains) / (m * std::max(c.gravity, 1e-12) * in.mean_diameter),
-                  2 * t.mean_z);
-    if (quiet >= 3) return steps;
+  for (;;) {
+    const long step = sim.step_count();
+    // A checkpoint written at a test step precedes that test: a restart there runs it first.
+    if (step > 0 && step % chunk == 0) {
+      const Totals t = grain_totals(sim);
+      quiet = t.kinetic / std::max(1.0, t.grains) < tol ? quiet + 1 : 0;
+      if (!c.quiet && sim.domain().rank() == 0)
+        std::printf("  fill t = %.3f s: kinetic energy per grain / (m g d) = %.3g, H = 2<z> = %.4g m\n", sim.time(),
+                    t.kinetic / std::max(1.0, t.grains) / (m * std::max(c.gravity, 1e-12) * in.mean_diameter),
+                    2 * t.mean_z);
+      if (quiet >= 3) return true;
+    }
+    if (step >= max_steps)
+      throw std::runtime_error("settling did not bring the kinetic energy per grain below " +
+                               format_number(c.settle_kinetic_energy) + " m g d within fill.max_time = " +
+                               format_number(c.settle_max_time) + " s");
+    sim.run(chunk - step % chunk, stop);
+    if (stop && stop()) return false;
   }
-  throw std::runtime_error("settling did not bring the kinetic energy per grain below " +
-                           format_number(c.settle_kinetic_energy) + " m g d within fill.max_time = " +
-                           format_number(c.settle_max_time) + " s");
 }
 
 std::vector<BandFit> fit_bands(const RZFields& f, double omega) {
@@ -259,15 +272,21 @@ SplitBottomSetup build_split_bottom(const SplitBottomConfig& c, Domain domain) {
   insert_grains(p, c, c.count, z_lo, z_hi, c.common.seed);
   SplitBottomSetup setup{Simulation(std::move(p), split_bottom_cell(c, top), c.common.contact, c.common.dt,
                                     c.common.skin, domain),
-                         nullptr, n_walls};
-  Simulation& sim = setup.sim;
-  sim.set_velocity_predictor(c.common.velocity_predictor);
-  sim.set_gravity({0, 0, -c.gravity});
-  setup.walls = std::make_shared<SmoothWalls>(
+                         make_smooth_walls(c), n_walls};
+  set_up_forces(setup.sim, c, setup.walls);
+  return setup;
+}
+
+std::shared_ptr<SmoothWalls> make_smooth_walls(const SplitBottomConfig& c) {
+  return std::make_shared<SmoothWalls>(
       c.common.contact, std::vector<CylinderWall>{{c.inner_radius, false, 0.0}, {c.outer_radius, true, 0.0}},
       std::vector<SplitFloor>{{0.0, c.split_radius, 0.0, 0.0}});
-  sim.add_force_contribution(setup.walls);
-  return setup;
+}
+
+void set_up_forces(Simulation& sim, const SplitBottomConfig& c, const std::shared_ptr<SmoothWalls>& walls) {
+  sim.set_velocity_predictor(c.common.velocity_predictor);
+  sim.set_gravity({0, 0, -c.gravity});
+  sim.add_force_contribution(walls);
 }
 
 void start_rotation(SplitBottomSetup& setup, double omega) {
@@ -276,44 +295,91 @@ void start_rotation(SplitBottomSetup& setup, double omega) {
   setup.sim.add_control(std::make_unique<PrescribedRotation>(omega));  // their rough layers
 }
 
-SplitBottomResult run_split_bottom(const SplitBottomConfig& c, std::shared_ptr<RunFile> file, Domain domain) {
+SplitBottomResult run_split_bottom(const SplitBottomConfig& c, std::shared_ptr<RunFile> file, Domain domain,
+                                   const RunOptions& options) {
   SplitBottomResult res;
   const ParticleInputs& in = c.common.particles;
-  SplitBottomSetup setup = build_split_bottom(c, domain);
+  CheckpointData* ck = options.restart.get();
+  if (ck && options.comm == MPI_COMM_NULL) throw std::invalid_argument("run_split_bottom: a restart needs a communicator");
+  SplitBottomProgress progress = ck ? SplitBottomProgress::load(ck->extras, options.restart_file) : SplitBottomProgress{};
+  SplitBottomSetup setup = ck ? resume_split_bottom(c, *ck, domain, options.restart_file) : build_split_bottom(c, domain);
   Simulation& sim = setup.sim;
   res.wall_particles = setup.wall_particles;
   res.grains = c.count;
   res.target_height = c.fill_height;
+  res.resumed_from_step = ck ? ck->step : -1;
   const bool talk = !c.quiet && domain.rank() == 0;
 
-  // Filling.
-  auto t0 = std::chrono::steady_clock::now();
-  res.fill_steps = settle(sim, c);
-  res.fill_seconds = seconds_since(t0);
-  res.settled_height = 2 * grain_totals(sim).mean_z;
-  if (talk)
-    std::printf("filled: N = %lld grains + %lld wall particles, target H = %.4g m, settled H = 2<z> = %.4g m "
-                "(%ld steps, %.1f s)\n", static_cast<long long>(res.grains), static_cast<long long>(res.wall_particles),
-                res.target_height, res.settled_height, res.fill_steps, res.fill_seconds);
-
-  start_rotation(setup, c.omega);
-  const double t_start = sim.time();
-  const long steps = std::lround(c.rotation_time / c.common.dt);
-  const long measure_from = std::lround(c.measure_start / c.common.dt);
-  const long sample_every = std::max<long>(1, std::lround(c.sample_interval / c.common.dt));
+  // What the rotation measures, and the guard that checkpoints all of it with the phase.
   RZGrid grid{c.bins_r, c.bins_z, c.inner_radius, c.outer_radius, 0.0, c.fill_height};
   auto fields = std::make_shared<CGRZFields>(grid, c.opening, c.cg_width, in.mean_diameter, in.density,
                                              c.common.contact.normal.k1);
-  sim.add_observer(std::make_shared<SeriesObserver>(file, std::max<long>(1, std::lround(c.series_interval / c.common.dt)), t_start));
-  t0 = std::chrono::steady_clock::now();
-  sim.add_observer(std::make_shared<ProgressObserver>("rotation", steps, !talk));
+  auto series = std::make_shared<SeriesObserver>(file, std::max<long>(1, std::lround(c.series_interval / c.common.dt)));
+  if (ck) {
+    series->load(ck->extras);
+    fields->load(ck->extras);
+  }
+  const std::shared_ptr<RunGuard> guard =
+      split_bottom_guard(c, options, setup.wall_particles, [&progress, series, fields](CheckpointExtras& x) {
+        progress.save(x);
+        series->save(x);
+        fields->save(x);
+      });
+  const auto stop = [&guard] { return guard && guard->stop_requested(); };
+  auto interrupted = [&] {
+    res.interrupted = true;
+    res.signal = guard->stopped_by_signal();
+    res.checkpoint = guard->last_checkpoint();
+    return res;
+  };
+
+  if (progress.phase == "fill") {
+    if (guard) sim.add_observer(guard);
+    const auto t0 = std::chrono::steady_clock::now();
+    const bool settled = settle(sim, c, progress.quiet_checks, stop);
+    progress.fill_seconds += seconds_since(t0);
+    if (!settled) return interrupted();
+    progress.fill_steps = sim.step_count();
+    progress.settled_height = 2 * grain_totals(sim).mean_z;
+    progress.phase = "rotation";
+    progress.rotation_start_step = sim.step_count();
+    progress.rotation_start_time = sim.time();
+    sim.clear_controls_and_observers();  // the guard comes back after the rotation's observers
+    if (talk)
+      std::printf("filled: N = %lld grains + %lld wall particles, target H = %.4g m, settled H = 2<z> = %.4g m "
+                  "(%ld steps, %.1f s)\n", static_cast<long long>(res.grains), static_cast<long long>(res.wall_particles),
+                  res.target_height, progress.settled_height, progress.fill_steps, progress.fill_seconds);
+  }
+  res.fill_steps = progress.fill_steps;
+  res.fill_seconds = progress.fill_seconds;
+  res.settled_height = progress.settled_height;
+
+  start_rotation(setup, c.omega);
+  const double t_start = progress.rotation_start_time;
+  const long steps = std::lround(c.rotation_time / c.common.dt);
+  const long remaining = std::max(0L, steps - (sim.step_count() - progress.rotation_start_step));
+  const long measure_from = std::lround(c.measure_start / c.common.dt);
+  const long sample_every = std::max<long>(1, std::lround(c.sample_interval / c.common.dt));
+  series->t0 = t_start;
+  sim.add_observer(series);
+  auto t0 = std::chrono::steady_clock::now();
+  sim.add_observer(std::make_shared<ProgressObserver>("rotation", remaining, !talk));
   sim.add_observer(std::make_shared<FieldSampler>(fields, sample_every, t_start + (measure_from - 0.5) * c.common.dt));
-  sim.run(steps);
+  // Last: a checkpoint taken at a step holds what every other observer did at that step.
+  if (guard) sim.add_observer(guard);
+  const long step_before = sim.step_count();
+  sim.run(remaining, stop);
+  if (guard) {
+    guard->checkpoint_at_end(sim);
+    res.checkpoint = guard->last_checkpoint();
+    if (guard->stop_requested()) return interrupted();
+  }
   res.final_count = sim.global_count();
   res.rotation_steps = steps;
   res.rotation_seconds = seconds_since(t0);
   const double n_all = static_cast<double>(res.grains + res.wall_particles);
-  res.particle_steps_per_second = res.rotation_seconds > 0 ? n_all * steps / res.rotation_seconds : 0;
+  const double steps_here = static_cast<double>(sim.step_count() - step_before);
+  res.particle_steps_per_second = res.rotation_seconds > 0 ? n_all * steps_here / res.rotation_seconds : 0;
 
   // Measurements.
   const RZFields f = fields->fields(sim);

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "analysis/run_file.hpp"
+#include "analysis/run_guard.hpp"
 #include "boundaries/periodic_cell.hpp"
 #include "boundaries/walls.hpp"
 #include "core/simulation.hpp"
@@ -75,6 +76,10 @@ struct SplitBottomSetup {
   std::int64_t wall_particles = 0;
 };
 SplitBottomSetup build_split_bottom(const SplitBottomConfig& c, Domain domain = {});
+// The smooth walls behind the rough layers (not turning yet), and what build_split_bottom sets
+// on the simulation besides its particles: velocity predictor, gravity, those walls.
+std::shared_ptr<SmoothWalls> make_smooth_walls(const SplitBottomConfig& c);
+void set_up_forces(Simulation& sim, const SplitBottomConfig& c, const std::shared_ptr<SmoothWalls>& walls);
 // The outer cylinder, the outer bottom ring and their rough layers turn at omega from now on.
 void start_rotation(SplitBottomSetup& setup, double omega);
 
@@ -93,6 +98,10 @@ struct LocalRheology {
 };
 
 struct SplitBottomResult {
+  bool interrupted = false;      // stopped by a signal after writing `checkpoint`
+  int signal = 0;
+  std::string checkpoint;        // the last checkpoint written ("" if none)
+  long resumed_from_step = -1;   // step of the checkpoint the run continued from (-1: fresh)
   std::int64_t grains = 0, wall_particles = 0;
   long final_count = 0;  // particles in the simulation at the end (all ranks): grains + walls
   double target_height = 0, settled_height = 0;
@@ -111,6 +120,10 @@ std::vector<LocalRheology> band_centre_rheology(const RZFields& f, double rate_f
 void write_split_bottom_output(const std::shared_ptr<RunFile>& file, const SplitBottomConfig& c,
                                const SplitBottomResult& r, const RZFields& f);
 
-SplitBottomResult run_split_bottom(const SplitBottomConfig& c, std::shared_ptr<RunFile> file, Domain domain = {});
+// With options.comm set the run is guarded: checkpoints (at c.common.checkpoint's interval, on
+// SIGTERM/SIGINT/SIGUSR1, in the filling and the rotation phase), invariant checks; with
+// options.restart it continues from that checkpoint (cases/split_bottom/split_bottom_checkpoint.hpp).
+SplitBottomResult run_split_bottom(const SplitBottomConfig& c, std::shared_ptr<RunFile> file, Domain domain = {},
+                                   const RunOptions& options = {});
 
 }  // namespace rheodem

@@ -77,6 +77,7 @@ SplitBottomConfig read_split_bottom_config(Config& cfg) {
   c.band_rate_fraction = cfg.get_double("measure.band_rate_fraction", 0.5, Range::left_open(0, 1));
   c.output_file = cfg.get_string("output.file", "split_bottom.h5");
   c.quiet = cfg.get_bool("output.quiet", false);
+  read_checkpointing(cfg, c.common);
   cfg.reject_unknown_keys();
   return c;
 }

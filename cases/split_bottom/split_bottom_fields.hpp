@@ -61,6 +61,9 @@ class CGRZFields : public RZFieldSource {
              double stiffness);
   void sample(const Simulation& sim) override;
   RZFields fields(const Simulation& sim) const override;
+  // Checkpoint/restart: the accumulator under "split_bottom.cg" (split_bottom_checkpoint.cpp).
+  void save(CheckpointExtras& x) const;
+  void load(const CheckpointExtras& x);
 
  private:
   RZGrid grid_;
