@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <hdf5.h>
 #include <mpi.h>
+#include <unistd.h>
 
 #include <cstring>
 #include <filesystem>
@@ -63,7 +64,11 @@ snapshot_strain = 0.0
 
 std::string dir() {
   static const std::string d = [] {
-    const fs::path p = fs::temp_directory_path() / ("rheodem_test_checkpoint_cg_" + std::to_string(world_size()));
+    // Rank 0's process id in the name: test trees run at the same time (a Release and a sanitizer
+    // build) must not share the directory.
+    long pid = getpid();
+    MPI_Bcast(&pid, 1, MPI_LONG, 0, MPI_COMM_WORLD);
+    const fs::path p = fs::temp_directory_path() / ("rheodem_test_checkpoint_cg_" + std::to_string(world_size()) + "_" + std::to_string(pid));
     if (world_rank() == 0) {
       fs::remove_all(p);
       fs::create_directories(p);

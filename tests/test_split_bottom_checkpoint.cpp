@@ -86,7 +86,11 @@ time_series_interval = 0.01
 
 std::string dir() {
   static const std::string d = [] {
-    const fs::path p = fs::temp_directory_path() / ("rheodem_test_split_bottom_checkpoint_" + std::to_string(world_size()));
+    // Rank 0's process id in the name: test trees run at the same time (a Release and a sanitizer
+    // build) must not share the directory.
+    long pid = getpid();
+    MPI_Bcast(&pid, 1, MPI_LONG, 0, MPI_COMM_WORLD);
+    const fs::path p = fs::temp_directory_path() / ("rheodem_test_split_bottom_checkpoint_" + std::to_string(world_size()) + "_" + std::to_string(pid));
     if (world_rank() == 0) {
       fs::remove_all(p);
       fs::create_directories(p);
