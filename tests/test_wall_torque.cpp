@@ -72,7 +72,7 @@ Balance measure_balance(Simulation& sim, const std::shared_ptr<SmoothWalls>& wal
   sim.run(2500);
   Balance b;
   b.dL = grain_angular_momentum(sim) - L0;
-  b.integral = meter->local_integral();
+  b.integral = meter->integral();
   b.elapsed = sim.time() - t0;
   b.mean = meter->take_mean(sim);
   return b;

@@ -56,8 +56,19 @@ WallTorques local_wall_torques(const Simulation& sim, const SmoothWalls& walls) 
   return t;
 }
 
+namespace {
+
+WallTorques global_wall_torques(const Simulation& sim, const SmoothWalls& walls) {
+  const WallTorques local = local_wall_torques(sim, walls);
+  double b[2] = {local.fixed, local.rotating};
+  sim.domain().sum_in_place(b, 2);
+  return {b[0], b[1]};
+}
+
+}  // namespace
+
 WallTorqueMeter::WallTorqueMeter(std::shared_ptr<const SmoothWalls> walls, const Simulation& sim)
-    : walls_(std::move(walls)), last_(local_wall_torques(sim, *walls_)), last_step_(sim.step_count()),
+    : walls_(std::move(walls)), last_(global_wall_torques(sim, *walls_)), last_step_(sim.step_count()),
       since_(sim.time()) {
   interval = 1;
 }
@@ -67,7 +78,7 @@ void WallTorqueMeter::observe(const Simulation& sim) {
   if (sim.step_count() != last_step_ + 1)
     throw std::logic_error("WallTorqueMeter must observe every step (last at " + std::to_string(last_step_) +
                            ", now " + std::to_string(sim.step_count()) + ")");
-  const WallTorques now = local_wall_torques(sim, *walls_);
+  const WallTorques now = global_wall_torques(sim, *walls_);
   const double h = 0.5 * sim.dt();
   integral_.fixed += h * (last_.fixed + now.fixed);
   integral_.rotating += h * (last_.rotating + now.rotating);
@@ -78,13 +89,24 @@ void WallTorqueMeter::observe(const Simulation& sim) {
 WallTorques WallTorqueMeter::take_mean(const Simulation& sim) {
   observe(sim);  // this step, if the meter has not seen it yet (observer order does not matter)
   const double elapsed = sim.time() - since_;
-  double b[2] = {integral_.fixed, integral_.rotating};
-  if (!(elapsed > 0)) b[0] = last_.fixed, b[1] = last_.rotating;
-  sim.domain().sum_in_place(b, 2);
-  const double scale = elapsed > 0 ? 1 / elapsed : 1;
+  const WallTorques mean = elapsed > 0 ? WallTorques{integral_.fixed / elapsed, integral_.rotating / elapsed} : last_;
   integral_ = {};
   since_ = sim.time();
-  return {b[0] * scale, b[1] * scale};
+  return mean;
+}
+
+void WallTorqueMeter::save(CheckpointExtras& x) const {
+  x.arrays["wall_torque.state"] = {last_.fixed, last_.rotating, integral_.fixed, integral_.rotating,
+                                   static_cast<double>(last_step_), since_};
+}
+
+void WallTorqueMeter::load(const CheckpointExtras& x) {
+  const std::vector<double>& s = x.array("wall_torque.state");
+  if (s.size() != 6) throw CheckpointError("checkpoint: 'wall_torque.state' has " + std::to_string(s.size()) + " values, expected 6");
+  last_ = {s[0], s[1]};
+  integral_ = {s[2], s[3]};
+  last_step_ = static_cast<long>(s[4]);
+  since_ = s[5];
 }
 
 void write_split_bottom_output(const std::shared_ptr<RunFile>& file, const SplitBottomConfig& c,
