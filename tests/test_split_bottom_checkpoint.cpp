@@ -165,7 +165,7 @@ void expect_bitwise_equal(const CheckpointData& a, const CheckpointData& b) {
       << "contact histories (pairs and smooth walls)";
   EXPECT_EQ(std::memcmp(&a.cell_now, &b.cell_now, sizeof a.cell_now), 0) << "cell";
   for (const auto& [k, v] : a.extras.numbers) {
-    if (!k.ends_with("seconds")) EXPECT_EQ(v, b.extras.number(k)) << k;
+    if (!k.ends_with("seconds")) { EXPECT_EQ(v, b.extras.number(k)) << k; }
   }
   EXPECT_EQ(a.extras.strings, b.extras.strings);
   EXPECT_EQ(a.extras.arrays.size(), b.extras.arrays.size());
