@@ -26,14 +26,16 @@
 #include "cases/simple_shear/simple_shear.hpp"
 #include "core/config.hpp"
 #include "core/scene_config.hpp"
+#include "tests/checkpoint_test_support.hpp"
 
 using namespace rheodem;
 namespace fs = std::filesystem;
 
 namespace {
 
-int world_rank() { int r; MPI_Comm_rank(MPI_COMM_WORLD, &r); return r; }
-int world_size() { int r; MPI_Comm_size(MPI_COMM_WORLD, &r); return r; }
+using test::world_rank;
+using test::world_size;
+using test::same_bits;
 
 // A small stress-controlled scene at I = 0.05 (fast to prepare and shear); friction on, so
 // tangential springs are part of the state.
@@ -61,15 +63,7 @@ snapshot_strain = 0.0
 )";
 
 std::string dir() {
-  static const std::string d = [] {
-    const fs::path p = fs::temp_directory_path() / ("rheodem_test_checkpoint_" + std::to_string(world_size()));
-    if (world_rank() == 0) {
-      fs::remove_all(p);
-      fs::create_directories(p);
-    }
-    MPI_Barrier(MPI_COMM_WORLD);
-    return p.string();
-  }();
+  static const std::string d = test::scratch_directory("rheodem_test_checkpoint");
   return d;
 }
 
@@ -116,28 +110,9 @@ const std::string& prepared() {
   return path;
 }
 
-template <class T>
-bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
-  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
-}
-
 // Everything but the config text (whose output path differs) must agree to the bit.
 void expect_bitwise_equal(const CheckpointData& a, const CheckpointData& b) {
-  EXPECT_EQ(a.step, b.step);
-  EXPECT_EQ(std::memcmp(&a.time, &b.time, sizeof a.time), 0);
-  const Particles &p = a.particles, &q = b.particles;
-  EXPECT_TRUE(same_bits(p.id, q.id)) << "ids / order";
-  EXPECT_TRUE(same_bits(p.x, q.x)) << "positions at build";
-  EXPECT_TRUE(same_bits(a.position_now, b.position_now)) << "positions";
-  EXPECT_TRUE(same_bits(p.v, q.v)) << "velocities";
-  EXPECT_TRUE(same_bits(p.w, q.w)) << "angular velocities";
-  EXPECT_TRUE(same_bits(p.f, q.f)) << "forces";
-  EXPECT_TRUE(same_bits(p.t, q.t)) << "torques";
-  EXPECT_TRUE(same_bits(p.history_first, q.history_first)) << "history counts";
-  ASSERT_EQ(p.history_store.size(), q.history_store.size());
-  EXPECT_EQ(std::memcmp(p.history_store.data(), q.history_store.data(), p.history_store.size() * sizeof(StoredHistory)), 0)
-      << "contact histories";
-  EXPECT_EQ(std::memcmp(&a.cell_now, &b.cell_now, sizeof a.cell_now), 0) << "cell";
+  test::expect_same_engine_state(a, b);
   EXPECT_EQ(std::memcmp(&a.last_virial, &b.last_virial, sizeof a.last_virial), 0) << "virial";
   EXPECT_EQ(a.extras.numbers, b.extras.numbers) << "stress control, energy bookkeeping, counters";
   for (const auto& [k, v] : a.extras.arrays) EXPECT_TRUE(same_bits(v, b.extras.array(k))) << k;

@@ -17,14 +17,16 @@
 #include "analysis/run_file.hpp"
 #include "cases/simple_shear/simple_shear.hpp"
 #include "core/config.hpp"
+#include "tests/checkpoint_test_support.hpp"
 
 using namespace rheodem;
 namespace fs = std::filesystem;
 
 namespace {
 
-int world_rank() { int r; MPI_Comm_rank(MPI_COMM_WORLD, &r); return r; }
-int world_size() { int r; MPI_Comm_size(MPI_COMM_WORLD, &r); return r; }
+using test::world_rank;
+using test::world_size;
+using test::same_bits;
 
 // The scene of test_checkpoint.cpp with two live CG definitions. Strain per step ~1.6e-4 here:
 // the profile evaluates every ~30 steps from strain 0.01 on and writes a window every 3
@@ -63,19 +65,7 @@ snapshot_strain = 0.0
 )";
 
 std::string dir() {
-  static const std::string d = [] {
-    // Rank 0's process id in the name: test trees run at the same time (a Release and a sanitizer
-    // build) must not share the directory.
-    long pid = getpid();
-    MPI_Bcast(&pid, 1, MPI_LONG, 0, MPI_COMM_WORLD);
-    const fs::path p = fs::temp_directory_path() / ("rheodem_test_checkpoint_cg_" + std::to_string(world_size()) + "_" + std::to_string(pid));
-    if (world_rank() == 0) {
-      fs::remove_all(p);
-      fs::create_directories(p);
-    }
-    MPI_Barrier(MPI_COMM_WORLD);
-    return p.string();
-  }();
+  static const std::string d = test::scratch_directory("rheodem_test_checkpoint_cg");
   return d;
 }
 
@@ -147,10 +137,6 @@ CgOutput read_cg(const std::string& path) {
   H5Gclose(g);
   H5Fclose(f);
   return out;
-}
-
-bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
-  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0);
 }
 
 }  // namespace

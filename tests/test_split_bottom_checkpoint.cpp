@@ -26,14 +26,16 @@
 #include "cases/split_bottom/split_bottom.hpp"
 #include "cases/split_bottom/split_bottom_checkpoint.hpp"
 #include "core/config.hpp"
+#include "tests/checkpoint_test_support.hpp"
 
 using namespace rheodem;
 namespace fs = std::filesystem;
 
 namespace {
 
-int world_rank() { int r; MPI_Comm_rank(MPI_COMM_WORLD, &r); return r; }
-int world_size() { int r; MPI_Comm_size(MPI_COMM_WORLD, &r); return r; }
+using test::world_rank;
+using test::world_size;
+using test::same_bits;
 
 // Grains of 3.3 mm in a 30 degree wedge of 30..65 mm, 20 mm deep; friction 0.3 so that the
 // tangential springs carry real state. Wall particles of 6 mm leave gaps through which grains
@@ -85,19 +87,7 @@ time_series_interval = 0.01
 )";
 
 std::string dir() {
-  static const std::string d = [] {
-    // Rank 0's process id in the name: test trees run at the same time (a Release and a sanitizer
-    // build) must not share the directory.
-    long pid = getpid();
-    MPI_Bcast(&pid, 1, MPI_LONG, 0, MPI_COMM_WORLD);
-    const fs::path p = fs::temp_directory_path() / ("rheodem_test_split_bottom_checkpoint_" + std::to_string(world_size()) + "_" + std::to_string(pid));
-    if (world_rank() == 0) {
-      fs::remove_all(p);
-      fs::create_directories(p);
-    }
-    MPI_Barrier(MPI_COMM_WORLD);
-    return p.string();
-  }();
+  static const std::string d = test::scratch_directory("rheodem_test_split_bottom_checkpoint");
   return d;
 }
 
@@ -136,11 +126,6 @@ const SplitBottomResult& whole() {
   return r;
 }
 
-template <class T>
-bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
-  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
-}
-
 long wall_histories(const CheckpointData& d) {
   long n = 0;
   for (const StoredHistory& h : d.particles.history_store) n += h.partner < 0;
@@ -149,21 +134,7 @@ long wall_histories(const CheckpointData& d) {
 
 // Everything but wall-clock figures and the config text (whose output path differs).
 void expect_bitwise_equal(const CheckpointData& a, const CheckpointData& b) {
-  EXPECT_EQ(a.step, b.step);
-  EXPECT_EQ(std::memcmp(&a.time, &b.time, sizeof a.time), 0);
-  const Particles &p = a.particles, &q = b.particles;
-  EXPECT_TRUE(same_bits(p.id, q.id)) << "ids / order";
-  EXPECT_TRUE(same_bits(p.x, q.x)) << "positions at build";
-  EXPECT_TRUE(same_bits(a.position_now, b.position_now)) << "positions (the rotating layer's phase included)";
-  EXPECT_TRUE(same_bits(p.v, q.v)) << "velocities";
-  EXPECT_TRUE(same_bits(p.w, q.w)) << "angular velocities";
-  EXPECT_TRUE(same_bits(p.f, q.f)) << "forces";
-  EXPECT_TRUE(same_bits(p.t, q.t)) << "torques";
-  EXPECT_TRUE(same_bits(p.history_first, q.history_first)) << "history counts";
-  ASSERT_EQ(p.history_store.size(), q.history_store.size());
-  EXPECT_EQ(std::memcmp(p.history_store.data(), q.history_store.data(), p.history_store.size() * sizeof(StoredHistory)), 0)
-      << "contact histories (pairs and smooth walls)";
-  EXPECT_EQ(std::memcmp(&a.cell_now, &b.cell_now, sizeof a.cell_now), 0) << "cell";
+  test::expect_same_engine_state(a, b);
   for (const auto& [k, v] : a.extras.numbers) {
     if (!k.ends_with("seconds")) { EXPECT_EQ(v, b.extras.number(k)) << k; }
   }
