@@ -11,10 +11,18 @@
 //     then serves two contacts, which is what bounds this kernel (latency, not instruction
 //     count). A contact's result does not depend on which contact shares its lanes.
 //
-// Determinism: with one thread, each contact's force is added at once to i and j, in pair
-// order. With several threads, each pair force is stored, then every particle gathers its pair
-// forces in the same increasing pair order. Both paths add the same numbers in the same order,
-// so the result is bitwise identical for any OMP_NUM_THREADS.
+// Determinism: every particle receives its pair forces in increasing pair order, whatever the
+// number of threads, so the result is bitwise identical for any OMP_NUM_THREADS.
+//  - One thread (direct): each contact's force is added at once to i and j, in pair order.
+//  - Several threads (chunked): the owned blocks are split into one contiguous chunk per thread
+//    (ThreadChunks). A particle that only one chunk's pairs touch (nearly all of them: the
+//    particles are in spatial order) receives its forces directly from that chunk's thread, in
+//    pair order. A particle touched by several chunks (near a chunk boundary, or a ghost seen
+//    from two chunks) is shared: each chunk lists its contributions to it, in pair order, and
+//    after a barrier they are added chunk after chunk, i.e. again in increasing pair order.
+//    Subtracting f and adding -f round the same, so a listed -f is bitwise the direct f[j] -= f.
+//  - Kept pair forces (observers that read every contact's force): each pair force is stored,
+//    then every particle gathers its pair forces in increasing pair order.
 #include <algorithm>
 #include <cstdint>
 #include <vector>
@@ -23,10 +31,8 @@
 #include "contact/contact_parameters.hpp"
 #include "core/neighbor_list.hpp"
 #include "core/particles.hpp"
+#include "core/threads.hpp"
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 namespace rheodem {
 
@@ -39,45 +45,100 @@ struct ContactSums {
   void resize(std::size_t n) { virial.assign(n, Mat3{}); contacts.assign(n, 0); ghost_contacts.assign(n, 0); }
 };
 
-// The multi-threaded path stores every listed pair's force here (zero for pairs not in
-// contact). With `keep`, the one-thread path takes the same stored route for this evaluation
-// (bitwise the same forces, see above), so that observers such as coarse graining can read each
-// contact's force exactly as the step applied it; other evaluations stay on the direct path.
-struct PairForceBuffer {
-  std::vector<PairForce> force;
-  bool keep = false;
+// One force or torque contribution to a shared particle, listed by a chunk's thread.
+struct SharedContribution {
+  std::uint32_t target;
+  Vec3 force, torque;
 };
 
-inline int omp_threads() {
-#ifdef _OPENMP
-  return omp_get_max_threads();
-#else
-  return 1;
-#endif
-}
+// The chunked threaded path's plan: the owned blocks of one chunk per thread (balanced by pair
+// count), which particles several chunks touch, and each chunk's contributions to those. Redone
+// after every pair-list build (or change of thread count); costs one pass over the pairs.
+struct ThreadChunks {
+  std::vector<std::size_t> first_block;  // chunk c: blocks [first_block[c], first_block[c + 1])
+  std::vector<std::uint8_t> shared;      // per particle (owned, ghosts): touched by two chunks or more
+  std::vector<std::vector<SharedContribution>> listed;  // per chunk, in pair order
+  std::size_t n_shared = 0;
+  std::size_t planned_build = 0;  // NeighborList::n_rebuilds() of the plan (0: none yet)
+  std::size_t planned_particles = 0;
+  int planned_threads = 0;
+
+  int n_chunks() const { return static_cast<int>(first_block.size()) - 1; }
+  void plan(const NeighborList& nl, std::size_t n_particles, int n_threads, std::size_t block_size) {
+    if (planned_build == nl.n_rebuilds() && planned_particles == n_particles && planned_threads == n_threads) return;
+    const std::size_t n_owned = nl.n_owned();
+    const std::size_t n_blocks = (n_owned + block_size - 1) / block_size;
+    const std::size_t n_pairs = nl.n_pairs();
+    first_block.assign(n_threads + 1, n_blocks);
+    first_block[0] = 0;
+    std::size_t b = 0;
+    for (int c = 1; c < n_threads; ++c) {
+      const std::size_t goal = n_pairs * c / n_threads;
+      while (b < n_blocks && nl.first(std::min(n_owned, b * block_size)) < goal) ++b;
+      first_block[c] = b;
+    }
+    std::vector<int> home(n_particles, -1);
+    shared.assign(n_particles, 0);
+    auto touch = [&](std::size_t a, int c) {
+      if (home[a] < 0) home[a] = c;
+      else if (home[a] != c) shared[a] = 1;
+    };
+    for (int c = 0; c < n_threads; ++c)
+      for (std::size_t i = first_block[c] * block_size; i < std::min(n_owned, first_block[c + 1] * block_size); ++i)
+        for (std::uint32_t k = nl.first(i); k < nl.first(i + 1); ++k) {
+          touch(i, c);
+          touch(nl.partner(k), c);
+        }
+    n_shared = 0;
+    for (std::uint8_t s : shared) n_shared += s;
+    listed.resize(n_threads);
+    planned_build = nl.n_rebuilds();
+    planned_particles = n_particles;
+    planned_threads = n_threads;
+  }
+};
+
+// What the kernel keeps between evaluations.
+//  - force: with `keep`, every listed pair's force (zero for pairs not in contact) is stored and
+//    gathered (bitwise the same forces, see above), so that observers such as coarse graining can
+//    read each contact's force exactly as the step applied it; other evaluations do not store.
+//  - chunks: the plan of the chunked threaded path.
+struct KernelBuffers {
+  std::vector<PairForce> force;
+  bool keep = false;
+  ThreadChunks chunks;
+};
 
 template <class Law>
 class ContactForceKernel {
  public:
   void operator()(Particles& p, NeighborList& nl, const ContactParams& cp, double dt,
-                  ContactSums& sums, PairForceBuffer& buffer) const {
+                  ContactSums& sums, KernelBuffers& buffers) const {
     if (sums.wanted) sums.resize(p.n_owned);
-    const bool direct = omp_threads() == 1 && !buffer.keep;
-    if (!direct) buffer.force.resize(nl.n_pairs());
-    // Both flags are fixed for a whole evaluation: each combination gets its own pair loop,
-    // with no per-pair tests of them.
+    const int n_threads = omp_threads();
+    const Mode mode = buffers.keep ? Mode::stored : (n_threads == 1 ? Mode::direct : Mode::chunked);
+    if (mode == Mode::stored) buffers.force.resize(nl.n_pairs());
+    if (mode == Mode::chunked) buffers.chunks.plan(nl, p.size(), n_threads, kBlock);
+    // The mode and the sums flag are fixed for a whole evaluation: each combination gets its
+    // own pair loop, with no per-pair tests of them.
     const typename Law::Prepared law(cp);
-    if (direct) {
-      if (sums.wanted) run<true, true>(p, nl, law, dt, sums, nullptr);
-      else run<true, false>(p, nl, law, dt, sums, nullptr);
-    } else {
-      if (sums.wanted) run<false, true>(p, nl, law, dt, sums, buffer.force.data());
-      else run<false, false>(p, nl, law, dt, sums, buffer.force.data());
-      gather(p, nl, buffer);
-    }
+    auto run = [&]<bool want_sums>() {
+      switch (mode) {
+        case Mode::direct: pair_loop<Mode::direct, want_sums>(p, nl, law, dt, sums, buffers); break;
+        case Mode::chunked: pair_loop<Mode::chunked, want_sums>(p, nl, law, dt, sums, buffers); break;
+        case Mode::stored:
+          pair_loop<Mode::stored, want_sums>(p, nl, law, dt, sums, buffers);
+          gather(p, nl, buffers);
+          break;
+      }
+    };
+    if (sums.wanted) run.template operator()<true>();
+    else run.template operator()<false>();
   }
 
  private:
+  // How pair forces reach the particles (see the top of this file).
+  enum class Mode { direct, chunked, stored };
   using Prepared = typename Law::Prepared;
   // One contact per evaluation, or two in lanes.
   using Real = std::conditional_t<Law::lanes, Lanes, double>;
@@ -109,82 +170,112 @@ class ContactForceKernel {
     const std::uint32_t* __restrict partner;
     ContactHistory* __restrict history;
     std::uint8_t* __restrict touching;
-    PairForce* __restrict stored;  // multi-threaded path: the force of every listed pair
+    PairForce* __restrict stored;          // stored mode: the force of every listed pair
+    const std::uint8_t* __restrict shared;  // chunked mode: particles several chunks touch
     std::size_t n_owned;
   };
 
-  // The one-thread pair loop is compiled twice on x86-64 builds without AVX: as is (SSE2),
-  // and with the VEX encoding of the same instructions, taken when the processor has AVX.
-  // The three-operand form saves the register copies that SSE2's two-operand form needs (a
-  // fifth of this loop's instructions): about 6% of the kernel's time. Same operations, so
-  // bitwise the same results (no FMA: that would change the rounding). The threaded path
-  // stays SSE2: its OpenMP region is outlined before any inlining could retarget it.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__AVX__)
-  template <bool want_sums>
-  [[gnu::target("avx")]] static void pair_loop_avx(Particles& p, NeighborList& nl, const Prepared& law,
-                                                   double dt, ContactSums& sums) {
-    pair_loop<true, want_sums>(p, nl, law, dt, sums, nullptr);
-  }
-  template <bool direct, bool want_sums>
-  static void run(Particles& p, NeighborList& nl, const Prepared& law, double dt, ContactSums& sums,
-                  PairForce* stored) {
-    static const bool avx = __builtin_cpu_supports("avx");
-    if (direct && avx) pair_loop_avx<want_sums>(p, nl, law, dt, sums);
-    else pair_loop<direct, want_sums>(p, nl, law, dt, sums, stored);
-  }
-#else
-  template <bool direct, bool want_sums>
-  static void run(Particles& p, NeighborList& nl, const Prepared& law, double dt, ContactSums& sums,
-                  PairForce* stored) {
-    pair_loop<direct, want_sums>(p, nl, law, dt, sums, stored);
-  }
-#endif
-
-  // Per-thread scratch, grown to the largest block.
+  // Per-thread scratch, grown to the largest block; `listed` is the chunk's list of
+  // contributions to shared particles (chunked mode).
   struct Scratch {
     std::vector<Contact> list;
     std::vector<Started> started;
+    std::vector<SharedContribution>* listed = nullptr;
   };
 
-  // direct: one thread, forces accumulated in pair order; otherwise pair forces are stored for
-  // gather(). want_sums: per-particle virial and contact counts.
-  template <bool direct, bool want_sums>
-  RHEODEM_INLINE static void pair_loop(Particles& p, NeighborList& nl, const Prepared& law_params, double dt,
-                                       ContactSums& sums, PairForce* stored) {
+  // Blocks [b0, b1) through both passes. On x86-64 builds without AVX this is compiled twice:
+  // as is (SSE2), and with the VEX encoding of the same instructions, taken when the processor
+  // has AVX. The three-operand form saves the register copies that SSE2's two-operand form needs
+  // (a fifth of this loop's instructions): about 6% of the kernel's time. Same operations, so
+  // bitwise the same results (no FMA: that would change the rounding).
+  template <Mode mode, bool want_sums>
+  RHEODEM_INLINE static void blocks(const Arrays& a, const Prepared& law, double dt, ContactSums& sums,
+                                    std::size_t b0, std::size_t b1, Scratch& scratch) {
+    for (std::size_t b = b0; b < b1; ++b) block<mode, want_sums>(a, law, dt, sums, b, scratch);
+  }
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__AVX__)
+  template <Mode mode, bool want_sums>
+  [[gnu::target("avx")]] static void blocks_avx(const Arrays& a, const Prepared& law, double dt, ContactSums& sums,
+                                                std::size_t b0, std::size_t b1, Scratch& scratch) {
+    blocks<mode, want_sums>(a, law, dt, sums, b0, b1, scratch);
+  }
+  template <Mode mode, bool want_sums>
+  static void run_blocks(const Arrays& a, const Prepared& law, double dt, ContactSums& sums, std::size_t b0,
+                         std::size_t b1, Scratch& scratch) {
+    static const bool avx = __builtin_cpu_supports("avx");
+    if (avx) blocks_avx<mode, want_sums>(a, law, dt, sums, b0, b1, scratch);
+    else blocks<mode, want_sums>(a, law, dt, sums, b0, b1, scratch);
+  }
+#else
+  template <Mode mode, bool want_sums>
+  static void run_blocks(const Arrays& a, const Prepared& law, double dt, ContactSums& sums, std::size_t b0,
+                         std::size_t b1, Scratch& scratch) {
+    blocks<mode, want_sums>(a, law, dt, sums, b0, b1, scratch);
+  }
+#endif
+
+  // want_sums: per-particle virial and contact counts.
+  template <Mode mode, bool want_sums>
+  static void pair_loop(Particles& p, NeighborList& nl, const Prepared& law_params, double dt, ContactSums& sums,
+                        KernelBuffers& buffers) {
     // A local copy: the compiler can keep the constants in registers, where a reference
     // would have to be re-read after every store that might alias it.
     const Prepared law = law_params;
+    ThreadChunks& chunks = buffers.chunks;
     const Arrays a{p.x.data(), p.v.data(), p.w.data(), p.radius.data(), p.mass.data(),
                    p.f.data(), p.t.data(), nl.first_data(), nl.partner_data(), nl.history_data(),
-                   nl.touching_data(), stored, p.n_owned};
+                   nl.touching_data(), buffers.force.data(), chunks.shared.data(), p.n_owned};
     const std::size_t n_blocks = (a.n_owned + kBlock - 1) / kBlock;
-    if constexpr (direct) {
+    if constexpr (mode == Mode::direct) {
       Scratch scratch;
-      for (std::size_t b = 0; b < n_blocks; ++b) block<direct, want_sums>(a, law, dt, sums, b, scratch);
+      run_blocks<mode, want_sums>(a, law, dt, sums, 0, n_blocks, scratch);
+    } else if constexpr (mode == Mode::chunked) {
+      const int n_chunks = chunks.n_chunks();
+#pragma omp parallel
+      {
+        // Normally one chunk per thread; a smaller team than planned takes several each.
+        const int me = omp_thread_id(), team = omp_team_size();
+        Scratch scratch;
+        for (int c = me; c < n_chunks; c += team) {
+          chunks.listed[c].clear();
+          scratch.listed = &chunks.listed[c];
+          run_blocks<mode, want_sums>(a, law, dt, sums, chunks.first_block[c], chunks.first_block[c + 1], scratch);
+        }
+#pragma omp barrier
+        // The listed contributions, chunk after chunk; each thread adds those to its own range
+        // of particles.
+        const std::size_t n = p.size(), lo = n * me / team, hi = n * (me + 1) / team;
+        for (int c = 0; c < n_chunks; ++c)
+          for (const SharedContribution& s : chunks.listed[c])
+            if (s.target >= lo && s.target < hi) {
+              a.f[s.target] += s.force;
+              a.t[s.target] += s.torque;
+            }
+      }
     } else {
 #pragma omp parallel
       {
         Scratch scratch;
 #pragma omp for schedule(dynamic, 2)
-        for (std::size_t b = 0; b < n_blocks; ++b) block<direct, want_sums>(a, law, dt, sums, b, scratch);
+        for (std::size_t b = 0; b < n_blocks; ++b) block<mode, want_sums>(a, law, dt, sums, b, scratch);
       }
     }
   }
 
   // Both passes over block b of owned particles.
-  template <bool direct, bool want_sums>
+  template <Mode mode, bool want_sums>
   RHEODEM_INLINE static void block(const Arrays& a, const Prepared& law, double dt, ContactSums& sums,
                                    std::size_t b, Scratch& scratch) {
     const std::size_t i0 = b * kBlock, i1 = std::min(a.n_owned, i0 + kBlock);
     const std::size_t n_pairs = a.first[i1] - a.first[i0];
     if (scratch.list.size() < n_pairs) scratch.list.resize(n_pairs);
-    const std::uint32_t n_contacts = find_contacts<direct>(a, i0, i1, scratch.list.data());
-    evaluate_contacts<direct, want_sums>(a, law, dt, sums, scratch.list.data(), n_contacts, scratch.started);
+    const std::uint32_t n_contacts = find_contacts<mode>(a, i0, i1, scratch.list.data());
+    evaluate_contacts<mode, want_sums>(a, law, dt, sums, scratch.list.data(), n_contacts, scratch);
   }
 
   // Pass 1 over the pairs of owned particles [i0, i1): returns how many are in contact, listed
   // in pair order in `found`.
-  template <bool direct>
+  template <Mode mode>
   RHEODEM_INLINE static std::uint32_t find_contacts(const Arrays& a, std::size_t i0, std::size_t i1,
                                                     Contact* __restrict found) {
     // Local copies: __restrict is not honoured on struct members, and without it every
@@ -227,7 +318,7 @@ class ContactForceKernel {
           touching[k] = static_cast<std::uint8_t>(in_contact);
           if (!in_contact) history[k] = ContactHistory{};
         }
-        if constexpr (!direct) stored[k] = PairForce{};  // contacts overwrite it in pass 2
+        if constexpr (mode == Mode::stored) stored[k] = PairForce{};  // contacts overwrite it in pass 2
       }
     }
     return n;
@@ -264,17 +355,31 @@ class ContactForceKernel {
     return in;
   }
 
-  // Adds (direct) or stores one contact's force and its sums.
-  template <bool direct, bool want_sums>
-  RHEODEM_INLINE static void add_contact(const Arrays& a, ContactSums& sums, const Contact& e,
+  // Adds one contact's force to i and j (direct; chunked, unless shared: then listed) or stores
+  // it (stored), and adds its sums.
+  template <Mode mode, bool want_sums>
+  RHEODEM_INLINE static void add_contact(const Arrays& a, ContactSums& sums, Scratch& scratch, const Contact& e,
                                          const Vec3& force, const Vec3& torque_i, const Vec3& torque_j) {
-    if constexpr (direct) {
-      Vec3* __restrict f = a.f;
-      Vec3* __restrict t = a.t;
+    Vec3* __restrict f = a.f;
+    Vec3* __restrict t = a.t;
+    if constexpr (mode == Mode::direct) {
       f[e.i] += force;
       t[e.i] += torque_i;
       f[e.j] -= force;
       t[e.j] += torque_j;
+    } else if constexpr (mode == Mode::chunked) {
+      if (a.shared[e.i]) {
+        scratch.listed->push_back({e.i, force, torque_i});
+      } else {
+        f[e.i] += force;
+        t[e.i] += torque_i;
+      }
+      if (a.shared[e.j]) {
+        scratch.listed->push_back({e.j, -force, torque_j});
+      } else {
+        f[e.j] -= force;
+        t[e.j] += torque_j;
+      }
     } else {
       a.stored[e.k] = {force, torque_i, torque_j};
     }
@@ -287,16 +392,17 @@ class ContactForceKernel {
 
   // Pass 2: the listed contacts through the law, kWidth at a time. A last lane without a
   // contact repeats the previous one; its results are dropped.
-  template <bool direct, bool want_sums>
+  template <Mode mode, bool want_sums>
   RHEODEM_INLINE static void evaluate_contacts(const Arrays& a, const Prepared& law, double dt,
                                                ContactSums& sums, const Contact* __restrict found,
-                                               std::uint32_t n_contacts, std::vector<Started>& started) {
+                                               std::uint32_t n_contacts, Scratch& scratch) {
+    std::vector<Started>& started = scratch.started;
     ContactHistory* __restrict history = a.history;
     if constexpr (kWidth == 1) {
       for (std::uint32_t c = 0; c < n_contacts; ++c) {
         const Contact& A = found[c];
         const PairForce pf = Law::evaluate(contact_input(a, A, A, dt), history[A.k], law);
-        add_contact<direct, want_sums>(a, sums, A, pf.force, pf.torque_i, pf.torque_j);
+        add_contact<mode, want_sums>(a, sums, scratch, A, pf.force, pf.torque_i, pf.torque_j);
       }
     } else {
       // Two loops: start() for all the block's contacts, then finish() (see ContactLaw::start).
@@ -323,15 +429,15 @@ class ContactForceKernel {
           history[A.k].tangential_spring = lane(h.tangential_spring, 0);
           if (has_b) history[B.k].tangential_spring = lane(h.tangential_spring, 1);
         }
-        add_contact<direct, want_sums>(a, sums, A, lane(pf.force, 0), lane(pf.torque_i, 0), lane(pf.torque_j, 0));
+        add_contact<mode, want_sums>(a, sums, scratch, A, lane(pf.force, 0), lane(pf.torque_i, 0), lane(pf.torque_j, 0));
         if (has_b)
-          add_contact<direct, want_sums>(a, sums, B, lane(pf.force, 1), lane(pf.torque_i, 1), lane(pf.torque_j, 1));
+          add_contact<mode, want_sums>(a, sums, scratch, B, lane(pf.force, 1), lane(pf.torque_i, 1), lane(pf.torque_j, 1));
       }
     }
   }
 
   // Adds, for each particle, its pair forces in increasing pair order, as the direct path does.
-  static void gather(Particles& p, const NeighborList& nl, const PairForceBuffer& buffer) {
+  static void gather(Particles& p, const NeighborList& nl, const KernelBuffers& buffer) {
     const std::size_t n = p.size();
 #pragma omp parallel for schedule(static)
     for (std::size_t a = 0; a < n; ++a) {

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "core/threads.hpp"
+
 namespace rheodem {
 
 void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
@@ -41,9 +43,8 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
     for (std::size_t a = 0; a < n; ++a) cell_members_[fill[cell_of[a]]++] = static_cast<std::uint32_t>(a);
   }
 
-  first_.assign(n_owned + 1, 0);
-  partner_.clear();
-  for (std::size_t i = 0; i < n_owned; ++i) {
+  // The partners of owned particle i, in cell order: appended to `out`.
+  auto find_partners = [&](std::size_t i, std::vector<std::uint32_t>& out) {
     const Vec3 xi = p.x[i];
     const int cx = cell_of[i] % nc[0], cy = (cell_of[i] / nc[0]) % nc[1], cz = cell_of[i] / (nc[0] * nc[1]);
     for (int dz = -1; dz <= 1; ++dz) {
@@ -60,12 +61,49 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
             const std::uint32_t j = cell_members_[k];
             if (p.id[j] <= p.id[i]) continue;
             const double cut = p.radius[i] + p.radius[j] + skin_;
-            if (norm2(p.x[j] - xi) < cut * cut) partner_.push_back(j);
+            if (norm2(p.x[j] - xi) < cut * cut) out.push_back(j);
           }
         }
       }
     }
-    first_[i + 1] = static_cast<std::uint32_t>(partner_.size());
+  };
+  // Threads search contiguous ranges of owned particles into their own lists, joined in range
+  // order: the same list for any number of threads.
+  first_.assign(n_owned + 1, 0);
+  partner_.clear();
+  const int n_threads = omp_threads();
+  if (n_threads == 1) {
+    for (std::size_t i = 0; i < n_owned; ++i) {
+      find_partners(i, partner_);
+      first_[i + 1] = static_cast<std::uint32_t>(partner_.size());
+    }
+  } else {
+    std::vector<std::vector<std::uint32_t>> found(n_threads);
+    std::vector<std::size_t> range(n_threads + 1);
+#pragma omp parallel num_threads(n_threads)
+    {
+      const int t = omp_thread_id(), team = omp_team_size();
+      for (int r = t; r < n_threads; r += team) {
+        std::vector<std::uint32_t>& mine = found[r];
+        const std::size_t i0 = n_owned * r / n_threads, i1 = n_owned * (r + 1) / n_threads;
+        for (std::size_t i = i0; i < i1; ++i) {
+          find_partners(i, mine);
+          first_[i + 1] = static_cast<std::uint32_t>(mine.size());  // relative to the range, for now
+        }
+      }
+#pragma omp barrier
+#pragma omp single
+      {
+        range[0] = 0;
+        for (int r = 0; r < n_threads; ++r) range[r + 1] = range[r] + found[r].size();
+        partner_.resize(range[n_threads]);
+      }
+      for (int r = t; r < n_threads; r += team) {
+        std::copy(found[r].begin(), found[r].end(), partner_.begin() + range[r]);
+        const std::size_t i0 = n_owned * r / n_threads, i1 = n_owned * (r + 1) / n_threads;
+        for (std::size_t i = i0; i < i1; ++i) first_[i + 1] += static_cast<std::uint32_t>(range[r]);
+      }
+    }
   }
   history_.assign(partner_.size(), ContactHistory{});
   touching_.assign(partner_.size(), 0);

@@ -42,6 +42,7 @@ class NeighborList {
   void restore_histories(const Particles& p);
 
   std::size_t n_pairs() const { return partner_.size(); }
+  std::size_t n_owned() const { return first_.empty() ? 0 : first_.size() - 1; }
   std::size_t n_rebuilds() const { return rebuilds_; }
   // Owned positions when the list was built (what the rebuild test compares against).
   const std::vector<Vec3>& positions_at_build() const { return x_at_build_; }

@@ -91,8 +91,7 @@ void Simulation::rebuild() {
   nl_.build(p_, domain_lo(), domain_hi());
   nl_.restore_histories(p_);
   for (auto& c : contributions_) c->restore_histories(p_);
-  incidence_built_ = omp_threads() > 1;
-  if (incidence_built_) nl_.build_incidence(p_.size());
+  incidence_built_ = false;  // built when a step keeps its pair forces
 }
 
 // Could a pair that is not listed have come into contact since the build? Relative to the mean

@@ -74,7 +74,7 @@ struct Observer {
   long interval = 1;  // in steps
   virtual void observe(const Simulation& sim) = 0;
   // True if observe() reads Simulation::recorded_contacts() (per-contact forces): the steps it
-  // observes then keep their pair forces (see PairForceBuffer::keep); other steps pay nothing.
+  // observes then keep their pair forces (see KernelBuffers::keep); other steps pay nothing.
   virtual bool wants_pair_forces() const { return false; }
   // True if observe() reads the stress (measure(), measure_stress()): the step it observes then
   // sums the contact virial, which costs a pass and an allreduce. An observer that only looks at
@@ -214,10 +214,10 @@ class Simulation {
   bool predict_ = true;
   std::vector<Vec3> v_half_, w_half_;
 
-  std::function<void(Particles&, NeighborList&, const ContactParams&, double, ContactSums&, PairForceBuffer&)> kernel_;
+  std::function<void(Particles&, NeighborList&, const ContactParams&, double, ContactSums&, KernelBuffers&)> kernel_;
   std::function<double(const Particles&, const NeighborList&, const ContactParams&)> elastic_energy_;
   ContactSums sums_;
-  PairForceBuffer buffer_;
+  KernelBuffers buffer_;
   Mat3 last_virial_;
   long last_contacts_ = 0;
   long pair_forces_step_ = -1;   // step whose pair forces buffer_ holds (-1: none)

@@ -125,7 +125,10 @@ TEST(LeesEdwards, FluctuationMomentumConservedInShear) {
 }
 
 #ifdef _OPENMP
-TEST(Determinism, BitwiseEqualForOneAndTwoThreads) {
+// Two and three threads take the chunked path (core/contact_forces.hpp): particles near the
+// chunk boundaries and ghosts seen from two chunks receive listed contributions, the others
+// direct adds. Three chunks also give particles touched by three chunks.
+TEST(Determinism, BitwiseEqualForOneTwoAndThreeThreads) {
   ContactParams cp = elastic_frictionless();
   const double meff = 0.5 * sphere_mass(0.5, kDensity);
   cp.normal.gamma = dashpot_for_restitution(kStiffness, 0.8, meff);
@@ -138,15 +141,17 @@ TEST(Determinism, BitwiseEqualForOneAndTwoThreads) {
     return sim.particles();
   };
   const int saved = omp_get_max_threads();
-  const Particles a = run_with(1), b = run_with(2);
-  omp_set_num_threads(saved);
-  ASSERT_EQ(a.n_owned, b.n_owned);
-  for (std::size_t i = 0; i < a.n_owned; ++i) {
-    ASSERT_EQ(a.x[i].x, b.x[i].x) << i;
-    ASSERT_EQ(a.x[i].y, b.x[i].y) << i;
-    ASSERT_EQ(a.x[i].z, b.x[i].z) << i;
-    ASSERT_EQ(a.v[i].x, b.v[i].x) << i;
-    ASSERT_EQ(a.w[i].z, b.w[i].z) << i;
+  const Particles one = run_with(1);
+  for (int threads : {2, 3}) {
+    const Particles other = run_with(threads);
+    ASSERT_EQ(one.n_owned, other.n_owned);
+    for (std::size_t i = 0; i < one.n_owned; ++i)
+      for (int d = 0; d < 3; ++d) {
+        ASSERT_EQ(one.x[i][d], other.x[i][d]) << threads << " threads, particle " << i;
+        ASSERT_EQ(one.v[i][d], other.v[i][d]) << threads << " threads, particle " << i;
+        ASSERT_EQ(one.w[i][d], other.w[i][d]) << threads << " threads, particle " << i;
+      }
   }
+  omp_set_num_threads(saved);
 }
 #endif
