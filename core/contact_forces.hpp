@@ -68,9 +68,9 @@ struct ThreadChunks {
     if (planned_build == nl.n_rebuilds() && planned_particles == n_particles && planned_threads == n_threads) return;
     const std::size_t n_owned = nl.n_owned();
     const std::size_t n_blocks = (n_owned + block_size - 1) / block_size;
-    const std::size_t n_pairs = nl.n_pairs();
     first_block.assign(n_threads + 1, n_blocks);
     first_block[0] = 0;
+    const std::size_t n_pairs = nl.n_pairs();
     std::size_t b = 0;
     for (int c = 1; c < n_threads; ++c) {
       const std::size_t goal = n_pairs * c / n_threads;
@@ -115,7 +115,8 @@ class ContactForceKernel {
   void operator()(Particles& p, NeighborList& nl, const ContactParams& cp, double dt,
                   ContactSums& sums, KernelBuffers& buffers) const {
     if (sums.wanted) sums.resize(p.n_owned);
-    const int n_threads = omp_threads();
+    static const int forced = getenv("RHEODEM_CHUNKS") ? atoi(getenv("RHEODEM_CHUNKS")) : 0;
+    const int n_threads = forced ? forced : omp_threads();
     const Mode mode = buffers.keep ? Mode::stored : (n_threads == 1 ? Mode::direct : Mode::chunked);
     if (mode == Mode::stored) buffers.force.resize(nl.n_pairs());
     if (mode == Mode::chunked) buffers.chunks.plan(nl, p.size(), n_threads, kBlock);
@@ -242,12 +243,17 @@ class ContactForceKernel {
           run_blocks<mode, want_sums>(a, law, dt, sums, chunks.first_block[c], chunks.first_block[c + 1], scratch);
         }
 #pragma omp barrier
-        // The listed contributions, chunk after chunk; each thread adds those to its own range
-        // of particles.
-        const std::size_t n = p.size(), lo = n * me / team, hi = n * (me + 1) / team;
+        // The listed contributions, chunk after chunk. Each thread adds those to the owned
+        // particles and the ghosts that a static loop schedule gives it (as in the integrator
+        // and the force reset), so the lines stay in its cache.
+        const std::size_t n_ghosts = p.size() - a.n_owned;
+        const auto [o0, o1] = static_range(a.n_owned, me, team);
+        auto [g0, g1] = static_range(n_ghosts, me, team);
+        g0 += a.n_owned;
+        g1 += a.n_owned;
         for (int c = 0; c < n_chunks; ++c)
           for (const SharedContribution& s : chunks.listed[c])
-            if (s.target >= lo && s.target < hi) {
+            if ((s.target >= o0 && s.target < o1) || (s.target >= g0 && s.target < g1)) {
               a.f[s.target] += s.force;
               a.t[s.target] += s.torque;
             }

@@ -114,11 +114,21 @@ bool Simulation::pair_list_outdated() const {
 }
 
 void Simulation::compute_forces(bool want_sums) {
-  const std::size_t n = p_.size();
-#pragma omp parallel for schedule(static)
-  for (std::size_t a = 0; a < n; ++a) {
-    p_.f[a] = a < p_.n_owned ? p_.mass[a] * gravity_ : Vec3{};
-    p_.t[a] = {};
+  // Owned and ghost ranges apart, each split like the other per-particle loops, so each thread
+  // writes the lines it will also touch in the pair loop (spatial order) and the integrator.
+  const std::size_t n_owned = p_.n_owned, n_ghosts = p_.size() - n_owned;
+#pragma omp parallel
+  {
+#pragma omp for schedule(static) nowait
+    for (std::size_t i = 0; i < n_owned; ++i) {
+      p_.f[i] = p_.mass[i] * gravity_;
+      p_.t[i] = {};
+    }
+#pragma omp for schedule(static)
+    for (std::size_t g = n_owned; g < n_owned + n_ghosts; ++g) {
+      p_.f[g] = {};
+      p_.t[g] = {};
+    }
   }
   sums_.wanted = want_sums;
   // step_ + 1: the step this evaluation completes (initialise() evaluates step 0's forces).
