@@ -19,6 +19,19 @@ struct ContactHistory {
   }
 };
 
+// The parts of a history other than the tangential spring, which only laws with rolling or
+// torsion resistance or the hysteretic normal force use. The pair list keeps them apart from the
+// springs, so the pair loop of a law without them streams 24 bytes per contact, not 64.
+struct HistoryRest {
+  Vec3 rolling_spring;
+  double torsion_spring = 0;
+  double max_overlap = 0;
+};
+inline ContactHistory joined(const Vec3& tangential_spring, const HistoryRest& r) {
+  return {tangential_spring, r.rolling_spring, r.torsion_spring, r.max_overlap};
+}
+inline HistoryRest rest_of(const ContactHistory& h) { return {h.rolling_spring, h.torsion_spring, h.max_overlap}; }
+
 // A history stored away from the pair list, keyed by the partner's global id.
 struct StoredHistory {
   std::int64_t partner = -1;

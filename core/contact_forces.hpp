@@ -169,7 +169,8 @@ class ContactForceKernel {
     Vec3* __restrict t;
     const std::uint32_t* __restrict first;
     const std::uint32_t* __restrict partner;
-    ContactHistory* __restrict history;
+    Vec3* __restrict spring;        // tangential spring per pair
+    HistoryRest* __restrict rest;   // the other history parts per pair
     std::uint8_t* __restrict touching;
     PairForce* __restrict stored;          // stored mode: the force of every listed pair
     const std::uint8_t* __restrict shared;  // chunked mode: particles several chunks touch
@@ -224,7 +225,7 @@ class ContactForceKernel {
     const Prepared law = law_params;
     ThreadChunks& chunks = buffers.chunks;
     const Arrays a{p.x.data(), p.v.data(), p.w.data(), p.radius.data(), p.mass.data(),
-                   p.f.data(), p.t.data(), nl.first_data(), nl.partner_data(), nl.history_data(),
+                   p.f.data(), p.t.data(), nl.first_data(), nl.partner_data(), nl.spring_data(), nl.rest_data(),
                    nl.touching_data(), buffers.force.data(), chunks.shared.data(), p.n_owned};
     const std::size_t n_blocks = (a.n_owned + kBlock - 1) / kBlock;
     if constexpr (mode == Mode::direct) {
@@ -291,7 +292,8 @@ class ContactForceKernel {
     const std::uint32_t* __restrict first = a.first;
     const std::uint32_t* __restrict partner = a.partner;
     std::uint8_t* __restrict touching = a.touching;
-    ContactHistory* __restrict history = a.history;
+    Vec3* __restrict spring = a.spring;
+    HistoryRest* __restrict rest = a.rest;
     PairForce* __restrict stored = a.stored;
     std::uint32_t n = 0;
     for (std::size_t i = i0; i < i1; ++i) {
@@ -322,7 +324,10 @@ class ContactForceKernel {
         // forgets its history.
         if (was_touching != in_contact) {
           touching[k] = static_cast<std::uint8_t>(in_contact);
-          if (!in_contact) history[k] = ContactHistory{};
+          if (!in_contact) {
+            spring[k] = {};
+            rest[k] = {};
+          }
         }
         if constexpr (mode == Mode::stored) stored[k] = PairForce{};  // contacts overwrite it in pass 2
       }
@@ -403,11 +408,15 @@ class ContactForceKernel {
                                                ContactSums& sums, const Contact* __restrict found,
                                                std::uint32_t n_contacts, Scratch& scratch) {
     std::vector<Started>& started = scratch.started;
-    ContactHistory* __restrict history = a.history;
+    Vec3* __restrict spring = a.spring;
     if constexpr (kWidth == 1) {
+      HistoryRest* __restrict rest = a.rest;
       for (std::uint32_t c = 0; c < n_contacts; ++c) {
         const Contact& A = found[c];
-        const PairForce pf = Law::evaluate(contact_input(a, A, A, dt), history[A.k], law);
+        ContactHistory h = joined(spring[A.k], rest[A.k]);
+        const PairForce pf = Law::evaluate(contact_input(a, A, A, dt), h, law);
+        spring[A.k] = h.tangential_spring;
+        rest[A.k] = rest_of(h);
         add_contact<mode, want_sums>(a, sums, scratch, A, pf.force, pf.torque_i, pf.torque_j);
       }
     } else {
@@ -421,7 +430,7 @@ class ContactForceKernel {
         const Contact& B = found[c + 1 < n_contacts ? c + 1 : c];
         LaneHistory h;
         if constexpr (Law::has_tangential)
-          h.tangential_spring = pack<Real>(history[A.k].tangential_spring, history[B.k].tangential_spring);
+          h.tangential_spring = pack<Real>(spring[A.k], spring[B.k]);
         s[q] = Law::start(contact_input(a, A, B, dt), h, law);
       }
       for (std::uint32_t q = 0; q < n_groups; ++q) {
@@ -432,8 +441,8 @@ class ContactForceKernel {
         LaneHistory h;  // finish() stores the new spring in it (lane-capable laws change only that)
         const PairForceT<Real> pf = Law::finish(s[q], h, law);
         if constexpr (Law::has_tangential) {
-          history[A.k].tangential_spring = lane(h.tangential_spring, 0);
-          if (has_b) history[B.k].tangential_spring = lane(h.tangential_spring, 1);
+          spring[A.k] = lane(h.tangential_spring, 0);
+          if (has_b) spring[B.k] = lane(h.tangential_spring, 1);
         }
         add_contact<mode, want_sums>(a, sums, scratch, A, lane(pf.force, 0), lane(pf.torque_i, 0), lane(pf.torque_j, 0));
         if (has_b)

@@ -105,7 +105,8 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
       }
     }
   }
-  history_.assign(partner_.size(), ContactHistory{});
+  spring_.assign(partner_.size(), Vec3{});
+  rest_.assign(partner_.size(), HistoryRest{});
   touching_.assign(partner_.size(), 0);
   x_at_build_.assign(p.x.begin(), p.x.begin() + n_owned);
   ++rebuilds_;
@@ -152,8 +153,9 @@ void NeighborList::stash_histories(Particles& p) const {
   for (std::size_t i = 0; i < p.n_owned; ++i) {
     if (i < n_listed) {
       for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k) {
-        if (history_[k].is_fresh()) continue;
-        p.history_store.push_back({p.id[partner_[k]], history_[k]});
+        const ContactHistory h = history(k);
+        if (h.is_fresh()) continue;
+        p.history_store.push_back({p.id[partner_[k]], h});
       }
     }
     p.history_first[i + 1] = static_cast<std::uint32_t>(p.history_store.size());
@@ -169,7 +171,7 @@ void NeighborList::restore_histories(const Particles& p) {
       const std::int64_t gid = p.id[partner_[k]];
       for (std::uint32_t h = h0; h < h1; ++h)
         if (p.history_store[h].partner == gid) {
-          history_[k] = p.history_store[h].history;
+          set_history(k, p.history_store[h].history);
           touching_[k] = 1;
           break;
         }

@@ -7,8 +7,9 @@
 //   actual neighbours cost, not what a cell sized by the largest particle would suggest.
 // - Rebuilt only when a pair not listed could have come into contact (Simulation decides, from
 //   the displacements since the build relative to the mean flow: max_nonaffine_displacement).
-// - Contact histories live in the list (one per pair) and are carried across rebuilds by
-//   global id through Particles::history_store.
+// - Contact histories live in the list (one per pair), as two arrays: the tangential springs,
+//   and the rest (HistoryRest), which most laws never touch. They are carried across rebuilds
+//   by global id through Particles::history_store.
 #include <cstdint>
 #include <vector>
 
@@ -50,7 +51,11 @@ class NeighborList {
   // Pairs of owned particle i: indices [first(i), first(i+1)).
   std::uint32_t first(std::size_t i) const { return first_[i]; }
   std::uint32_t partner(std::size_t k) const { return partner_[k]; }
-  ContactHistory& history(std::size_t k) { return history_[k]; }
+  ContactHistory history(std::size_t k) const { return joined(spring_[k], rest_[k]); }
+  void set_history(std::size_t k, const ContactHistory& h) {
+    spring_[k] = h.tangential_spring;
+    rest_[k] = rest_of(h);
+  }
   // 1 while the pair is in contact (its history may be non-zero); lets the kernel skip the
   // history of the many listed pairs that are not touching.
   std::uint8_t& touching(std::size_t k) { return touching_[k]; }
@@ -58,9 +63,9 @@ class NeighborList {
   // Raw access for the force kernel's inner loop.
   const std::uint32_t* first_data() const { return first_.data(); }
   const std::uint32_t* partner_data() const { return partner_.data(); }
-  ContactHistory* history_data() { return history_.data(); }
+  Vec3* spring_data() { return spring_.data(); }
+  HistoryRest* rest_data() { return rest_.data(); }
   std::uint8_t* touching_data() { return touching_.data(); }
-  const ContactHistory& history(std::size_t k) const { return history_[k]; }
 
   // For the deterministic threaded gather: the pairs touching particle a (owned or ghost), in
   // increasing pair order, encoded as 2*pair + (a is the j of the pair).
@@ -71,7 +76,8 @@ class NeighborList {
  private:
   double skin_;
   std::vector<std::uint32_t> first_, partner_;
-  std::vector<ContactHistory> history_;
+  std::vector<Vec3> spring_;        // tangential spring per pair
+  std::vector<HistoryRest> rest_;  // the other history parts per pair
   std::vector<std::uint8_t> touching_;
   std::vector<Vec3> x_at_build_;
   std::vector<std::uint32_t> inc_first_, inc_;

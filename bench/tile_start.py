@@ -1,0 +1,49 @@
+#!/usr/bin/python3
+"""Tiles a Lees-Edwards start file (../shared/bench/ss4096_start.txt format) C x C x C times.
+
+Every copy keeps the local flow of the original: positions shifted by whole box lengths, the x
+velocity raised by gammadot * (y shift) so that it still includes the streaming profile of the
+larger box, ids renumbered. Same density, contact network and shear rate at every size.
+    usage: bench/tile_start.py START_FILE COPIES OUT_FILE
+"""
+import sys
+
+
+def main():
+    if len(sys.argv) != 4:
+        sys.exit(__doc__)
+    src, copies, out = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+    if copies < 1:
+        sys.exit(f"COPIES = {copies}: a whole number >= 1 is expected")
+    with open(src) as f:
+        header = f.readline()
+        rows = [line.split() for line in f if line.strip() and not line.startswith('#')]
+    kv = dict(tok.split('=', 1) for tok in header.split() if '=' in tok)
+    L = [float(kv[k]) for k in ('Lx', 'Ly', 'Lz')]
+    rate = float(kv.get('gammadot', 0))
+    n = len(rows) * copies ** 3
+    fields = header.split()
+    for i, tok in enumerate(fields):
+        key = tok.split('=', 1)[0]
+        if key == 'N':
+            fields[i] = f"N={n}"
+        elif key in ('Lx', 'Ly', 'Lz'):
+            fields[i] = f"{key}={copies * L['xyz'.index(key[1])]:.10f}"
+        elif tok.startswith('SS'):
+            fields[i] = f"SS{n}"
+    with open(out, 'w') as f:
+        f.write(' '.join(fields) + '\n')
+        next_id = 1
+        for c in range(copies):
+            for b in range(copies):
+                for a in range(copies):
+                    sx, sy, sz = a * L[0], b * L[1], c * L[2]
+                    for r in rows:
+                        x, y, z, rad, vx, vy, vz = map(float, r[1:8])
+                        f.write(f"{next_id} {x + sx:.12g} {y + sy:.12g} {z + sz:.12g} {rad:.12g} "
+                                f"{vx + rate * sy:.12g} {vy:.12g} {vz:.12g}\n")
+                        next_id += 1
+
+
+if __name__ == '__main__':
+    main()
