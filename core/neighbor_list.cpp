@@ -43,29 +43,39 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
     for (std::size_t a = 0; a < n; ++a) cell_members_[fill[cell_of[a]]++] = static_cast<std::uint32_t>(a);
   }
 
-  // The partners of owned particle i, in cell order: appended to `out`.
+  // The members' positions, radii and ids copied in member order, so the search reads
+  // them in sequence instead of gathering them from the particle arrays.
+  cell_x_.resize(n);
+  cell_r_.resize(n);
+  cell_id_.resize(n);
+  for (std::size_t m = 0; m < n; ++m) {
+    const std::uint32_t a = cell_members_[m];
+    cell_x_[m] = p.x[a];
+    cell_r_[m] = p.radius[a];
+    cell_id_[m] = p.id[a];
+  }
+
+  // The partners of owned particle i, in cell order: appended to `out`. The three cells of a
+  // row along x are adjacent in member order, so each (dy, dz) is one run of members. A partner
+  // must have the higher id and lie within the cut-off; both tests are made for every member
+  // and combined before the one branch, which is rarely taken (the id test alone would be a
+  // coin flip for the branch predictor).
   auto find_partners = [&](std::size_t i, std::vector<std::uint32_t>& out) {
     const Vec3 xi = p.x[i];
+    const double ri = p.radius[i];
+    const std::int64_t id_i = p.id[i];
     const int cx = cell_of[i] % nc[0], cy = (cell_of[i] / nc[0]) % nc[1], cz = cell_of[i] / (nc[0] * nc[1]);
-    for (int dz = -1; dz <= 1; ++dz) {
-      const int z = cz + dz;
-      if (z < 0 || z >= nc[2]) continue;
-      for (int dy = -1; dy <= 1; ++dy) {
-        const int y = cy + dy;
-        if (y < 0 || y >= nc[1]) continue;
-        for (int dx = -1; dx <= 1; ++dx) {
-          const int xx = cx + dx;
-          if (xx < 0 || xx >= nc[0]) continue;
-          const std::size_t c = (static_cast<std::size_t>(z) * nc[1] + y) * nc[0] + xx;
-          for (std::uint32_t k = cell_first_[c]; k < cell_first_[c + 1]; ++k) {
-            const std::uint32_t j = cell_members_[k];
-            if (p.id[j] <= p.id[i]) continue;
-            const double cut = p.radius[i] + p.radius[j] + skin_;
-            if (norm2(p.x[j] - xi) < cut * cut) out.push_back(j);
-          }
+    const int x0 = std::max(cx - 1, 0), x1 = std::min(cx + 1, nc[0] - 1);
+    for (int z = std::max(cz - 1, 0); z <= std::min(cz + 1, nc[2] - 1); ++z)
+      for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, nc[1] - 1); ++y) {
+        const std::size_t row = (static_cast<std::size_t>(z) * nc[1] + y) * nc[0];
+        const std::uint32_t m1 = cell_first_[row + x1 + 1];
+        for (std::uint32_t m = cell_first_[row + x0]; m < m1; ++m) {
+          const double cut = ri + cell_r_[m] + skin_;
+          const bool near = norm2(cell_x_[m] - xi) < cut * cut;
+          if (near & (cell_id_[m] > id_i)) out.push_back(cell_members_[m]);
         }
       }
-    }
   };
   // Threads search contiguous ranges of owned particles into their own lists, joined in range
   // order: the same list for any number of threads.
@@ -153,6 +163,7 @@ void NeighborList::stash_histories(Particles& p) const {
   for (std::size_t i = 0; i < p.n_owned; ++i) {
     if (i < n_listed) {
       for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k) {
+        if (!touching_[k]) continue;  // not in contact: a fresh history (cleared when it broke)
         const ContactHistory h = history(k);
         if (h.is_fresh()) continue;
         p.history_store.push_back({p.id[partner_[k]], h});

@@ -84,6 +84,9 @@ class NeighborList {
   std::size_t rebuilds_ = 0;
   // cell scratch
   std::vector<std::uint32_t> cell_first_, cell_members_;
+  std::vector<Vec3> cell_x_;           // members' positions, in member order
+  std::vector<double> cell_r_;         // members' radii
+  std::vector<std::int64_t> cell_id_;  // members' global ids
 };
 
 }  // namespace rheodem

@@ -113,10 +113,10 @@ bool Simulation::pair_list_outdated() const {
   return 2.0 * domain_.max(nl_.max_nonaffine_displacement(p_, M)) + affine_reach > nl_.skin();
 }
 
-void Simulation::compute_forces(bool want_sums) {
+void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
   // Owned and ghost ranges apart, each split like the other per-particle loops, so each thread
   // writes the lines it will also touch in the pair loop (spatial order) and the integrator.
-  const std::size_t n_owned = p_.n_owned, n_ghosts = p_.size() - n_owned;
+  const std::size_t n_owned = owned_forces_reset ? 0 : p_.n_owned, n_ghosts = p_.size() - p_.n_owned;
 #pragma omp parallel
   {
 #pragma omp for schedule(static) nowait
@@ -125,7 +125,7 @@ void Simulation::compute_forces(bool want_sums) {
       p_.t[i] = {};
     }
 #pragma omp for schedule(static)
-    for (std::size_t g = n_owned; g < n_owned + n_ghosts; ++g) {
+    for (std::size_t g = p_.n_owned; g < p_.n_owned + n_ghosts; ++g) {
       p_.f[g] = {};
       p_.t[g] = {};
     }
@@ -172,8 +172,9 @@ void Simulation::kick_and_drift(double h, double dt) {
 }
 
 // Keeps v(t + dt/2) aside and puts the prediction v(t + dt/2) + dt/2 f(t)/m in its place, for
-// the dashpots of this step's forces.
-void Simulation::predict_velocities() {
+// the dashpots of this step's forces. f(t) is not needed after this, so the same pass resets the
+// owned forces for the new evaluation (gravity, no torque): one pass over the particles fewer.
+void Simulation::predict_velocities_and_reset_forces() {
   const double h = 0.5 * dt_;
   v_half_.resize(p_.n_owned);
   w_half_.resize(p_.n_owned);
@@ -183,6 +184,8 @@ void Simulation::predict_velocities() {
     w_half_[i] = p_.w[i];
     p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
     p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
+    p_.f[i] = p_.mass[i] * gravity_;
+    p_.t[i] = {};
   }
 }
 
@@ -237,9 +240,9 @@ void Simulation::step() {
   cell_.advance(dt_);
   for (auto& c : controls_) c->apply(*this, dt_);
   if (pair_list_outdated()) rebuild();
-  if (predict_) predict_velocities();
+  if (predict_) predict_velocities_and_reset_forces();
   halo_.update(p_, cell_, domain_);
-  compute_forces(sums_wanted_next_step());
+  compute_forces(sums_wanted_next_step(), /*owned_forces_reset=*/predict_);
   if (predict_) kick_from_half_step(0.5 * dt_);
   else kick(0.5 * dt_);
   time_ += dt_;

@@ -182,10 +182,12 @@ class Simulation {
  private:
   void rebuild();
   bool pair_list_outdated() const;
-  void compute_forces(bool want_sums);
+  // owned_forces_reset: the owned particles' forces hold gravity and their torques zero already
+  // (predict_velocities_and_reset_forces); otherwise they are reset here. Ghosts always are.
+  void compute_forces(bool want_sums, bool owned_forces_reset = false);
   void kick(double half_dt);
   void kick_and_drift(double half_dt, double dt);
-  void predict_velocities();
+  void predict_velocities_and_reset_forces();
   void kick_from_half_step(double half_dt);
   Vec3 domain_lo() const;
   Vec3 domain_hi() const;

@@ -108,7 +108,7 @@ class EnergyBudget : public Observer {
   }
 
   // v(t) + dt f(t)/m from v(t + dt), f(t + dt) and the kept f(t): the velocity the kernel's
-  // dashpots saw (Simulation::predict_velocities). Ghosts hold it already (the halo copies the
+  // dashpots saw (Simulation::predict_velocities_and_reset_forces). Ghosts hold it already (the halo copies the
   // prediction, image velocity jump included).
   std::pair<Vec3, Vec3> predicted(const Particles& p, std::size_t a, double h) const {
     if (a >= p.n_owned) return {p.v[a], p.w[a]};
