@@ -156,6 +156,18 @@ double NeighborList::max_nonaffine_displacement(const Particles& p, const Mat3& 
   return std::sqrt(m2);
 }
 
+std::vector<std::uint8_t> NeighborList::ghosts_in_pairs(std::size_t n_owned, std::size_t n_ghosts) const {
+  std::vector<std::uint8_t> used(n_ghosts, 0);
+  for (std::uint32_t j : partner_)
+    if (j >= n_owned) used[j - n_owned] = 1;
+  return used;
+}
+
+void NeighborList::renumber_ghost_partners(std::size_t n_owned, const std::vector<std::uint32_t>& slot) {
+  for (std::uint32_t& j : partner_)
+    if (j >= n_owned) j = slot[j - n_owned];
+}
+
 void NeighborList::stash_histories(Particles& p) const {
   p.history_first.assign(p.n_owned + 1, 0);
   p.history_store.clear();

@@ -38,6 +38,11 @@ class NeighborList {
   static std::vector<std::uint32_t> spatial_order(const Particles& p, const Vec3& lo, const Vec3& hi,
                                                   double cell_size);
 
+  // Which ghosts (0-based among the ghosts) are some listed pair's partner; and the partners
+  // renumbered after the others were dropped (slot: Particles::keep_ghosts's map).
+  std::vector<std::uint8_t> ghosts_in_pairs(std::size_t n_owned, std::size_t n_ghosts) const;
+  void renumber_ghost_partners(std::size_t n_owned, const std::vector<std::uint32_t>& slot);
+
   // Moves the active histories into p.history_* (keyed by partner id), and back.
   void stash_histories(Particles& p) const;
   void restore_histories(const Particles& p);

@@ -47,6 +47,24 @@ void Particles::resize(std::size_t n) {
 
 void Particles::drop_ghosts() { resize(n_owned); }
 
+std::vector<std::uint32_t> Particles::keep_ghosts(const std::vector<std::uint8_t>& keep) {
+  std::vector<std::uint32_t> slot(keep.size(), kDropped);
+  std::size_t to = n_owned;
+  for (std::size_t g = 0; g < keep.size(); ++g) {
+    if (!keep[g]) continue;
+    const std::size_t from = n_owned + g;
+    slot[g] = static_cast<std::uint32_t>(to);
+    if (from != to) {
+      id[to] = id[from]; species[to] = species[from]; radius[to] = radius[from]; mass[to] = mass[from];
+      inv_mass[to] = inv_mass[from]; inv_inertia[to] = inv_inertia[from];
+      x[to] = x[from]; v[to] = v[from]; w[to] = w[from]; f[to] = f[from]; t[to] = t[from];
+    }
+    ++to;
+  }
+  resize(to);
+  return slot;
+}
+
 namespace {
 template <class T>
 void apply_order(std::vector<T>& a, const std::vector<std::uint32_t>& order) {

@@ -34,6 +34,10 @@ struct Particles {
   // Copies the state of particle `src` to a new slot at the end (a ghost).
   std::size_t push_copy(std::size_t src);
   void drop_ghosts();
+  // Keeps the ghosts g (0-based among the ghosts) with keep[g], in their order; returns each old
+  // ghost's new local index (n_owned + its rank among the kept), or kDropped.
+  static constexpr std::uint32_t kDropped = 0xffffffffu;
+  std::vector<std::uint32_t> keep_ghosts(const std::vector<std::uint8_t>& keep);
   void resize(std::size_t n);
   // Reorders or selects the owned particles (no ghosts present): new slot k takes old slot
   // order[k]; slots not named are dropped. Stashed contact histories move with their particles.

@@ -89,6 +89,10 @@ void Simulation::rebuild() {
   cell_at_build_ = cell_;
   halo_.build(p_, cell_, domain_, halo_width_);
   nl_.build(p_, domain_lo(), domain_hi());
+  // Ghosts that no listed pair reads (the pair is another rank's, or the image only reaches the
+  // halo's outer part) leave the halo: about half of them, which the refreshes and force returns
+  // then do not carry.
+  nl_.renumber_ghost_partners(p_.n_owned, halo_.prune(p_, domain_, nl_.ghosts_in_pairs(p_.n_owned, p_.n_ghost())));
   nl_.restore_histories(p_);
   for (auto& c : contributions_) c->restore_histories(p_);
   incidence_built_ = false;  // built when a step keeps its pair forces

@@ -2,6 +2,40 @@
 
 namespace rheodem {
 
+std::vector<std::uint32_t> Halo::prune(Particles& p, const Domain& dom, const std::vector<std::uint8_t>& keep) {
+  const int me = dom.rank(), n_ranks = dom.size();
+  // Each source rank learns which of the images it sends are kept (one flag per image, in its
+  // send order).
+  std::vector<std::vector<double>> out(n_ranks);
+  Received in;
+  if (dom.parallel()) {
+    for (int r = 0; r < n_ranks; ++r)
+      if (r != me)
+        for (int k = 0; k < recv_count_[r]; ++k) out[r].push_back(keep[recv_first_[r] + k]);
+    in = exchange(dom, out);
+  }
+  n_remote_sent_ = 0;
+  for (int r = 0; r < n_ranks; ++r) {
+    std::vector<Entry>& list = send_[r];
+    std::size_t kept = 0;
+    for (std::size_t k = 0; k < list.size(); ++k) {
+      const bool wanted = r == me ? keep[recv_first_[me] + k] != 0 : in.data[in.offset[r] + k] != 0;
+      if (wanted) list[kept++] = list[k];
+    }
+    list.resize(kept);
+    if (r != me) n_remote_sent_ += kept;
+  }
+  n_ghosts_ = 0;
+  for (int r = 0; r < n_ranks; ++r) {
+    int kept = 0;
+    for (int k = 0; k < recv_count_[r]; ++k) kept += keep[recv_first_[r] + k] != 0;
+    recv_first_[r] = static_cast<int>(n_ghosts_);
+    recv_count_[r] = kept;
+    n_ghosts_ += kept;
+  }
+  return p.keep_ghosts(keep);
+}
+
 void Halo::reverse_add(std::vector<double>& values, const Domain& dom) const {
   const int me = dom.rank(), n_ranks = dom.size();
   const std::size_t n0 = values.size() - n_ghosts_;

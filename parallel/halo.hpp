@@ -27,6 +27,11 @@ class Halo {
   template <class Cell>
   void reverse_forces(Particles& p, const Cell& cell, const Domain& dom) const;
 
+  // Keeps only the ghosts with keep[g] (0-based among the ghosts; at a rebuild: those that are
+  // some listed pair's partner), here and in every sender's lists, so the refreshes and force
+  // returns carry nothing that no pair reads. Returns Particles::keep_ghosts's slot map.
+  std::vector<std::uint32_t> prune(Particles& p, const Domain& dom, const std::vector<std::uint8_t>& keep);
+
   // Adds each ghost's value to its original's (values indexed like particles: owned, ghosts).
   void reverse_add(std::vector<double>& values, const Domain& dom) const;
   // Copies each original's value to its ghosts.

@@ -234,6 +234,9 @@ TEST(NeighborList, NoContactMissedBetweenRebuildsUnderShearAndRemap) {
       }
     const PairSet touching = brute_force_pairs(q, sim.cell(), 0.0);
     ASSERT_EQ(listed, touching) << "step " << s << ": a contact is missing from the pair list";
+    // The halo keeps only the images that listed pairs read (Halo::prune at every rebuild).
+    const std::vector<std::uint8_t> read = nl.ghosts_in_pairs(q.n_owned, q.n_ghost());
+    ASSERT_EQ(std::count(read.begin(), read.end(), 0), 0) << "step " << s << ": a ghost no pair reads";
     compared_contacts += static_cast<long>(touching.size());
   }
   const long rebuilds = sim.neighbors().n_rebuilds() - rebuilds_at_start;
