@@ -2,6 +2,7 @@
 // image: none missing, none twice, for wide size distributions and any Lees-Edwards offset.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
