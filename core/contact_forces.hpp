@@ -178,11 +178,13 @@ class ContactForceKernel {
   };
 
   // Per-thread scratch, grown to the largest block; `listed` is the chunk's list of
-  // contributions to shared particles (chunked mode).
+  // contributions to shared particles (chunked mode). It is the thread's own vector while the
+  // chunk runs: the chunks' vectors sit side by side in ThreadChunks::listed, and appending to
+  // them in place would bounce their shared cache line between the cores at every append.
   struct Scratch {
     std::vector<Contact> list;
     std::vector<Started> started;
-    std::vector<SharedContribution>* listed = nullptr;
+    std::vector<SharedContribution> listed;
   };
 
   // Blocks [b0, b1) through both passes. On x86-64 builds without AVX this is compiled twice:
@@ -239,9 +241,10 @@ class ContactForceKernel {
         const int me = omp_thread_id(), team = omp_team_size();
         Scratch scratch;
         for (int c = me; c < n_chunks; c += team) {
-          chunks.listed[c].clear();
-          scratch.listed = &chunks.listed[c];
+          scratch.listed.swap(chunks.listed[c]);  // its storage, kept from the last evaluation
+          scratch.listed.clear();
           run_blocks<mode, want_sums>(a, law, dt, sums, chunks.first_block[c], chunks.first_block[c + 1], scratch);
+          scratch.listed.swap(chunks.listed[c]);
         }
 #pragma omp barrier
         // The listed contributions, chunk after chunk. Each thread adds those to the owned
@@ -380,13 +383,13 @@ class ContactForceKernel {
       t[e.j] += torque_j;
     } else if constexpr (mode == Mode::chunked) {
       if (a.shared[e.i]) {
-        scratch.listed->push_back({e.i, force, torque_i});
+        scratch.listed.push_back({e.i, force, torque_i});
       } else {
         f[e.i] += force;
         t[e.i] += torque_i;
       }
       if (a.shared[e.j]) {
-        scratch.listed->push_back({e.j, -force, torque_j});
+        scratch.listed.push_back({e.j, -force, torque_j});
       } else {
         f[e.j] -= force;
         t[e.j] += torque_j;
