@@ -8,6 +8,7 @@
 // image. Reverse: forces and torques that the pair kernel put on ghosts (each physical pair is
 // computed once, at the lower global id) go back to the owner, rotated back into its frame, in
 // a fixed order so the sum is deterministic.
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -45,7 +46,7 @@ class Halo {
     Image image;
   };
   static constexpr int kState = 9, kForce = 6;  // doubles per ghost in refreshes and force returns
-  static constexpr int kTagState = 40, kTagForce = 50;  // message tags (three and two blocks)
+  static constexpr int kTagState = 40, kTagForce = 50;  // message tags
   static_assert(sizeof(Vec3) == 3 * sizeof(double), "ghost blocks are sent as raw Vec3 arrays");
   std::vector<std::vector<Entry>> send_;  // per destination rank, in send order
   std::vector<int> recv_first_;           // per source rank: first ghost slot (relative to n_owned)
@@ -121,11 +122,15 @@ void Halo::update(Particles& p, const Cell& cell, const Domain& dom) const {
     }
   }
   if (!dom.parallel()) return;
-  // To each rank: the images' positions, velocities and spins as three blocks, received
-  // straight into that rank's ghost slots of p.x, p.v and p.w (Vec3 is three doubles).
+  // To each rank one message: the images' positions, velocities and spins as three blocks,
+  // copied into that rank's ghost slots of p.x, p.v and p.w on arrival. One message rather than
+  // three straight into the arrays: each message above the eager size costs a rendezvous, which
+  // costs more than copying the blocks.
   send_buffer_.resize(n_remote_sent_ * kState);
+  receive_buffer_.resize((n_ghosts_ - recv_count_[me]) * kState);
   std::vector<Message> sends, recvs;
   double* b = send_buffer_.data();
+  double* in = receive_buffer_.data();
   for (int r = 0; r < n_ranks; ++r) {
     if (r == me) continue;
     const std::vector<Entry>& list = send_[r];
@@ -139,38 +144,49 @@ void Halo::update(Particles& p, const Cell& cell, const Domain& dom) const {
       v[k] = cell.image_velocity(p.v[e.local], e.image);
       w[k] = cell.image_spin(p.w[e.local], e.image);
     }
-    for (int q = 0; q < 3; ++q) sends.push_back({r, b + 3 * n * q, 3 * n, kTagState + q});
+    sends.push_back({r, b, kState * n, kTagState});
     b += kState * n;
-    const std::size_t a = n0 + recv_first_[r];
-    const int m = 3 * recv_count_[r];
-    recvs.push_back({r, &(p.x.data() + a)->x, m, kTagState});
-    recvs.push_back({r, &(p.v.data() + a)->x, m, kTagState + 1});
-    recvs.push_back({r, &(p.w.data() + a)->x, m, kTagState + 2});
+    recvs.push_back({r, in, kState * recv_count_[r], kTagState});
+    in += kState * recv_count_[r];
   }
   exchange_messages(dom, sends, recvs);
+  in = receive_buffer_.data();
+  for (int r = 0; r < n_ranks; ++r) {
+    if (r == me) continue;
+    const std::size_t a = n0 + recv_first_[r], m = recv_count_[r];
+    const Vec3* x = reinterpret_cast<const Vec3*>(in);
+    std::copy(x, x + m, p.x.begin() + a);
+    std::copy(x + m, x + 2 * m, p.v.begin() + a);
+    std::copy(x + 2 * m, x + 3 * m, p.w.begin() + a);
+    in += kState * m;
+  }
 }
 
 template <class Cell>
 void Halo::reverse_forces(Particles& p, const Cell& cell, const Domain& dom) const {
   const int me = dom.rank(), n_ranks = dom.size();
   const std::size_t n0 = p.n_owned;
-  // The forces and torques on the ghosts from rank r go back to r straight from p.f and p.t;
-  // what comes back for this rank's images lands in two blocks per rank, in send order.
+  // The forces and torques on the ghosts from rank r go back to r as one message (two blocks,
+  // see update()); what comes back for this rank's images lands in two blocks per rank, in send
+  // order.
   std::vector<std::size_t> first(n_ranks, 0);
   if (dom.parallel()) {
+    send_buffer_.resize((n_ghosts_ - recv_count_[me]) * kForce);
     receive_buffer_.resize(n_remote_sent_ * kForce);
     std::vector<Message> sends, recvs;
     std::size_t at = 0;
+    double* out = send_buffer_.data();
     for (int r = 0; r < n_ranks; ++r) {
       if (r == me) continue;
-      const std::size_t a = n0 + recv_first_[r];
-      const int m = 3 * recv_count_[r];
-      sends.push_back({r, &(p.f.data() + a)->x, m, kTagForce});
-      sends.push_back({r, &(p.t.data() + a)->x, m, kTagForce + 1});
+      const std::size_t a = n0 + recv_first_[r], m = recv_count_[r];
+      Vec3* f = reinterpret_cast<Vec3*>(out);
+      std::copy(p.f.begin() + a, p.f.begin() + a + m, f);
+      std::copy(p.t.begin() + a, p.t.begin() + a + m, f + m);
+      sends.push_back({r, out, static_cast<int>(kForce * m), kTagForce});
+      out += kForce * m;
       const int n = static_cast<int>(send_[r].size());
       first[r] = at;
-      recvs.push_back({r, receive_buffer_.data() + at, 3 * n, kTagForce});
-      recvs.push_back({r, receive_buffer_.data() + at + 3 * n, 3 * n, kTagForce + 1});
+      recvs.push_back({r, receive_buffer_.data() + at, kForce * n, kTagForce});
       at += kForce * n;
     }
     exchange_messages(dom, sends, recvs);
