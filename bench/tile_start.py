@@ -12,13 +12,20 @@ import sys
 def main():
     if len(sys.argv) != 4:
         sys.exit(__doc__)
-    src, copies, out = sys.argv[1], int(sys.argv[2]), sys.argv[3]
-    if copies < 1:
-        sys.exit(f"COPIES = {copies}: a whole number >= 1 is expected")
-    with open(src) as f:
-        header = f.readline()
-        rows = [line.split() for line in f if line.strip() and not line.startswith('#')]
+    src, copies_text, out = sys.argv[1:4]
+    if not copies_text.isdigit() or int(copies_text) < 1:
+        sys.exit(f"tile_start.py: COPIES = {copies_text!r}: a whole number >= 1 is expected")
+    copies = int(copies_text)
+    try:
+        with open(src) as f:
+            header = f.readline()
+            rows = [line.split() for line in f if line.strip() and not line.startswith('#')]
+    except OSError as e:
+        sys.exit(f"tile_start.py: cannot read START_FILE {src!r}: {e.strerror}")
     kv = dict(tok.split('=', 1) for tok in header.split() if '=' in tok)
+    missing = [k for k in ('Lx', 'Ly', 'Lz') if k not in kv]
+    if missing:
+        sys.exit(f"tile_start.py: START_FILE {src!r}: the header line must give {', '.join(missing)}=<length>")
     L = [float(kv[k]) for k in ('Lx', 'Ly', 'Lz')]
     rate = float(kv.get('gammadot', 0))
     n = len(rows) * copies ** 3
