@@ -42,7 +42,8 @@ Received exchange_known(const Domain& dom, std::vector<std::vector<double>>& sen
 }
 
 void exchange_messages(const Domain& dom, const std::vector<Message>& sends, const std::vector<Message>& recvs) {
-  std::vector<MPI_Request> req;
+  static thread_local std::vector<MPI_Request> req;  // reused: a step's exchanges allocate nothing
+  req.clear();
   req.reserve(sends.size() + recvs.size());
   for (const Message& m : recvs) {
     if (m.count == 0) continue;

@@ -33,7 +33,41 @@ std::vector<std::uint32_t> Halo::prune(Particles& p, const Domain& dom, const st
     recv_count_[r] = kept;
     n_ghosts_ += kept;
   }
+  plan_messages(dom);
   return p.keep_ghosts(keep);
+}
+
+// A refresh sends kState doubles per image to its rank and receives kState per ghost from it; a
+// force return the other way round, kForce each.
+void Halo::plan_messages(const Domain& dom) {
+  const int me = dom.rank(), n_ranks = dom.size();
+  auto plan = [&](Wire& wire, int doubles, int tag, bool images_out) {
+    wire.out_first.assign(n_ranks, 0);
+    wire.in_first.assign(n_ranks, 0);
+    wire.sends.clear();
+    wire.recvs.clear();
+    std::size_t n_out = 0, n_in = 0;
+    for (int r = 0; r < n_ranks; ++r) {
+      if (r == me) continue;
+      const std::size_t images = send_[r].size(), ghosts = static_cast<std::size_t>(recv_count_[r]);
+      wire.out_first[r] = n_out;
+      wire.in_first[r] = n_in;
+      n_out += doubles * (images_out ? images : ghosts);
+      n_in += doubles * (images_out ? ghosts : images);
+    }
+    wire.out.resize(n_out);
+    wire.in.resize(n_in);
+    for (int r = 0; r < n_ranks; ++r) {
+      if (r == me) continue;
+      const std::size_t images = send_[r].size(), ghosts = static_cast<std::size_t>(recv_count_[r]);
+      const int out_count = static_cast<int>(doubles * (images_out ? images : ghosts));
+      const int in_count = static_cast<int>(doubles * (images_out ? ghosts : images));
+      wire.sends.push_back({r, wire.out.data() + wire.out_first[r], out_count, tag});
+      wire.recvs.push_back({r, wire.in.data() + wire.in_first[r], in_count, tag});
+    }
+  };
+  plan(state_, kState, kTagState, true);
+  plan(force_, kForce, kTagForce, false);
 }
 
 void Halo::reverse_add(std::vector<double>& values, const Domain& dom) const {

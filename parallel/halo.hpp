@@ -21,6 +21,13 @@ namespace rheodem {
 
 class Halo {
  public:
+  // Not copyable: the planned messages point into the halo's own buffers (a move keeps them).
+  Halo() = default;
+  Halo(const Halo&) = delete;
+  Halo& operator=(const Halo&) = delete;
+  Halo(Halo&&) = default;
+  Halo& operator=(Halo&&) = default;
+
   template <class Cell>
   void build(Particles& p, const Cell& cell, const Domain& dom, double width);
   template <class Cell>
@@ -53,8 +60,16 @@ class Halo {
   std::vector<int> recv_count_;           // per source rank: ghosts received
   std::size_t n_ghosts_ = 0;
   std::size_t n_remote_sent_ = 0;  // entries of send_ for other ranks
-  // Reused every step (refreshes and force returns), so the steps allocate nothing.
-  mutable std::vector<double> send_buffer_, receive_buffer_;
+  // The messages of a refresh (state_) or a force return (force_), one per neighbour and
+  // direction: planned by plan_messages() at build() and prune(), the only times their sizes
+  // change, so the steps allocate nothing.
+  struct Wire {
+    std::vector<double> out, in;
+    std::vector<std::size_t> out_first, in_first;  // per rank: first double of its block in out / in
+    std::vector<Message> sends, recvs;
+  };
+  mutable Wire state_, force_;
+  void plan_messages(const Domain& dom);
 };
 
 template <class Cell>
@@ -103,6 +118,7 @@ void Halo::build(Particles& p, const Cell& cell, const Domain& dom, double width
     p.f[a] = {};
     p.t[a] = {};
   }
+  plan_messages(dom);
 }
 
 template <class Cell>
@@ -126,39 +142,28 @@ void Halo::update(Particles& p, const Cell& cell, const Domain& dom) const {
   // copied into that rank's ghost slots of p.x, p.v and p.w on arrival. One message rather than
   // three straight into the arrays: each message above the eager size costs a rendezvous, which
   // costs more than copying the blocks.
-  send_buffer_.resize(n_remote_sent_ * kState);
-  receive_buffer_.resize((n_ghosts_ - recv_count_[me]) * kState);
-  std::vector<Message> sends, recvs;
-  double* b = send_buffer_.data();
-  double* in = receive_buffer_.data();
   for (int r = 0; r < n_ranks; ++r) {
     if (r == me) continue;
     const std::vector<Entry>& list = send_[r];
-    const int n = static_cast<int>(list.size());
-    Vec3* x = reinterpret_cast<Vec3*>(b);
+    const std::size_t n = list.size();
+    Vec3* x = reinterpret_cast<Vec3*>(state_.out.data() + state_.out_first[r]);
     Vec3* v = x + n;
     Vec3* w = v + n;
-    for (int k = 0; k < n; ++k) {
+    for (std::size_t k = 0; k < n; ++k) {
       const Entry& e = list[k];
       x[k] = cell.image_position(p.x[e.local], e.image);
       v[k] = cell.image_velocity(p.v[e.local], e.image);
       w[k] = cell.image_spin(p.w[e.local], e.image);
     }
-    sends.push_back({r, b, kState * n, kTagState});
-    b += kState * n;
-    recvs.push_back({r, in, kState * recv_count_[r], kTagState});
-    in += kState * recv_count_[r];
   }
-  exchange_messages(dom, sends, recvs);
-  in = receive_buffer_.data();
+  exchange_messages(dom, state_.sends, state_.recvs);
   for (int r = 0; r < n_ranks; ++r) {
     if (r == me) continue;
     const std::size_t a = n0 + recv_first_[r], m = recv_count_[r];
-    const Vec3* x = reinterpret_cast<const Vec3*>(in);
+    const Vec3* x = reinterpret_cast<const Vec3*>(state_.in.data() + state_.in_first[r]);
     std::copy(x, x + m, p.x.begin() + a);
     std::copy(x + m, x + 2 * m, p.v.begin() + a);
     std::copy(x + 2 * m, x + 3 * m, p.w.begin() + a);
-    in += kState * m;
   }
 }
 
@@ -169,33 +174,22 @@ void Halo::reverse_forces(Particles& p, const Cell& cell, const Domain& dom) con
   // The forces and torques on the ghosts from rank r go back to r as one message (two blocks,
   // see update()); what comes back for this rank's images lands in two blocks per rank, in send
   // order.
-  std::vector<std::size_t> first(n_ranks, 0);
   if (dom.parallel()) {
-    send_buffer_.resize((n_ghosts_ - recv_count_[me]) * kForce);
-    receive_buffer_.resize(n_remote_sent_ * kForce);
-    std::vector<Message> sends, recvs;
-    std::size_t at = 0;
-    double* out = send_buffer_.data();
     for (int r = 0; r < n_ranks; ++r) {
       if (r == me) continue;
       const std::size_t a = n0 + recv_first_[r], m = recv_count_[r];
-      Vec3* f = reinterpret_cast<Vec3*>(out);
+      Vec3* f = reinterpret_cast<Vec3*>(force_.out.data() + force_.out_first[r]);
       std::copy(p.f.begin() + a, p.f.begin() + a + m, f);
       std::copy(p.t.begin() + a, p.t.begin() + a + m, f + m);
-      sends.push_back({r, out, static_cast<int>(kForce * m), kTagForce});
-      out += kForce * m;
-      const int n = static_cast<int>(send_[r].size());
-      first[r] = at;
-      recvs.push_back({r, receive_buffer_.data() + at, kForce * n, kTagForce});
-      at += kForce * n;
     }
-    exchange_messages(dom, sends, recvs);
+    exchange_messages(dom, force_.sends, force_.recvs);
   }
   // Added in rank order, then send order: deterministic for a given decomposition.
   for (int r = 0; r < n_ranks; ++r) {
     const std::vector<Entry>& list = send_[r];
     const std::size_t n = list.size();
-    const Vec3* f_in = r == me ? p.f.data() + n0 + recv_first_[me] : reinterpret_cast<const Vec3*>(receive_buffer_.data() + first[r]);
+    const Vec3* f_in = r == me ? p.f.data() + n0 + recv_first_[me]
+                               : reinterpret_cast<const Vec3*>(force_.in.data() + force_.in_first[r]);
     const Vec3* t_in = r == me ? p.t.data() + n0 + recv_first_[me] : f_in + n;
     for (std::size_t k = 0; k < n; ++k) {
       const Entry& e = list[k];
