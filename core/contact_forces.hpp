@@ -123,12 +123,13 @@ class ContactForceKernel {
     // The mode and the sums flag are fixed for a whole evaluation: each combination gets its
     // own pair loop, with no per-pair tests of them.
     const typename Law::Prepared law(cp);
+    if (scratch_.size() < static_cast<std::size_t>(n_threads)) scratch_.resize(n_threads);
     auto run = [&]<bool want_sums>() {
       switch (mode) {
-        case Mode::direct: pair_loop<Mode::direct, want_sums>(p, nl, law, dt, sums, buffers); break;
-        case Mode::chunked: pair_loop<Mode::chunked, want_sums>(p, nl, law, dt, sums, buffers); break;
+        case Mode::direct: pair_loop<Mode::direct, want_sums>(p, nl, law, dt, sums, buffers, scratch_); break;
+        case Mode::chunked: pair_loop<Mode::chunked, want_sums>(p, nl, law, dt, sums, buffers, scratch_); break;
         case Mode::stored:
-          pair_loop<Mode::stored, want_sums>(p, nl, law, dt, sums, buffers);
+          pair_loop<Mode::stored, want_sums>(p, nl, law, dt, sums, buffers, scratch_);
           gather(p, nl, buffers);
           break;
       }
@@ -177,11 +178,12 @@ class ContactForceKernel {
     std::size_t n_owned;
   };
 
-  // Per-thread scratch, grown to the largest block; `listed` is the chunk's list of
-  // contributions to shared particles (chunked mode). It is the thread's own vector while the
-  // chunk runs: the chunks' vectors sit side by side in ThreadChunks::listed, and appending to
-  // them in place would bounce their shared cache line between the cores at every append.
-  struct Scratch {
+  // Per-thread scratch, grown to the largest block and kept between evaluations (scratch_, one
+  // cache line apart). `listed` is the chunk's list of contributions to shared particles
+  // (chunked mode), swapped in from ThreadChunks::listed while the chunk runs: those vectors sit
+  // side by side, and appending to them in place would bounce their shared cache line between
+  // the cores at every append.
+  struct alignas(64) Scratch {  // threads' scratches on separate cache lines
     std::vector<Contact> list;
     std::vector<Started> started;
     std::vector<SharedContribution> listed;
@@ -221,7 +223,7 @@ class ContactForceKernel {
   // want_sums: per-particle virial and contact counts.
   template <Mode mode, bool want_sums>
   static void pair_loop(Particles& p, NeighborList& nl, const Prepared& law_params, double dt, ContactSums& sums,
-                        KernelBuffers& buffers) {
+                        KernelBuffers& buffers, std::vector<Scratch>& scratch_of_thread) {
     // A local copy: the compiler can keep the constants in registers, where a reference
     // would have to be re-read after every store that might alias it.
     const Prepared law = law_params;
@@ -231,7 +233,7 @@ class ContactForceKernel {
                    nl.touching_data(), buffers.force.data(), chunks.shared.data(), p.n_owned};
     const std::size_t n_blocks = (a.n_owned + kBlock - 1) / kBlock;
     if constexpr (mode == Mode::direct) {
-      Scratch scratch;
+      Scratch& scratch = scratch_of_thread[0];
       run_blocks<mode, want_sums>(a, law, dt, sums, 0, n_blocks, scratch);
     } else if constexpr (mode == Mode::chunked) {
       const int n_chunks = chunks.n_chunks();
@@ -239,7 +241,7 @@ class ContactForceKernel {
       {
         // Normally one chunk per thread; a smaller team than planned takes several each.
         const int me = omp_thread_id(), team = omp_team_size();
-        Scratch scratch;
+        Scratch& scratch = scratch_of_thread[me];
         for (int c = me; c < n_chunks; c += team) {
           scratch.listed.swap(chunks.listed[c]);  // its storage, kept from the last evaluation
           scratch.listed.clear();
@@ -265,7 +267,7 @@ class ContactForceKernel {
     } else {
 #pragma omp parallel
       {
-        Scratch scratch;
+        Scratch& scratch = scratch_of_thread[omp_thread_id()];
 #pragma omp for schedule(dynamic, 2)
         for (std::size_t b = 0; b < n_blocks; ++b) block<mode, want_sums>(a, law, dt, sums, b, scratch);
       }
@@ -476,6 +478,8 @@ class ContactForceKernel {
       p.t[a] = t;
     }
   }
+
+  mutable std::vector<Scratch> scratch_;  // one per thread
 };
 
 }  // namespace rheodem

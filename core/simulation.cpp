@@ -12,14 +12,20 @@ namespace rheodem {
 
 namespace {
 
+// The elastic energy of the listed contacts, and (links) the contacts as Simulation::contact_links
+// lists them, from the same pass over the pairs.
 template <class Law>
-double sum_elastic_energy(const Particles& p, const NeighborList& nl, const ContactParams& cp) {
+double sum_elastic_energy(const Particles& p, const NeighborList& nl, const ContactParams& cp,
+                          std::vector<std::pair<std::uint32_t, std::uint32_t>>& links) {
   double e = 0;
+  links.clear();
   for (std::size_t i = 0; i < p.n_owned; ++i)
     for (std::uint32_t k = nl.first(i); k < nl.first(i + 1); ++k) {
       const std::uint32_t j = nl.partner(k);
       const Vec3 rij = p.x[i] - p.x[j];
-      const double dist = norm(rij), rsum = p.radius[i] + p.radius[j];
+      const double d2 = norm2(rij), rsum = p.radius[i] + p.radius[j];
+      if (d2 < rsum * rsum) links.emplace_back(static_cast<std::uint32_t>(i), j);  // as contact_links()
+      const double dist = std::sqrt(d2);
       if (dist >= rsum) continue;
       ContactInput c;
       c.n = (1.0 / dist) * rij;
@@ -330,11 +336,11 @@ std::vector<int> Simulation::contact_numbers() const {
 
 Measurement Simulation::measure() const {
   Measurement m = measure_stress();
-  m.elastic_energy = domain_.sum(elastic_energy_(p_, nl_, contact_));
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> links;
+  m.elastic_energy = domain_.sum(elastic_energy_(p_, nl_, contact_, links));
   // Rattlers: repeatedly drop grains with fewer than 4 contacts and their contacts. Flags
   // travel to the ghosts so every rank sees the same network. Wall particles are supports, never
   // rattlers, and are not counted: their contacts with grains count for the grains.
-  const auto links = contact_links();
   std::vector<double> rattler(p_.size(), 0.0);
   std::vector<double> z = count_contacts(links, {});
   for (;;) {

@@ -217,7 +217,8 @@ class Simulation {
   std::vector<Vec3> v_half_, w_half_;
 
   std::function<void(Particles&, NeighborList&, const ContactParams&, double, ContactSums&, KernelBuffers&)> kernel_;
-  std::function<double(const Particles&, const NeighborList&, const ContactParams&)> elastic_energy_;
+  std::function<double(const Particles&, const NeighborList&, const ContactParams&,
+                       std::vector<std::pair<std::uint32_t, std::uint32_t>>&)> elastic_energy_;
   ContactSums sums_;
   KernelBuffers buffer_;
   Mat3 last_virial_;
