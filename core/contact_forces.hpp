@@ -58,7 +58,6 @@ struct ThreadChunks {
   std::vector<std::size_t> first_block;  // chunk c: blocks [first_block[c], first_block[c + 1])
   std::vector<std::uint8_t> shared;      // per particle (owned, ghosts): touched by two chunks or more
   std::vector<std::vector<SharedContribution>> listed;  // per chunk, in pair order
-  std::size_t n_shared = 0;
   std::size_t planned_build = 0;  // NeighborList::n_rebuilds() of the plan (0: none yet)
   std::size_t planned_particles = 0;
   int planned_threads = 0;
@@ -89,8 +88,6 @@ struct ThreadChunks {
           touch(i, c);
           touch(nl.partner(k), c);
         }
-    n_shared = 0;
-    for (std::uint8_t s : shared) n_shared += s;
     listed.resize(n_threads);
     planned_build = nl.n_rebuilds();
     planned_particles = n_particles;
