@@ -15,6 +15,30 @@
 
 namespace rheodem::test {
 
+// The small stress-controlled simple-shear scene of test_checkpoint and test_checkpoint_cg
+// (I = 0.05: fast to prepare and shear; friction on, so tangential springs are part of the
+// state), without its [steady] table, and the [output] keys both use; each test puts its own
+// tables in between and appends the output file name.
+inline constexpr const char* kSmallShearScene = R"([scene]
+type = "simple_shear"
+[particles]
+count = 128
+[contact]
+stiffness = 1e8
+restitution = 0.804
+friction = 0.5
+[shear]
+p_star = 0.01
+inertial_number = 0.05
+[preparation]
+pressure_tolerance = 0.1
+)";
+inline constexpr const char* kSmallShearOutput = R"([output]
+quiet = true
+time_series_strain = 0.002
+snapshot_strain = 0.0
+)";
+
 inline int world_rank() { int r; MPI_Comm_rank(MPI_COMM_WORLD, &r); return r; }
 inline int world_size() { int r; MPI_Comm_size(MPI_COMM_WORLD, &r); return r; }
 

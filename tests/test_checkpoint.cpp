@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <string>
 #include <fstream>
 #include <map>
 #include <random>
@@ -37,30 +38,12 @@ using test::world_rank;
 using test::world_size;
 using test::same_bits;
 
-// A small stress-controlled scene at I = 0.05 (fast to prepare and shear); friction on, so
-// tangential springs are part of the state.
-const char* kScene = R"(
-[scene]
-type = "simple_shear"
-[particles]
-count = 128
-[contact]
-stiffness = 1e8
-restitution = 0.804
-friction = 0.5
-[shear]
-p_star = 0.01
-inertial_number = 0.05
-[preparation]
-pressure_tolerance = 0.1
+// The small shear scene of checkpoint_test_support.hpp, averaged from strain 0.
+const std::string kScene = std::string(test::kSmallShearScene) + R"(
 [steady]
 min_strain = 0.0
 window_strain = 0.01
-[output]
-quiet = true
-time_series_strain = 0.002
-snapshot_strain = 0.0
-)";
+)" + test::kSmallShearOutput;
 
 std::string dir() {
   static const std::string d = test::scratch_directory("rheodem_test_checkpoint");

@@ -10,6 +10,7 @@
 
 #include <cstring>
 #include <filesystem>
+#include <string>
 #include <map>
 #include <sstream>
 
@@ -31,20 +32,7 @@ using test::same_bits;
 // The scene of test_checkpoint.cpp with two live CG definitions. Strain per step ~1.6e-4 here:
 // the profile evaluates every ~30 steps from strain 0.01 on and writes a window every 3
 // evaluations; the box average covers the whole run.
-const char* kScene = R"(
-[scene]
-type = "simple_shear"
-[particles]
-count = 128
-[contact]
-stiffness = 1e8
-restitution = 0.804
-friction = 0.5
-[shear]
-p_star = 0.01
-inertial_number = 0.05
-[preparation]
-pressure_tolerance = 0.1
+const std::string kScene = std::string(test::kSmallShearScene) + R"(
 [steady]
 min_strain = 0.0
 window_strain = 0.004
@@ -58,11 +46,7 @@ window = 3
 [cg.box]
 coordinates = "0d"
 interval_strain = 0.004
-[output]
-quiet = true
-time_series_strain = 0.002
-snapshot_strain = 0.0
-)";
+)" + test::kSmallShearOutput;
 
 std::string dir() {
   static const std::string d = test::scratch_directory("rheodem_test_checkpoint_cg");
