@@ -51,43 +51,57 @@ struct SharedContribution {
   Vec3 force, torque;
 };
 
-// The chunked threaded path's plan: the owned blocks of one chunk per thread (balanced by pair
-// count), which particles several chunks touch, and each chunk's contributions to those. Redone
-// after every pair-list build (or change of thread count); costs one pass over the pairs.
+// The chunked threaded path's plan. Chunk c is the owned particles static_range(n_owned, c,
+// n_chunks): the split of every schedule(static) loop over owned particles, so that one thread
+// writes each owned particle's state in the integrator and in this kernel. Each ghost gets a
+// writer thread too (the first chunk whose pairs read it), which refreshes it,
+// resets its force and adds its shared contributions (GhostWriters); then a cache line moves between cores
+// only where another thread has to read it (docs/design.md, "Threads and cache lines").
+// Redone after every pair-list build (or change of thread count); costs one pass over the pairs.
 struct ThreadChunks {
-  std::vector<std::size_t> first_block;  // chunk c: blocks [first_block[c], first_block[c + 1])
-  std::vector<std::uint8_t> shared;      // per particle (owned, ghosts): touched by two chunks or more
+  std::vector<std::uint8_t> shared;  // per particle (owned, ghosts): touched by two chunks or more
+  GhostWriters ghost_writers;        // per ghost: the chunk that writes it
   std::vector<std::vector<SharedContribution>> listed;  // per chunk, in pair order
   std::size_t planned_build = 0;  // NeighborList::n_rebuilds() of the plan (0: none yet)
   std::size_t planned_particles = 0;
   int planned_threads = 0;
 
-  int n_chunks() const { return static_cast<int>(first_block.size()) - 1; }
-  void plan(const NeighborList& nl, std::size_t n_particles, int n_threads, std::size_t block_size) {
-    if (planned_build == nl.n_rebuilds() && planned_particles == n_particles && planned_threads == n_threads) return;
+  int n_chunks() const { return planned_threads; }
+  // Owned particles [first, second) of chunk c.
+  std::pair<std::size_t, std::size_t> owned_range(std::size_t n_owned, int c) const {
+    return static_range(n_owned, c, planned_threads);
+  }
+  bool planned(const NeighborList& nl, std::size_t n_particles, int n_threads) const {
+    return planned_build == nl.n_rebuilds() && planned_particles == n_particles && planned_threads == n_threads;
+  }
+  void plan(const NeighborList& nl, std::size_t n_particles, int n_threads) {
+    if (planned(nl, n_particles, n_threads)) return;
     const std::size_t n_owned = nl.n_owned();
-    const std::size_t n_blocks = (n_owned + block_size - 1) / block_size;
-    first_block.assign(n_threads + 1, n_blocks);
-    first_block[0] = 0;
-    const std::size_t n_pairs = nl.n_pairs();
-    std::size_t b = 0;
-    for (int c = 1; c < n_threads; ++c) {
-      const std::size_t goal = n_pairs * c / n_threads;
-      while (b < n_blocks && nl.first(std::min(n_owned, b * block_size)) < goal) ++b;
-      first_block[c] = b;
-    }
     std::vector<int> home(n_particles, -1);
     shared.assign(n_particles, 0);
     auto touch = [&](std::size_t a, int c) {
       if (home[a] < 0) home[a] = c;
       else if (home[a] != c) shared[a] = 1;
     };
-    for (int c = 0; c < n_threads; ++c)
-      for (std::size_t i = first_block[c] * block_size; i < std::min(n_owned, first_block[c + 1] * block_size); ++i)
+    for (int c = 0; c < n_threads; ++c) {
+      const auto [i0, i1] = static_range(n_owned, c, n_threads);
+      for (std::size_t i = i0; i < i1; ++i)
         for (std::uint32_t k = nl.first(i); k < nl.first(i + 1); ++k) {
           touch(i, c);
           touch(nl.partner(k), c);
         }
+    }
+    // A ghost that no pair reads (none after Halo::prune) goes to the static split.
+    const std::size_t n_ghosts = n_particles - n_owned;
+    ghost_writers.n_threads = n_threads;
+    ghost_writers.thread.resize(n_ghosts);
+    for (int c = 0; c < n_threads; ++c) {
+      const auto [g0, g1] = static_range(n_ghosts, c, n_threads);
+      for (std::size_t g = g0; g < g1; ++g) {
+        const int h = home[n_owned + g];
+        ghost_writers.thread[g] = static_cast<std::uint8_t>(h >= 0 ? h : c);
+      }
+    }
     listed.resize(n_threads);
     planned_build = nl.n_rebuilds();
     planned_particles = n_particles;
@@ -116,7 +130,7 @@ class ContactForceKernel {
     const int n_threads = forced ? forced : omp_threads();
     const Mode mode = buffers.keep ? Mode::stored : (n_threads == 1 ? Mode::direct : Mode::chunked);
     if (mode == Mode::stored) buffers.force.resize(nl.n_pairs());
-    if (mode == Mode::chunked) buffers.chunks.plan(nl, p.size(), n_threads, kBlock);
+    if (mode == Mode::chunked) buffers.chunks.plan(nl, p.size(), n_threads);
     // The mode and the sums flag are fixed for a whole evaluation: each combination gets its
     // own pair loop, with no per-pair tests of them.
     const typename Law::Prepared law(cp);
@@ -186,34 +200,35 @@ class ContactForceKernel {
     std::vector<SharedContribution> listed;
   };
 
-  // Blocks [b0, b1) through both passes. On x86-64 builds without AVX this is compiled twice:
+  // The blocks of owned particles [i_begin, i_end) through both passes. On x86-64 builds without AVX this is compiled twice:
   // as is (SSE2), and with the VEX encoding of the same instructions, taken when the processor
   // has AVX. The three-operand form saves the register copies that SSE2's two-operand form needs
   // (a fifth of this loop's instructions): about 6% of the kernel's time. Same operations, so
   // bitwise the same results (no FMA: that would change the rounding).
   template <Mode mode, bool want_sums>
   RHEODEM_INLINE static void blocks(const Arrays& a, const Prepared& law, double dt, ContactSums& sums,
-                                    std::size_t b0, std::size_t b1, Scratch& scratch) {
-    for (std::size_t b = b0; b < b1; ++b) block<mode, want_sums>(a, law, dt, sums, b, scratch);
+                                    std::size_t i_begin, std::size_t i_end, Scratch& scratch) {
+    for (std::size_t i0 = i_begin; i0 < i_end; i0 += kBlock)
+      block<mode, want_sums>(a, law, dt, sums, i0, std::min(i_end, i0 + kBlock), scratch);
   }
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__AVX__)
   template <Mode mode, bool want_sums>
   [[gnu::target("avx")]] static void blocks_avx(const Arrays& a, const Prepared& law, double dt, ContactSums& sums,
-                                                std::size_t b0, std::size_t b1, Scratch& scratch) {
-    blocks<mode, want_sums>(a, law, dt, sums, b0, b1, scratch);
+                                                std::size_t i_begin, std::size_t i_end, Scratch& scratch) {
+    blocks<mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
   }
   template <Mode mode, bool want_sums>
-  static void run_blocks(const Arrays& a, const Prepared& law, double dt, ContactSums& sums, std::size_t b0,
-                         std::size_t b1, Scratch& scratch) {
+  static void run_blocks(const Arrays& a, const Prepared& law, double dt, ContactSums& sums, std::size_t i_begin,
+                         std::size_t i_end, Scratch& scratch) {
     static const bool avx = __builtin_cpu_supports("avx");
-    if (avx) blocks_avx<mode, want_sums>(a, law, dt, sums, b0, b1, scratch);
-    else blocks<mode, want_sums>(a, law, dt, sums, b0, b1, scratch);
+    if (avx) blocks_avx<mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
+    else blocks<mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
   }
 #else
   template <Mode mode, bool want_sums>
-  static void run_blocks(const Arrays& a, const Prepared& law, double dt, ContactSums& sums, std::size_t b0,
-                         std::size_t b1, Scratch& scratch) {
-    blocks<mode, want_sums>(a, law, dt, sums, b0, b1, scratch);
+  static void run_blocks(const Arrays& a, const Prepared& law, double dt, ContactSums& sums, std::size_t i_begin,
+                         std::size_t i_end, Scratch& scratch) {
+    blocks<mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
   }
 #endif
 
@@ -228,10 +243,9 @@ class ContactForceKernel {
     const Arrays a{p.x.data(), p.v.data(), p.w.data(), p.radius.data(), p.mass.data(),
                    p.f.data(), p.t.data(), nl.first_data(), nl.partner_data(), nl.spring_data(), nl.rest_data(),
                    nl.touching_data(), buffers.force.data(), chunks.shared.data(), p.n_owned};
-    const std::size_t n_blocks = (a.n_owned + kBlock - 1) / kBlock;
     if constexpr (mode == Mode::direct) {
       Scratch& scratch = scratch_of_thread[0];
-      run_blocks<mode, want_sums>(a, law, dt, sums, 0, n_blocks, scratch);
+      run_blocks<mode, want_sums>(a, law, dt, sums, 0, a.n_owned, scratch);
     } else if constexpr (mode == Mode::chunked) {
       const int n_chunks = chunks.n_chunks();
 #pragma omp parallel
@@ -241,41 +255,45 @@ class ContactForceKernel {
         Scratch& scratch = scratch_of_thread[me];
         for (int c = me; c < n_chunks; c += team) {
           scratch.listed.swap(chunks.listed[c]);  // its storage, kept from the last evaluation
+          // Another thread read these lines last evaluation: take them back before the pair
+          // loop appends to them (claim_for_writing).
+          claim_for_writing(scratch.listed.data(), scratch.listed.data() + scratch.listed.size());
           scratch.listed.clear();
-          run_blocks<mode, want_sums>(a, law, dt, sums, chunks.first_block[c], chunks.first_block[c + 1], scratch);
+          const auto [i0, i1] = chunks.owned_range(a.n_owned, c);
+          run_blocks<mode, want_sums>(a, law, dt, sums, i0, i1, scratch);
           scratch.listed.swap(chunks.listed[c]);
         }
 #pragma omp barrier
-        // The listed contributions, chunk after chunk. Each thread adds those to the owned
-        // particles and the ghosts that a static loop schedule gives it (as in the integrator
-        // and the force reset), so the lines stay in its cache.
+        // The listed contributions, chunk after chunk. Each thread adds those to the particles
+        // it writes (its owned range, its ghosts in ghost_writers), so their lines stay in its cache.
         const std::size_t n_ghosts = p.size() - a.n_owned;
         const auto [o0, o1] = static_range(a.n_owned, me, team);
-        auto [g0, g1] = static_range(n_ghosts, me, team);
-        g0 += a.n_owned;
-        g1 += a.n_owned;
         for (int c = 0; c < n_chunks; ++c)
-          for (const SharedContribution& s : chunks.listed[c])
-            if ((s.target >= o0 && s.target < o1) || (s.target >= g0 && s.target < g1)) {
+          for (const SharedContribution& s : chunks.listed[c]) {
+            const bool mine = s.target < a.n_owned ? s.target >= o0 && s.target < o1
+                                                   : chunks.ghost_writers.writes(s.target - a.n_owned, n_ghosts, me, team);
+            if (mine) {
               a.f[s.target] += s.force;
               a.t[s.target] += s.torque;
             }
+          }
       }
     } else {
 #pragma omp parallel
       {
         Scratch& scratch = scratch_of_thread[omp_thread_id()];
+        const std::size_t n_blocks = (a.n_owned + kBlock - 1) / kBlock;
 #pragma omp for schedule(dynamic, 2)
-        for (std::size_t b = 0; b < n_blocks; ++b) block<mode, want_sums>(a, law, dt, sums, b, scratch);
+        for (std::size_t b = 0; b < n_blocks; ++b)
+          block<mode, want_sums>(a, law, dt, sums, b * kBlock, std::min(a.n_owned, (b + 1) * kBlock), scratch);
       }
     }
   }
 
-  // Both passes over block b of owned particles.
+  // Both passes over the block of owned particles [i0, i1).
   template <Mode mode, bool want_sums>
   RHEODEM_INLINE static void block(const Arrays& a, const Prepared& law, double dt, ContactSums& sums,
-                                   std::size_t b, Scratch& scratch) {
-    const std::size_t i0 = b * kBlock, i1 = std::min(a.n_owned, i0 + kBlock);
+                                   std::size_t i0, std::size_t i1, Scratch& scratch) {
     const std::size_t n_pairs = a.first[i1] - a.first[i0];
     if (scratch.list.size() < n_pairs) scratch.list.resize(n_pairs);
     const std::uint32_t n_contacts = find_contacts<mode>(a, i0, i1, scratch.list.data());

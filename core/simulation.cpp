@@ -102,6 +102,9 @@ void Simulation::rebuild() {
   nl_.restore_histories(p_);
   for (auto& c : contributions_) c->restore_histories(p_);
   incidence_built_ = false;  // built when a step keeps its pair forces
+  // The threads' plan now, not at the first force evaluation: the halo refresh before it
+  // already uses its ghost writers.
+  if (omp_threads() > 1) buffer_.chunks.plan(nl_, p_.size(), omp_threads());
 }
 
 // Could a pair that is not listed have come into contact since the build? Relative to the mean
@@ -124,8 +127,8 @@ bool Simulation::pair_list_outdated() const {
 }
 
 void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
-  // Owned and ghost ranges apart, each split like the other per-particle loops, so each thread
-  // writes the lines it will also touch in the pair loop (spatial order) and the integrator.
+  // Owned and ghost ranges apart, each particle reset by the thread that writes it in the pair
+  // loop and the integrator (the static split; GhostWriters), so the lines stay in its cache.
   const std::size_t n_owned = owned_forces_reset ? 0 : p_.n_owned, n_ghosts = p_.size() - p_.n_owned;
 #pragma omp parallel
   {
@@ -134,11 +137,13 @@ void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
       p_.f[i] = p_.mass[i] * gravity_;
       p_.t[i] = {};
     }
-#pragma omp for schedule(static)
-    for (std::size_t g = p_.n_owned; g < p_.n_owned + n_ghosts; ++g) {
-      p_.f[g] = {};
-      p_.t[g] = {};
-    }
+    // Each ghost by the thread that writes it in the pair loop (GhostWriters).
+    const int thread = omp_thread_id(), team = omp_team_size();
+    for (std::size_t g = 0; g < n_ghosts; ++g)
+      if (buffer_.chunks.ghost_writers.writes(g, n_ghosts, thread, team)) {
+        p_.f[p_.n_owned + g] = {};
+        p_.t[p_.n_owned + g] = {};
+      }
   }
   sums_.wanted = want_sums;
   // step_ + 1: the step this evaluation completes (initialise() evaluates step 0's forces).
@@ -162,22 +167,32 @@ void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
   }
 }
 
+// The integrator's loops first claim the lines they rewrite that other threads may have read
+// since (claim_static_range): the pair loop's chunk boundaries and the ghosts' sources.
 void Simulation::kick(double h) {
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < p_.n_owned; ++i) {
-    p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
-    p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
+#pragma omp parallel
+  {
+    claim_static_range(p_.n_owned, p_.v, p_.w);
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < p_.n_owned; ++i) {
+      p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
+      p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
+    }
   }
 }
 
 // The first half kick and the drift in one pass over the particles (same arithmetic as a
 // kick followed by a drift).
 void Simulation::kick_and_drift(double h, double dt) {
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < p_.n_owned; ++i) {
-    p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
-    p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
-    p_.x[i] += dt * p_.v[i];
+#pragma omp parallel
+  {
+    claim_static_range(p_.n_owned, p_.x, p_.v, p_.w);
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < p_.n_owned; ++i) {
+      p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
+      p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
+      p_.x[i] += dt * p_.v[i];
+    }
   }
 }
 
@@ -188,24 +203,32 @@ void Simulation::predict_velocities_and_reset_forces() {
   const double h = 0.5 * dt_;
   v_half_.resize(p_.n_owned);
   w_half_.resize(p_.n_owned);
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < p_.n_owned; ++i) {
-    v_half_[i] = p_.v[i];
-    w_half_[i] = p_.w[i];
-    p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
-    p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
-    p_.f[i] = p_.mass[i] * gravity_;
-    p_.t[i] = {};
+#pragma omp parallel
+  {
+    claim_static_range(p_.n_owned, p_.v, p_.w);
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < p_.n_owned; ++i) {
+      v_half_[i] = p_.v[i];
+      w_half_[i] = p_.w[i];
+      p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
+      p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
+      p_.f[i] = p_.mass[i] * gravity_;
+      p_.t[i] = {};
+    }
   }
 }
 
 // The second half kick, from the kept v(t + dt/2) with the new forces (the prediction is
 // discarded; bitwise the same as restoring v(t + dt/2) and kicking).
 void Simulation::kick_from_half_step(double h) {
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < p_.n_owned; ++i) {
-    p_.v[i] = v_half_[i] + (h * p_.inv_mass[i]) * p_.f[i];
-    p_.w[i] = w_half_[i] + (h * p_.inv_inertia[i]) * p_.t[i];
+#pragma omp parallel
+  {
+    claim_static_range(p_.n_owned, p_.v, p_.w);
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < p_.n_owned; ++i) {
+      p_.v[i] = v_half_[i] + (h * p_.inv_mass[i]) * p_.f[i];
+      p_.w[i] = w_half_[i] + (h * p_.inv_inertia[i]) * p_.t[i];
+    }
   }
 }
 
@@ -251,7 +274,7 @@ void Simulation::step() {
   for (auto& c : controls_) c->apply(*this, dt_);
   if (pair_list_outdated()) rebuild();
   if (predict_) predict_velocities_and_reset_forces();
-  halo_.update(p_, cell_, domain_);
+  halo_.update(p_, cell_, domain_, buffer_.chunks.ghost_writers);
   compute_forces(sums_wanted_next_step(), /*owned_forces_reset=*/predict_);
   if (predict_) kick_from_half_step(0.5 * dt_);
   else kick(0.5 * dt_);

@@ -6,7 +6,9 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <cstdint>
 #include <utility>
+#include <vector>
 
 namespace rheodem {
 
@@ -39,6 +41,48 @@ inline int omp_team_size() {
 inline std::pair<std::size_t, std::size_t> static_range(std::size_t n, int t, int n_threads) {
   const std::size_t size = (n + n_threads - 1) / n_threads;
   return {std::min(n, size * t), std::min(n, size * (t + 1))};
+}
+
+// Which thread writes each ghost (0-based among the ghosts): planned with the pair list for a
+// team size (ThreadChunks); for any other team, or without a plan, the static split.
+struct GhostWriters {
+  int n_threads = 0;
+  std::vector<std::uint8_t> thread;  // per ghost
+
+  bool writes(std::size_t g, std::size_t n_ghosts, int me, int team) const {
+    if (team == n_threads && thread.size() == n_ghosts) return thread[g] == me;
+    const auto [g0, g1] = static_range(n_ghosts, me, team);
+    return g >= g0 && g < g1;
+  }
+};
+
+// Takes this thread's ownership of the cache lines of elements [first, last) before a loop
+// rewrites them, when another thread has read them since (the chunk boundaries of the pair
+// loop, the sources of ghosts). A line another core has read is shared; the first store to it
+// must wait for the other copy to be invalidated. Inside a loop with much arithmetic per store
+// these waits run one after another (about 80 ns each on the 2-core development VM); in this
+// loop of bare stores they overlap (a few ns per line). Writes back one byte of each line with
+// the value it has, from an element this thread owns: no other thread writes those bytes.
+template <class T>
+inline void claim_for_writing(T* first, T* last) {
+  std::uintptr_t line = ~std::uintptr_t{0};
+  for (T* e = first; e < last; ++e) {
+    const std::uintptr_t at = reinterpret_cast<std::uintptr_t>(e) / 64;
+    if (at == line) continue;
+    line = at;
+    volatile unsigned char* byte = reinterpret_cast<volatile unsigned char*>(e);
+    *byte = *byte;
+  }
+}
+
+// Inside a parallel region, with more than one thread: claim_for_writing of this thread's
+// elements of a schedule(static) loop over [0, n), in each of `arrays`.
+template <class... Arrays>
+inline void claim_static_range(std::size_t n, Arrays&... arrays) {
+  const int team = omp_team_size();
+  if (team == 1) return;
+  const auto [first, last] = static_range(n, omp_thread_id(), team);
+  (claim_for_writing(arrays.data() + first, arrays.data() + last), ...);
 }
 
 }  // namespace rheodem

@@ -14,6 +14,7 @@
 
 #include "boundaries/image.hpp"
 #include "core/particles.hpp"
+#include "core/threads.hpp"
 #include "parallel/domain.hpp"
 #include "parallel/exchange.hpp"
 
@@ -30,8 +31,9 @@ class Halo {
 
   template <class Cell>
   void build(Particles& p, const Cell& cell, const Domain& dom, double width);
+  // writers: which thread refreshes each ghost (with several OpenMP threads; see GhostWriters).
   template <class Cell>
-  void update(Particles& p, const Cell& cell, const Domain& dom) const;
+  void update(Particles& p, const Cell& cell, const Domain& dom, const GhostWriters& writers = {}) const;
   template <class Cell>
   void reverse_forces(Particles& p, const Cell& cell, const Domain& dom) const;
 
@@ -122,19 +124,24 @@ void Halo::build(Particles& p, const Cell& cell, const Domain& dom, double width
 }
 
 template <class Cell>
-void Halo::update(Particles& p, const Cell& cell, const Domain& dom) const {
+void Halo::update(Particles& p, const Cell& cell, const Domain& dom, const GhostWriters& writers) const {
   const int me = dom.rank(), n_ranks = dom.size();
   const std::size_t n0 = p.n_owned;
-  // Own images: written in place, no message.
+  // Own images: written in place, no message, each by the thread that writes that ghost.
   {
     const std::vector<Entry>& self = send_[me];
-    const std::size_t first = n0 + recv_first_[me];
-#pragma omp parallel for schedule(static)
-    for (std::size_t k = 0; k < self.size(); ++k) {
-      const Entry& e = self[k];
-      p.x[first + k] = cell.image_position(p.x[e.local], e.image);
-      p.v[first + k] = cell.image_velocity(p.v[e.local], e.image);
-      p.w[first + k] = cell.image_spin(p.w[e.local], e.image);
+    const std::size_t first = recv_first_[me];
+#pragma omp parallel
+    {
+      const int thread = omp_thread_id(), team = omp_team_size();
+      for (std::size_t k = 0; k < self.size(); ++k) {
+        if (!writers.writes(first + k, n_ghosts_, thread, team)) continue;
+        const Entry& e = self[k];
+        const std::size_t g = n0 + first + k;
+        p.x[g] = cell.image_position(p.x[e.local], e.image);
+        p.v[g] = cell.image_velocity(p.v[e.local], e.image);
+        p.w[g] = cell.image_spin(p.w[e.local], e.image);
+      }
     }
   }
   if (!dom.parallel()) return;
@@ -184,17 +191,24 @@ void Halo::reverse_forces(Particles& p, const Cell& cell, const Domain& dom) con
     }
     exchange_messages(dom, force_.sends, force_.recvs);
   }
-  // Added in rank order, then send order: deterministic for a given decomposition.
-  for (int r = 0; r < n_ranks; ++r) {
-    const std::vector<Entry>& list = send_[r];
-    const std::size_t n = list.size();
-    const Vec3* f_in = r == me ? p.f.data() + n0 + recv_first_[me]
-                               : reinterpret_cast<const Vec3*>(force_.in.data() + force_.in_first[r]);
-    const Vec3* t_in = r == me ? p.t.data() + n0 + recv_first_[me] : f_in + n;
-    for (std::size_t k = 0; k < n; ++k) {
-      const Entry& e = list[k];
-      p.f[e.local] += cell.original_frame_vector(f_in[k], e.image);
-      p.t[e.local] += cell.original_frame_vector(t_in[k], e.image);
+  // Added in rank order, then send order: deterministic for a given decomposition. Each thread
+  // adds to the owned particles of its static range (whose forces it writes elsewhere too), in
+  // that order, so the sums do not depend on the number of threads.
+#pragma omp parallel
+  {
+    const auto [i0, i1] = static_range(n0, omp_thread_id(), omp_team_size());
+    for (int r = 0; r < n_ranks; ++r) {
+      const std::vector<Entry>& list = send_[r];
+      const std::size_t n = list.size();
+      const Vec3* f_in = r == me ? p.f.data() + n0 + recv_first_[me]
+                                 : reinterpret_cast<const Vec3*>(force_.in.data() + force_.in_first[r]);
+      const Vec3* t_in = r == me ? p.t.data() + n0 + recv_first_[me] : f_in + n;
+      for (std::size_t k = 0; k < n; ++k) {
+        const Entry& e = list[k];
+        if (e.local < i0 || e.local >= i1) continue;
+        p.f[e.local] += cell.original_frame_vector(f_in[k], e.image);
+        p.t[e.local] += cell.original_frame_vector(t_in[k], e.image);
+      }
     }
   }
 }
