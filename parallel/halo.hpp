@@ -9,6 +9,8 @@
 // computed once, at the lower global id) go back to the owner, rotated back into its frame, in
 // a fixed order so the sum is deterministic.
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -72,7 +74,30 @@ class Halo {
   };
   mutable Wire state_, force_;
   void plan_messages(const Domain& dom);
+  template <class Cell>
+  static void sort_by_image_position(std::vector<Entry>& list, const Particles& p, const Cell& cell, double cell_size);
 };
+
+// Orders a send list (and so the receiver's ghost slots) by the images' positions, in cells of
+// `cell_size` taken z, then y, then x, as the owned particles (NeighborList::spatial_order):
+// the ghosts that the same pairs read lie together, and with threads each chunk's ghosts form
+// contiguous runs instead of sharing cache lines with another thread's. Stable, so the order
+// depends only on the positions and the particles' order, not on the number of threads.
+template <class Cell>
+void Halo::sort_by_image_position(std::vector<Entry>& list, const Particles& p, const Cell& cell, double cell_size) {
+  struct Keyed {
+    std::array<std::int64_t, 3> key;  // z, y, x cell
+    Entry entry;
+  };
+  std::vector<Keyed> keyed(list.size());
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const Vec3 y = cell.image_position(p.x[list[k].local], list[k].image);
+    auto c = [&](double u) { return static_cast<std::int64_t>(std::floor(u / cell_size)); };
+    keyed[k] = {{c(y.z), c(y.y), c(y.x)}, list[k]};
+  }
+  std::stable_sort(keyed.begin(), keyed.end(), [](const Keyed& a, const Keyed& b) { return a.key < b.key; });
+  for (std::size_t k = 0; k < list.size(); ++k) list[k] = keyed[k].entry;
+}
 
 template <class Cell>
 void Halo::build(Particles& p, const Cell& cell, const Domain& dom, double width) {
@@ -91,6 +116,7 @@ void Halo::build(Particles& p, const Cell& cell, const Domain& dom, double width
     route(Image{});
     cell.for_each_image(p.x[i], width, route);
   }
+  for (auto& list : send_) sort_by_image_position(list, p, cell, width);
   n_remote_sent_ = 0;
   for (int r = 0; r < n_ranks; ++r)
     if (r != me) n_remote_sent_ += send_[r].size();
