@@ -52,16 +52,18 @@ struct SharedContribution {
 };
 
 // The chunked threaded path's plan. Chunk c is the owned particles static_range(n_owned, c,
-// n_chunks): the split of every schedule(static) loop over owned particles, so that one thread
+// n_chunks): the integrator's split of the owned particles (this_thread_range), so that one thread
 // writes each owned particle's state in the integrator and in this kernel. Each ghost gets a
 // writer thread too (the first chunk whose pairs read it), which refreshes it,
 // resets its force and adds its shared contributions (GhostWriters); then a cache line moves between cores
 // only where another thread has to read it (docs/design.md, "Threads and cache lines").
 // Redone after every pair-list build (or change of thread count); costs one pass over the pairs.
 struct ThreadChunks {
-  std::vector<std::uint8_t> shared;  // per particle (owned, ghosts): touched by two chunks or more
-  GhostWriters ghost_writers;        // per ghost: the chunk that writes it
-  std::vector<std::vector<SharedContribution>> listed;  // per chunk, in pair order
+  // Per particle (owned, ghosts): 0 if one chunk touches it, else 1 + the thread that writes it.
+  std::vector<std::uint16_t> shared;
+  GhostWriters ghost_writers;  // per ghost: the chunk that writes it
+  // listed[c][d]: chunk c's contributions to the shared particles that thread d writes, in pair order.
+  std::vector<std::vector<std::vector<SharedContribution>>> listed;
   std::size_t planned_build = 0;  // NeighborList::n_rebuilds() of the plan (0: none yet)
   std::size_t planned_particles = 0;
   int planned_threads = 0;
@@ -78,10 +80,10 @@ struct ThreadChunks {
     if (planned(nl, n_particles, n_threads)) return;
     const std::size_t n_owned = nl.n_owned();
     std::vector<int> home(n_particles, -1);
-    shared.assign(n_particles, 0);
+    std::vector<std::uint8_t> several(n_particles, 0);
     auto touch = [&](std::size_t a, int c) {
       if (home[a] < 0) home[a] = c;
-      else if (home[a] != c) shared[a] = 1;
+      else if (home[a] != c) several[a] = 1;
     };
     for (int c = 0; c < n_threads; ++c) {
       const auto [i0, i1] = static_range(n_owned, c, n_threads);
@@ -102,7 +104,16 @@ struct ThreadChunks {
         ghost_writers.thread[g] = static_cast<std::uint8_t>(h >= 0 ? h : c);
       }
     }
+    shared.assign(n_particles, 0);
+    for (int c = 0; c < n_threads; ++c) {
+      const auto [i0, i1] = static_range(n_owned, c, n_threads);
+      for (std::size_t i = i0; i < i1; ++i)
+        if (several[i]) shared[i] = static_cast<std::uint16_t>(1 + c);
+    }
+    for (std::size_t g = 0; g < n_ghosts; ++g)
+      if (several[n_owned + g]) shared[n_owned + g] = static_cast<std::uint16_t>(1 + ghost_writers.thread[g]);
     listed.resize(n_threads);
+    for (auto& to : listed) to.resize(n_threads);
     planned_build = nl.n_rebuilds();
     planned_particles = n_particles;
     planned_threads = n_threads;
@@ -185,19 +196,19 @@ class ContactForceKernel {
     HistoryRest* __restrict rest;   // the other history parts per pair
     std::uint8_t* __restrict touching;
     PairForce* __restrict stored;          // stored mode: the force of every listed pair
-    const std::uint8_t* __restrict shared;  // chunked mode: particles several chunks touch
+    const std::uint16_t* __restrict shared;  // chunked mode: particles several chunks touch (ThreadChunks)
     std::size_t n_owned;
   };
 
   // Per-thread scratch, grown to the largest block and kept between evaluations (scratch_, one
-  // cache line apart). `listed` is the chunk's list of contributions to shared particles
-  // (chunked mode), swapped in from ThreadChunks::listed while the chunk runs: those vectors sit
-  // side by side, and appending to them in place would bounce their shared cache line between
-  // the cores at every append.
+  // cache line apart). `listed` is the chunk's lists of contributions to shared particles, one
+  // per writing thread (chunked mode), swapped in from ThreadChunks::listed while the chunk runs:
+  // those vectors sit side by side, and appending to them in place would bounce their shared
+  // cache line between the cores at every append.
   struct alignas(64) Scratch {  // threads' scratches on separate cache lines
     std::vector<Contact> list;
     std::vector<Started> started;
-    std::vector<SharedContribution> listed;
+    std::vector<std::vector<SharedContribution>> listed;
   };
 
   // The blocks of owned particles [i_begin, i_end) through both passes. On x86-64 builds without AVX this is compiled twice:
@@ -255,28 +266,26 @@ class ContactForceKernel {
         Scratch& scratch = scratch_of_thread[me];
         for (int c = me; c < n_chunks; c += team) {
           scratch.listed.swap(chunks.listed[c]);  // its storage, kept from the last evaluation
-          // Another thread read these lines last evaluation: take them back before the pair
-          // loop appends to them (claim_for_writing).
-          claim_for_writing(scratch.listed.data(), scratch.listed.data() + scratch.listed.size());
-          scratch.listed.clear();
+          // Other threads read these lines last evaluation: take them back before the pair loop
+          // appends to them (claim_for_writing).
+          for (auto& to : scratch.listed) {
+            claim_for_writing(to.data(), to.data() + to.size());
+            to.clear();
+          }
           const auto [i0, i1] = chunks.owned_range(a.n_owned, c);
           run_blocks<mode, want_sums>(a, law, dt, sums, i0, i1, scratch);
           scratch.listed.swap(chunks.listed[c]);
         }
 #pragma omp barrier
-        // The listed contributions, chunk after chunk. Each thread adds those to the particles
-        // it writes (its owned range, its ghosts in ghost_writers), so their lines stay in its cache.
-        const std::size_t n_ghosts = p.size() - a.n_owned;
-        const auto [o0, o1] = static_range(a.n_owned, me, team);
-        for (int c = 0; c < n_chunks; ++c)
-          for (const SharedContribution& s : chunks.listed[c]) {
-            const bool mine = s.target < a.n_owned ? s.target >= o0 && s.target < o1
-                                                   : chunks.ghost_writers.writes(s.target - a.n_owned, n_ghosts, me, team);
-            if (mine) {
+        // The listed contributions, chunk after chunk, each added by the thread that writes
+        // its particle (its owned range, its ghosts in ghost_writers), so their lines stay in
+        // its cache. (A smaller team than planned: thread me takes writers me, me + team, ...)
+        for (int d = me; d < n_chunks; d += team)
+          for (int c = 0; c < n_chunks; ++c)
+            for (const SharedContribution& s : chunks.listed[c][d]) {
               a.f[s.target] += s.force;
               a.t[s.target] += s.torque;
             }
-          }
       }
     } else {
 #pragma omp parallel
@@ -399,14 +408,14 @@ class ContactForceKernel {
       f[e.j] -= force;
       t[e.j] += torque_j;
     } else if constexpr (mode == Mode::chunked) {
-      if (a.shared[e.i]) {
-        scratch.listed.push_back({e.i, force, torque_i});
+      if (const std::uint16_t to = a.shared[e.i]) {
+        scratch.listed[to - 1].push_back({e.i, force, torque_i});
       } else {
         f[e.i] += force;
         t[e.i] += torque_i;
       }
-      if (a.shared[e.j]) {
-        scratch.listed.push_back({e.j, -force, torque_j});
+      if (const std::uint16_t to = a.shared[e.j]) {
+        scratch.listed[to - 1].push_back({e.j, -force, torque_j});
       } else {
         f[e.j] -= force;
         t[e.j] += torque_j;

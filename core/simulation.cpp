@@ -132,8 +132,8 @@ void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
   const std::size_t n_owned = owned_forces_reset ? 0 : p_.n_owned, n_ghosts = p_.size() - p_.n_owned;
 #pragma omp parallel
   {
-#pragma omp for schedule(static) nowait
-    for (std::size_t i = 0; i < n_owned; ++i) {
+    const auto [i0, i1] = this_thread_range(n_owned);
+    for (std::size_t i = i0; i < i1; ++i) {
       p_.f[i] = p_.mass[i] * gravity_;
       p_.t[i] = {};
     }
@@ -167,14 +167,15 @@ void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
   }
 }
 
-// The integrator's loops first claim the lines they rewrite that other threads may have read
-// since (claim_static_range): the pair loop's chunk boundaries and the ghosts' sources.
+// The integrator's loops split the owned particles by this_thread_range, as the pair loop's
+// chunks and the force return do, and first claim the lines they rewrite that other threads may
+// have read since (claim_range): the chunk boundaries and the ghosts' sources.
 void Simulation::kick(double h) {
 #pragma omp parallel
   {
-    claim_static_range(p_.n_owned, p_.v, p_.w);
-#pragma omp for schedule(static)
-    for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    const auto [i0, i1] = this_thread_range(p_.n_owned);
+    claim_range(i0, i1, p_.v, p_.w);
+    for (std::size_t i = i0; i < i1; ++i) {
       p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
       p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
     }
@@ -186,9 +187,9 @@ void Simulation::kick(double h) {
 void Simulation::kick_and_drift(double h, double dt) {
 #pragma omp parallel
   {
-    claim_static_range(p_.n_owned, p_.x, p_.v, p_.w);
-#pragma omp for schedule(static)
-    for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    const auto [i0, i1] = this_thread_range(p_.n_owned);
+    claim_range(i0, i1, p_.x, p_.v, p_.w);
+    for (std::size_t i = i0; i < i1; ++i) {
       p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
       p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
       p_.x[i] += dt * p_.v[i];
@@ -205,9 +206,9 @@ void Simulation::predict_velocities_and_reset_forces() {
   w_half_.resize(p_.n_owned);
 #pragma omp parallel
   {
-    claim_static_range(p_.n_owned, p_.v, p_.w);
-#pragma omp for schedule(static)
-    for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    const auto [i0, i1] = this_thread_range(p_.n_owned);
+    claim_range(i0, i1, p_.v, p_.w);
+    for (std::size_t i = i0; i < i1; ++i) {
       v_half_[i] = p_.v[i];
       w_half_[i] = p_.w[i];
       p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
@@ -223,9 +224,9 @@ void Simulation::predict_velocities_and_reset_forces() {
 void Simulation::kick_from_half_step(double h) {
 #pragma omp parallel
   {
-    claim_static_range(p_.n_owned, p_.v, p_.w);
-#pragma omp for schedule(static)
-    for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    const auto [i0, i1] = this_thread_range(p_.n_owned);
+    claim_range(i0, i1, p_.v, p_.w);
+    for (std::size_t i = i0; i < i1; ++i) {
       p_.v[i] = v_half_[i] + (h * p_.inv_mass[i]) * p_.f[i];
       p_.w[i] = w_half_[i] + (h * p_.inv_inertia[i]) * p_.t[i];
     }

@@ -35,9 +35,11 @@ inline int omp_team_size() {
 #endif
 }
 
-// The iterations [first, second) that thread t of a team of n_threads gets from an OpenMP loop
-// over n iterations with schedule(static) and no chunk size: equal contiguous ranges (OpenMP
-// 5.2, 11.5.3), of ceil(n / n_threads) iterations, in thread order.
+// The split of n iterations into contiguous ranges, one per thread in thread order, of
+// ceil(n / n_threads) iterations each: thread t's range [first, second). The loops whose
+// threads must agree on who writes what (the integrator, the pair-loop chunks, the force
+// return, the line claims) all take their ranges from here rather than from an OpenMP
+// schedule(static), whose split of the remainder differs between implementations.
 inline std::pair<std::size_t, std::size_t> static_range(std::size_t n, int t, int n_threads) {
   const std::size_t size = (n + n_threads - 1) / n_threads;
   return {std::min(n, size * t), std::min(n, size * (t + 1))};
@@ -75,13 +77,16 @@ inline void claim_for_writing(T* first, T* last) {
   }
 }
 
+// Inside a parallel region: this thread's static_range of [0, n).
+inline std::pair<std::size_t, std::size_t> this_thread_range(std::size_t n) {
+  return static_range(n, omp_thread_id(), omp_team_size());
+}
+
 // Inside a parallel region, with more than one thread: claim_for_writing of this thread's
-// elements of a schedule(static) loop over [0, n), in each of `arrays`.
+// elements [first, last) of each of `arrays`.
 template <class... Arrays>
-inline void claim_static_range(std::size_t n, Arrays&... arrays) {
-  const int team = omp_team_size();
-  if (team == 1) return;
-  const auto [first, last] = static_range(n, omp_thread_id(), team);
+inline void claim_range(std::size_t first, std::size_t last, Arrays&... arrays) {
+  if (omp_team_size() == 1) return;
   (claim_for_writing(arrays.data() + first, arrays.data() + last), ...);
 }
 

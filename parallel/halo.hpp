@@ -222,7 +222,7 @@ void Halo::reverse_forces(Particles& p, const Cell& cell, const Domain& dom) con
   // that order, so the sums do not depend on the number of threads.
 #pragma omp parallel
   {
-    const auto [i0, i1] = static_range(n0, omp_thread_id(), omp_team_size());
+    const auto [i0, i1] = this_thread_range(n0);
     for (int r = 0; r < n_ranks; ++r) {
       const std::vector<Entry>& list = send_[r];
       const std::size_t n = list.size();
