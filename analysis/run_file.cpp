@@ -203,7 +203,12 @@ struct RunFile::Impl {
   Handle file, xfer;
   std::vector<std::string> columns;
   std::vector<Handle> column_sets;
-  hsize_t series_rows = 0;  // rows appended to /time_series
+  hsize_t series_rows = 0;  // rows written to /time_series
+  // Rows appended but not yet written, row after row. Each write extends and writes every
+  // column (a collective MPI-IO call each), about 1 ms for a row of SS4096's columns, so rows go
+  // out kRowsPerWrite at a time, and at every flush (snapshots, checkpoints) and at close.
+  std::vector<double> pending_rows;
+  static constexpr std::size_t kRowsPerWrite = 64;
   std::vector<SnapshotRecord> snapshots;
   Handle vertex_index;       // /xdmf/vertex_index, created with the first non-empty snapshot
   hsize_t vertex_count = 0;  // its length
@@ -255,6 +260,7 @@ struct RunFile::Impl {
   void check_columns(const std::vector<std::pair<std::string, double>>& row) const;
   void create_columns(const std::vector<std::pair<std::string, double>>& row);
   void append_row(const std::vector<std::pair<std::string, double>>& row);
+  void write_pending_rows();
   Rows snapshot_rows(const SnapshotView& s) const;
   void write_snapshot(long step, double time, const SnapshotView& s);
   void write_attributes(const std::string& grp_path,
@@ -296,6 +302,11 @@ void RunFile::Impl::close() noexcept {
       std::fprintf(stderr, "RunFile '%s': destroyed after MPI_Finalize, file not closed\n",
                    path.c_str());
     return;
+  }
+  try {
+    if (file.get() >= 0) write_pending_rows();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "RunFile '%s': the last time-series rows were not written (%s)\n", path.c_str(), e.what());
   }
   column_sets.clear();
   vertex_index.reset();
@@ -434,17 +445,26 @@ void RunFile::Impl::append_row(const std::vector<std::pair<std::string, double>>
     create_columns(row);
   else
     check_columns(row);
-  const hsize_t one = 1, grown = series_rows + 1;
-  for (std::size_t i = 0; i < row.size(); ++i) {
+  for (const auto& c : row) pending_rows.push_back(c.second);
+  if (pending_rows.size() >= kRowsPerWrite * columns.size()) write_pending_rows();
+}
+
+void RunFile::Impl::write_pending_rows() {
+  if (columns.empty() || pending_rows.empty()) return;
+  const hsize_t n = pending_rows.size() / columns.size(), grown = series_rows + n;
+  std::vector<double> column(n);
+  for (std::size_t i = 0; i < columns.size(); ++i) {
     const std::string what = "append to /time_series/" + columns[i];
+    for (hsize_t r = 0; r < n; ++r) column[r] = pending_rows[r * columns.size() + i];
     check(H5Dset_extent(column_sets[i], &grown), what + ": extend");
     Handle file_space = own(H5Dget_space(column_sets[i]), H5Sclose, what + ": get space");
-    check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, &series_rows, nullptr, &one, nullptr),
-          what + ": select the new row");
-    Handle mem_space = own(H5Screate_simple(1, &one, nullptr), H5Sclose, what + ": memory space");
-    write_from_root(column_sets[i], H5T_NATIVE_DOUBLE, mem_space, file_space, &row[i].second, what);
+    check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, &series_rows, nullptr, &n, nullptr),
+          what + ": select the new rows");
+    Handle mem_space = own(H5Screate_simple(1, &n, nullptr), H5Sclose, what + ": memory space");
+    write_from_root(column_sets[i], H5T_NATIVE_DOUBLE, mem_space, file_space, column.data(), what);
   }
   series_rows = grown;
+  pending_rows.clear();
 }
 
 // One dataset of `rows.global` x `width` values (1-D when width is 1), this rank's block at
@@ -617,7 +637,10 @@ void RunFile::Impl::write_distributed(const std::string& dset_path, const std::v
         "write " + dset_path);
 }
 
-void RunFile::Impl::flush() { check(H5Fflush(file, H5F_SCOPE_GLOBAL), "flush"); }
+void RunFile::Impl::flush() {
+  write_pending_rows();
+  check(H5Fflush(file, H5F_SCOPE_GLOBAL), "flush");
+}
 
 std::string RunFile::Impl::xdmf_path() const {
   const std::string ext = ".h5";

@@ -326,6 +326,30 @@ TEST(RunFile, MismatchedColumnsThrowNamingTheColumn) {
             (std::vector<double>{0.0, 1.0}));
 }
 
+// Rows go to the file in batches (RunFile::Impl::kRowsPerWrite), at flushes and at close: a
+// series longer than two batches, with a flush in the middle and a partial batch at the end,
+// comes back whole and in order.
+TEST(RunFile, TimeSeriesRowsSurviveBatchesFlushesAndClose) {
+  const std::string path = in_dir("batched_rows.h5");
+  const int n_rows = 150, flush_after = 70;
+  {
+    RunFile f(path, MPI_COMM_WORLD, kConfig, {});
+    for (int row = 0; row < n_rows; ++row) {
+      std::vector<std::pair<std::string, double>> values;
+      for (int c = 0; c < 3; ++c) values.emplace_back(kColumns[c], ts_value(row, c));
+      f.append_time_series(values);
+      if (row + 1 == flush_after) f.flush();
+    }
+  }
+  MPI_Barrier(MPI_COMM_WORLD);
+  Reader r(path);
+  for (int c = 0; c < 3; ++c) {
+    std::vector<double> expected(n_rows);
+    for (int row = 0; row < n_rows; ++row) expected[row] = ts_value(row, c);
+    EXPECT_EQ(r.read<double>("/time_series/" + kColumns[c], H5T_NATIVE_DOUBLE), expected) << kColumns[c];
+  }
+}
+
 TEST(RunFile, AttributesAndArraysCreateGroupsAndReplace) {
   const std::string path = in_dir("attrs.h5");
   {
