@@ -75,6 +75,14 @@ void RunGuard::checkpoint_at_end(const Simulation& sim) {
 
 // Steps are known to every rank; wall time and signals are not, so rank 0's clock and any
 // rank's signal are combined in one allreduce every signal_check_interval steps.
+bool RunGuard::reads_particles(long step) const {
+  const CheckpointInputs& in = setup_.inputs;
+  if (step % in.invariant_interval == 0) return true;
+  if (!setup_.checkpoints) return false;
+  return step % in.signal_check_interval == 0 || last_step_ < 0 ||
+         (in.interval_steps > 0 && step - last_step_ >= in.interval_steps);
+}
+
 bool RunGuard::checkpoint_due(const Simulation& sim) {
   const CheckpointInputs& in = setup_.inputs;
   const long step = sim.step_count();

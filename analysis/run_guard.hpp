@@ -63,6 +63,9 @@ class RunGuard : public Observer {
   RunGuard(RunGuardSetup setup, MPI_Comm comm, std::function<void(CheckpointExtras&)> extras);
   void observe(const Simulation& sim) override;
   bool wants_stress() const override { return false; }  // checks particles, copies state
+  // The steps of an invariant check, and those where a checkpoint may be taken (a signal or
+  // wall-clock check, or the step interval reached); between them observe() reads nothing.
+  bool reads_particles(long step) const override;
 
   bool stop_requested() const { return stop_; }
   int stopped_by_signal() const { return stop_signal_; }

@@ -268,19 +268,54 @@ void Simulation::initialise() {
   initialised_ = true;
 }
 
-void Simulation::step() {
+void Simulation::step() { advance(false); }
+
+// The final half kick: v(t + dt) from v(t + dt/2) (kept aside by the predictor) and f(t + dt).
+void Simulation::final_kick(double h) {
+  if (predict_) kick_from_half_step(h);
+  else kick(h);
+}
+
+// The deferred final kick of the last step and this step's first kick and drift use the same
+// forces f(t); the same operations in the same order as final_kick() then kick_and_drift(), so
+// bitwise the same, with one pass over the particles instead of two.
+void Simulation::final_kick_then_kick_and_drift(double h, double dt) {
+  const std::vector<Vec3>& v_from = predict_ ? v_half_ : p_.v;
+  const std::vector<Vec3>& w_from = predict_ ? w_half_ : p_.w;
+#pragma omp parallel
+  {
+    const auto [i0, i1] = this_thread_range(p_.n_owned);
+    claim_range(i0, i1, p_.x, p_.v, p_.w);
+    for (std::size_t i = i0; i < i1; ++i) {
+      const Vec3 dv = (h * p_.inv_mass[i]) * p_.f[i], dw = (h * p_.inv_inertia[i]) * p_.t[i];
+      p_.v[i] = (v_from[i] + dv) + dv;
+      p_.w[i] = (w_from[i] + dw) + dw;
+      p_.x[i] += dt * p_.v[i];
+    }
+  }
+}
+
+bool Simulation::observers_read_particles() const {
+  for (const auto& o : observers_)
+    if (step_ % o->interval == 0 && o->reads_particles(step_)) return true;
+  return false;
+}
+
+void Simulation::advance(bool may_defer) {
   initialise();
-  kick_and_drift(0.5 * dt_, dt_);
+  if (final_kick_pending_) final_kick_then_kick_and_drift(0.5 * dt_, dt_);
+  else kick_and_drift(0.5 * dt_, dt_);
+  final_kick_pending_ = false;
   cell_.advance(dt_);
   for (auto& c : controls_) c->apply(*this, dt_);
   if (pair_list_outdated()) rebuild();
   if (predict_) predict_velocities_and_reset_forces();
   halo_.update(p_, cell_, domain_, buffer_.chunks.ghost_writers);
   compute_forces(sums_wanted_next_step(), /*owned_forces_reset=*/predict_);
-  if (predict_) kick_from_half_step(0.5 * dt_);
-  else kick(0.5 * dt_);
   time_ += dt_;
   ++step_;
+  if (may_defer && !observers_read_particles()) final_kick_pending_ = true;
+  else final_kick(0.5 * dt_);
   for (auto& o : observers_)
     if (step_ % o->interval == 0) o->observe(*this);
 }
@@ -308,8 +343,12 @@ void Simulation::resume(const ResumeState& now) {
 void Simulation::run(long n_steps, const std::function<bool()>& stop) {
   initialise();
   for (long s = 0; s < n_steps; ++s) {
-    step();
+    advance(/*may_defer=*/s + 1 < n_steps);
     if (stop && stop()) break;
+  }
+  if (final_kick_pending_) {
+    final_kick(0.5 * dt_);
+    final_kick_pending_ = false;
   }
   for (auto& o : observers_) o->finish(*this);
 }

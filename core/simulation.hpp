@@ -80,6 +80,11 @@ struct Observer {
   // sums the contact virial, which costs a pass and an allreduce. An observer that only looks at
   // particles (invariant checks, checkpoints) says false.
   virtual bool wants_stress() const { return true; }
+  // True if observe() at `step` may read the particles (velocities above all). Inside run(), a
+  // step that no observer reads defers its final half kick and joins it to the next step's kick
+  // and drift: one pass over the particles fewer, bitwise the same trajectory. An observer that
+  // reads them only now and then (RunGuard) says when.
+  virtual bool reads_particles(long /*step*/) const { return true; }
   virtual void finish(const Simulation&) {}
 };
 
@@ -104,6 +109,8 @@ class Simulation {
   void initialise();  // halo, pair list and forces at t = 0 (called by run if needed)
   void step();
   // Runs n steps; `stop` is polled every step (e.g. a signal flag or a steady-state detector).
+  // Between steps the velocities may still lack their final half kick (Observer::reads_particles),
+  // so `stop` must not read the particles; they are complete when run() returns.
   void run(long n_steps, const std::function<bool()>& stop = {});
 
   // --- state --------------------------------------------------------------------------------
@@ -189,6 +196,13 @@ class Simulation {
   void kick_and_drift(double half_dt, double dt);
   void predict_velocities_and_reset_forces();
   void kick_from_half_step(double half_dt);
+  // The deferred final half kick of the last step, then this step's kick and drift, in one pass.
+  void final_kick_then_kick_and_drift(double half_dt, double dt);
+  void final_kick(double half_dt);
+  // step(): with `may_defer` (inside run(), another step follows), the final half kick waits for
+  // the next step when no observer reads the particles at this one.
+  void advance(bool may_defer);
+  bool observers_read_particles() const;
   Vec3 domain_lo() const;
   Vec3 domain_hi() const;
   bool sums_wanted_next_step() const;
@@ -214,6 +228,7 @@ class Simulation {
   long step_ = 0;
   bool initialised_ = false;
   bool predict_ = true;
+  bool final_kick_pending_ = false;  // the last step's final half kick is not applied yet
   std::vector<Vec3> v_half_, w_half_;
 
   std::function<void(Particles&, NeighborList&, const ContactParams&, double, ContactSums&, KernelBuffers&)> kernel_;

@@ -124,6 +124,52 @@ TEST(LeesEdwards, FluctuationMomentumConservedInShear) {
   EXPECT_GT(sim.neighbors().n_rebuilds(), 5u);
 }
 
+// Inside run() a step that no observer reads defers its final half kick to the next step's kick
+// and drift (Simulation::advance). The trajectory must be bitwise the one of single step() calls,
+// which never defer, and an observer must see completed velocities on the steps it observes.
+TEST(Determinism, DeferredFinalKickGivesTheSameTrajectory) {
+  ContactParams cp = elastic_frictionless();
+  const double meff = 0.5 * sphere_mass(0.5, kDensity);
+  cp.normal.gamma = dashpot_for_restitution(kStiffness, 0.8, meff);
+  cp.tangential = {0.286 * kStiffness, 0.286 * cp.normal.gamma, 0.3, 0.3};
+  struct KineticEnergy : Observer {
+    std::vector<double> seen;
+    void observe(const Simulation& sim) override {
+      const Particles& p = sim.particles();
+      double e = 0;
+      for (std::size_t i = 0; i < p.n_owned; ++i) e += p.mass[i] * norm2(p.v[i]) + norm2(p.w[i]) / p.inv_inertia[i];
+      seen.push_back(e);
+    }
+    bool wants_stress() const override { return false; }
+  };
+  auto run_with = [&](bool single_steps, bool predictor) {
+    Simulation sim = dense_packing(mean_pair_contact_time() / 50, cp, 13);
+    sim.set_velocity_predictor(predictor);
+    sim.cell().enable_lees_edwards(1.0);
+    auto energy = std::make_shared<KineticEnergy>();
+    energy->interval = 7;
+    sim.add_observer(energy);
+    if (single_steps)
+      for (int s = 0; s < 300; ++s) sim.step();
+    else
+      sim.run(300);
+    return std::pair{sim.particles(), energy->seen};
+  };
+  for (bool predictor : {true, false}) {
+    const auto [stepped, seen_stepped] = run_with(true, predictor);
+    const auto [run, seen_run] = run_with(false, predictor);
+    ASSERT_EQ(stepped.n_owned, run.n_owned);
+    for (std::size_t i = 0; i < run.n_owned; ++i)
+      for (int d = 0; d < 3; ++d) {
+        ASSERT_EQ(stepped.x[i][d], run.x[i][d]) << "predictor " << predictor << ", particle " << i;
+        ASSERT_EQ(stepped.v[i][d], run.v[i][d]) << "predictor " << predictor << ", particle " << i;
+        ASSERT_EQ(stepped.w[i][d], run.w[i][d]) << "predictor " << predictor << ", particle " << i;
+      }
+    ASSERT_EQ(seen_stepped.size(), 300u / 7);
+    EXPECT_EQ(seen_stepped, seen_run) << "predictor " << predictor;
+  }
+}
+
 #ifdef _OPENMP
 // Two and three threads take the chunked path (core/contact_forces.hpp): particles near the
 // chunk boundaries and ghosts seen from two chunks receive listed contributions, the others
