@@ -200,19 +200,21 @@ void Simulation::kick_and_drift(double h, double dt) {
 // Keeps v(t + dt/2) aside and puts the prediction v(t + dt/2) + dt/2 f(t)/m in its place, for
 // the dashpots of this step's forces. f(t) is not needed after this, so the same pass resets the
 // owned forces for the new evaluation (gravity, no torque): one pass over the particles fewer.
+// "Aside" is a swap of the arrays, not a copy: two arrays fewer written per step. The ghosts'
+// slots of the new p_.v and p_.w are stale until the halo refresh, which comes next.
 void Simulation::predict_velocities_and_reset_forces() {
   const double h = 0.5 * dt_;
-  v_half_.resize(p_.n_owned);
-  w_half_.resize(p_.n_owned);
+  v_half_.resize(p_.v.size());
+  w_half_.resize(p_.w.size());
+  p_.v.swap(v_half_);
+  p_.w.swap(w_half_);
 #pragma omp parallel
   {
     const auto [i0, i1] = this_thread_range(p_.n_owned);
     claim_range(i0, i1, p_.v, p_.w);
     for (std::size_t i = i0; i < i1; ++i) {
-      v_half_[i] = p_.v[i];
-      w_half_[i] = p_.w[i];
-      p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
-      p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
+      p_.v[i] = v_half_[i] + (h * p_.inv_mass[i]) * p_.f[i];
+      p_.w[i] = w_half_[i] + (h * p_.inv_inertia[i]) * p_.t[i];
       p_.f[i] = p_.mass[i] * gravity_;
       p_.t[i] = {};
     }
