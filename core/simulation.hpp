@@ -5,7 +5,8 @@
 //   3. on a rebuild: wrap particles into the cell, rebuild the halo and the pair list
 //   4. predict v(t+dt) for the dashpots, refresh ghost positions and velocities
 //   5. contact forces (OpenMP, deterministic), ghost forces back to their owners
-//   6. half kick
+//   6. half kick (inside run(), deferred to the next step's pass 1 when no observer reads
+//      the particles at this step: Observer::reads_particles)
 //   7. observers (time series, snapshots, steady state, ...)
 //
 // Velocity predictor: plain velocity Verlet evaluates velocity-dependent forces (dashpots,
