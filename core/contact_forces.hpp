@@ -52,10 +52,10 @@ struct SharedContribution {
 };
 
 // The chunked threaded path's plan. Chunk c is the owned particles static_range(n_owned, c,
-// n_chunks): the integrator's split of the owned particles (this_thread_range), so that one thread
-// writes each owned particle's state in the integrator and in this kernel. Each ghost gets a
-// writer thread too (the first chunk whose pairs read it), which refreshes it,
-// resets its force and adds its shared contributions (GhostWriters); then a cache line moves between cores
+// n_chunks): the integrator's split of the owned particles (this_thread_range), so that one
+// thread writes each owned particle's state in the integrator and in this kernel. Each ghost
+// gets a writer thread too (GhostWriters: the first chunk whose pairs read it), which refreshes
+// it, resets its force and adds its shared contributions; then a cache line moves between cores
 // only where another thread has to read it (docs/design.md, "Threads and cache lines").
 // Redone after every pair-list build (or change of thread count); costs one pass over the pairs.
 struct ThreadChunks {
@@ -101,7 +101,7 @@ struct ThreadChunks {
       const auto [g0, g1] = static_range(n_ghosts, c, n_threads);
       for (std::size_t g = g0; g < g1; ++g) {
         const int h = home[n_owned + g];
-        ghost_writers.thread[g] = static_cast<std::uint8_t>(h >= 0 ? h : c);
+        ghost_writers.thread[g] = static_cast<std::uint16_t>(h >= 0 ? h : c);
       }
     }
     shared.assign(n_particles, 0);
@@ -211,8 +211,9 @@ class ContactForceKernel {
     std::vector<std::vector<SharedContribution>> listed;
   };
 
-  // The blocks of owned particles [i_begin, i_end) through both passes. On x86-64 builds without AVX this is compiled twice:
-  // as is (SSE2), and with the VEX encoding of the same instructions, taken when the processor
+  // The blocks of owned particles [i_begin, i_end) through both passes. On x86-64 builds
+  // without AVX this is compiled twice: as is (SSE2), and with the VEX encoding of the same
+  // instructions, taken when the processor
   // has AVX. The three-operand form saves the register copies that SSE2's two-operand form needs
   // (a fifth of this loop's instructions): about 6% of the kernel's time. Same operations, so
   // bitwise the same results (no FMA: that would change the rounding).

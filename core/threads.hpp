@@ -49,7 +49,7 @@ inline std::pair<std::size_t, std::size_t> static_range(std::size_t n, int t, in
 // team size (ThreadChunks); for any other team, or without a plan, the static split.
 struct GhostWriters {
   int n_threads = 0;
-  std::vector<std::uint8_t> thread;  // per ghost
+  std::vector<std::uint16_t> thread;  // per ghost
 
   bool writes(std::size_t g, std::size_t n_ghosts, int me, int team) const {
     if (team == n_threads && thread.size() == n_ghosts) return thread[g] == me;
