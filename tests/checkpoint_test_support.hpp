@@ -42,10 +42,22 @@ snapshot_strain = 0.0
 inline int world_rank() { int r; MPI_Comm_rank(MPI_COMM_WORLD, &r); return r; }
 inline int world_size() { int r; MPI_Comm_size(MPI_COMM_WORLD, &r); return r; }
 
+// Rank 0's scratch directories, removed when the test program ends if every test passed (a
+// failed run keeps them for a look).
+struct ScratchDirectories {
+  std::vector<std::filesystem::path> paths;
+  ~ScratchDirectories() {
+    if (!::testing::UnitTest::GetInstance()->Passed()) return;
+    std::error_code ignored;
+    for (const auto& p : paths) std::filesystem::remove_all(p, ignored);
+  }
+};
+
 // A fresh directory under the temporary directory, made once per process, named for the test
 // program, the rank count and rank 0's process id: test trees run at the same time (a Release
 // and a sanitizer build) must not share it.
 inline std::string scratch_directory(const std::string& program) {
+  static ScratchDirectories made;
   long pid = getpid();
   MPI_Bcast(&pid, 1, MPI_LONG, 0, MPI_COMM_WORLD);
   const std::filesystem::path p = std::filesystem::temp_directory_path() /
@@ -53,6 +65,7 @@ inline std::string scratch_directory(const std::string& program) {
   if (world_rank() == 0) {
     std::filesystem::remove_all(p);
     std::filesystem::create_directories(p);
+    made.paths.push_back(p);
   }
   MPI_Barrier(MPI_COMM_WORLD);
   return p.string();
