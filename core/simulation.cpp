@@ -169,32 +169,22 @@ void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
 
 // The integrator's loops split the owned particles by this_thread_range, as the pair loop's
 // chunks and the force return do, and first claim the lines they rewrite that other threads may
-// have read since (claim_range): the chunk boundaries and the ghosts' sources.
+// have read since: the chunk boundaries and the ghosts' sources (for_each_in_thread_ranges).
 void Simulation::kick(double h) {
-#pragma omp parallel
-  {
-    const auto [i0, i1] = this_thread_range(p_.n_owned);
-    claim_range(i0, i1, p_.v, p_.w);
-    for (std::size_t i = i0; i < i1; ++i) {
-      p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
-      p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
-    }
-  }
+  for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
+    p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
+    p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
+  }, p_.v, p_.w);
 }
 
 // The first half kick and the drift in one pass over the particles (same arithmetic as a
 // kick followed by a drift).
 void Simulation::kick_and_drift(double h, double dt) {
-#pragma omp parallel
-  {
-    const auto [i0, i1] = this_thread_range(p_.n_owned);
-    claim_range(i0, i1, p_.x, p_.v, p_.w);
-    for (std::size_t i = i0; i < i1; ++i) {
-      p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
-      p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
-      p_.x[i] += dt * p_.v[i];
-    }
-  }
+  for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
+    p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
+    p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
+    p_.x[i] += dt * p_.v[i];
+  }, p_.x, p_.v, p_.w);
 }
 
 // Keeps v(t + dt/2) aside and puts the prediction v(t + dt/2) + dt/2 f(t)/m in its place, for
@@ -208,31 +198,21 @@ void Simulation::predict_velocities_and_reset_forces() {
   w_half_.resize(p_.w.size());
   p_.v.swap(v_half_);
   p_.w.swap(w_half_);
-#pragma omp parallel
-  {
-    const auto [i0, i1] = this_thread_range(p_.n_owned);
-    claim_range(i0, i1, p_.v, p_.w);
-    for (std::size_t i = i0; i < i1; ++i) {
-      p_.v[i] = v_half_[i] + (h * p_.inv_mass[i]) * p_.f[i];
-      p_.w[i] = w_half_[i] + (h * p_.inv_inertia[i]) * p_.t[i];
-      p_.f[i] = p_.mass[i] * gravity_;
-      p_.t[i] = {};
-    }
-  }
+  for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
+    p_.v[i] = v_half_[i] + (h * p_.inv_mass[i]) * p_.f[i];
+    p_.w[i] = w_half_[i] + (h * p_.inv_inertia[i]) * p_.t[i];
+    p_.f[i] = p_.mass[i] * gravity_;
+    p_.t[i] = {};
+  }, p_.v, p_.w);
 }
 
 // The second half kick, from the kept v(t + dt/2) with the new forces (the prediction is
 // discarded; bitwise the same as restoring v(t + dt/2) and kicking).
 void Simulation::kick_from_half_step(double h) {
-#pragma omp parallel
-  {
-    const auto [i0, i1] = this_thread_range(p_.n_owned);
-    claim_range(i0, i1, p_.v, p_.w);
-    for (std::size_t i = i0; i < i1; ++i) {
-      p_.v[i] = v_half_[i] + (h * p_.inv_mass[i]) * p_.f[i];
-      p_.w[i] = w_half_[i] + (h * p_.inv_inertia[i]) * p_.t[i];
-    }
-  }
+  for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
+    p_.v[i] = v_half_[i] + (h * p_.inv_mass[i]) * p_.f[i];
+    p_.w[i] = w_half_[i] + (h * p_.inv_inertia[i]) * p_.t[i];
+  }, p_.v, p_.w);
 }
 
 bool Simulation::sums_wanted_next_step() const {
@@ -284,17 +264,12 @@ void Simulation::final_kick(double h) {
 void Simulation::final_kick_then_kick_and_drift(double h, double dt) {
   const std::vector<Vec3>& v_from = predict_ ? v_half_ : p_.v;
   const std::vector<Vec3>& w_from = predict_ ? w_half_ : p_.w;
-#pragma omp parallel
-  {
-    const auto [i0, i1] = this_thread_range(p_.n_owned);
-    claim_range(i0, i1, p_.x, p_.v, p_.w);
-    for (std::size_t i = i0; i < i1; ++i) {
-      const Vec3 dv = (h * p_.inv_mass[i]) * p_.f[i], dw = (h * p_.inv_inertia[i]) * p_.t[i];
-      p_.v[i] = (v_from[i] + dv) + dv;
-      p_.w[i] = (w_from[i] + dw) + dw;
-      p_.x[i] += dt * p_.v[i];
-    }
-  }
+  for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
+    const Vec3 dv = (h * p_.inv_mass[i]) * p_.f[i], dw = (h * p_.inv_inertia[i]) * p_.t[i];
+    p_.v[i] = (v_from[i] + dv) + dv;
+    p_.w[i] = (w_from[i] + dw) + dw;
+    p_.x[i] += dt * p_.v[i];
+  }, p_.x, p_.v, p_.w);
 }
 
 bool Simulation::observers_read_particles() const {

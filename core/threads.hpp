@@ -90,4 +90,17 @@ inline void claim_range(std::size_t first, std::size_t last, Arrays&... arrays) 
   (claim_for_writing(arrays.data() + first, arrays.data() + last), ...);
 }
 
+// body(i) for every i in [0, n), on a new team: each thread over its this_thread_range, after
+// claiming its elements of `rewritten` (the arrays body writes that other threads may have
+// read since). The one loop shape of the integrator, so that its passes all split alike.
+template <class Body, class... Arrays>
+inline void for_each_in_thread_ranges(std::size_t n, const Body& body, Arrays&... rewritten) {
+#pragma omp parallel
+  {
+    const auto [first, last] = this_thread_range(n);
+    claim_range(first, last, rewritten...);
+    for (std::size_t i = first; i < last; ++i) body(i);
+  }
+}
+
 }  // namespace rheodem
