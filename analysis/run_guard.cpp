@@ -78,16 +78,22 @@ void RunGuard::checkpoint_at_end(const Simulation& sim) {
 bool RunGuard::reads_particles(long step) const {
   const CheckpointInputs& in = setup_.inputs;
   if (step % in.invariant_interval == 0) return true;
-  if (!setup_.checkpoints) return false;
-  return step % in.signal_check_interval == 0 || last_step_ < 0 ||
-         (in.interval_steps > 0 && step - last_step_ >= in.interval_steps);
+  return setup_.checkpoints && (step_interval_reached(step) || step % in.signal_check_interval == 0);
 }
 
+// The periodic checkpoint by step count is due (last_step_ < 0: none observed yet, so not due).
+bool RunGuard::step_interval_reached(long step) const {
+  const CheckpointInputs& in = setup_.inputs;
+  return in.interval_steps > 0 && last_step_ >= 0 && step - last_step_ >= in.interval_steps;
+}
+
+// True only at the steps reads_particles() names: the step interval reached, or a signal and
+// wall-clock check (every signal_check_interval steps).
 bool RunGuard::checkpoint_due(const Simulation& sim) {
   const CheckpointInputs& in = setup_.inputs;
   const long step = sim.step_count();
   if (last_step_ < 0) last_step_ = step;
-  bool due = in.interval_steps > 0 && step - last_step_ >= in.interval_steps;
+  bool due = step_interval_reached(step);
   if (step % in.signal_check_interval != 0) return due;
   int rank = 0;
   MPI_Comm_rank(comm_, &rank);

@@ -80,6 +80,7 @@ class RunGuard : public Observer {
   CheckpointData capture(const Simulation& sim) const;
   void check_invariants(const Simulation& sim);
   bool checkpoint_due(const Simulation& sim);
+  bool step_interval_reached(long step) const;
 
   RunGuardSetup setup_;
   MPI_Comm comm_;
