@@ -57,25 +57,46 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
 
   // The partners of owned particle i, in cell order: appended to `out`. The three cells of a
   // row along x are adjacent in member order, so each (dy, dz) is one run of members. A partner
-  // must have the higher id and lie within the cut-off; both tests are made for every member
-  // and combined before the one branch, which is rarely taken (the id test alone would be a
-  // coin flip for the branch predictor).
-  auto find_partners = [&](std::size_t i, std::vector<std::uint32_t>& out) {
+  // must have the higher id and lie within the cut-off. Both tests are made for every member
+  // and the member is written to `found` whether it passes or not, the count advancing only if
+  // it does: no branch on the outcome, which is a coin flip for the branch predictor (most
+  // members of the 27 cells lie beyond the cut-off, in no predictable order).
+  const Vec3* __restrict member_x = cell_x_.data();
+  const double* __restrict member_r = cell_r_.data();
+  const std::int64_t* __restrict member_id = cell_id_.data();
+  const std::uint32_t* __restrict member = cell_members_.data();
+  const std::uint32_t* __restrict cell_first = cell_first_.data();
+  const double skin = skin_;
+  auto find_partners = [&](std::size_t i, std::vector<std::uint32_t>& found, std::vector<std::uint32_t>& out) {
     const Vec3 xi = p.x[i];
     const double ri = p.radius[i];
     const std::int64_t id_i = p.id[i];
     const int cx = cell_of[i] % nc[0], cy = (cell_of[i] / nc[0]) % nc[1], cz = cell_of[i] / (nc[0] * nc[1]);
     const int x0 = std::max(cx - 1, 0), x1 = std::min(cx + 1, nc[0] - 1);
-    for (int z = std::max(cz - 1, 0); z <= std::min(cz + 1, nc[2] - 1); ++z)
-      for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, nc[1] - 1); ++y) {
+    const int z0 = std::max(cz - 1, 0), z1 = std::min(cz + 1, nc[2] - 1);
+    const int y0 = std::max(cy - 1, 0), y1 = std::min(cy + 1, nc[1] - 1);
+    std::size_t candidates = 0;
+    for (int z = z0; z <= z1; ++z)
+      for (int y = y0; y <= y1; ++y) {
         const std::size_t row = (static_cast<std::size_t>(z) * nc[1] + y) * nc[0];
-        const std::uint32_t m1 = cell_first_[row + x1 + 1];
-        for (std::uint32_t m = cell_first_[row + x0]; m < m1; ++m) {
-          const double cut = ri + cell_r_[m] + skin_;
-          const bool near = norm2(cell_x_[m] - xi) < cut * cut;
-          if (near & (cell_id_[m] > id_i)) out.push_back(cell_members_[m]);
+        candidates += cell_first[row + x1 + 1] - cell_first[row + x0];
+      }
+    if (found.size() < candidates) found.resize(candidates);
+    std::uint32_t* __restrict into = found.data();
+    std::size_t n_found = 0;
+    for (int z = z0; z <= z1; ++z)
+      for (int y = y0; y <= y1; ++y) {
+        const std::size_t row = (static_cast<std::size_t>(z) * nc[1] + y) * nc[0];
+        const std::uint32_t m1 = cell_first[row + x1 + 1];
+        for (std::uint32_t m = cell_first[row + x0]; m < m1; ++m) {
+          const double cut = ri + member_r[m] + skin;
+          const Vec3 d = member_x[m] - xi;
+          const bool keep = (norm2(d) < cut * cut) & (member_id[m] > id_i);
+          into[n_found] = member[m];
+          n_found += keep;
         }
       }
+    out.insert(out.end(), into, into + n_found);
   };
   // Threads search contiguous ranges of owned particles into their own lists, joined in range
   // order: the same list for any number of threads.
@@ -83,8 +104,9 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
   partner_.clear();
   const int n_threads = omp_threads();
   if (n_threads == 1) {
+    std::vector<std::uint32_t> found;
     for (std::size_t i = 0; i < n_owned; ++i) {
-      find_partners(i, partner_);
+      find_partners(i, found, partner_);
       first_[i + 1] = static_cast<std::uint32_t>(partner_.size());
     }
   } else {
@@ -93,11 +115,12 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
 #pragma omp parallel num_threads(n_threads)
     {
       const int t = omp_thread_id(), team = omp_team_size();
+      std::vector<std::uint32_t> scratch;
       for (int r = t; r < n_threads; r += team) {
         std::vector<std::uint32_t>& mine = found[r];
         const std::size_t i0 = n_owned * r / n_threads, i1 = n_owned * (r + 1) / n_threads;
         for (std::size_t i = i0; i < i1; ++i) {
-          find_partners(i, mine);
+          find_partners(i, scratch, mine);
           first_[i + 1] = static_cast<std::uint32_t>(mine.size());  // relative to the range, for now
         }
       }
