@@ -19,7 +19,10 @@ namespace rheodem::cg {
 
 namespace {
 
-constexpr std::size_t kStateMeta = 9, kCellMeta = 12;
+constexpr std::size_t kStateMeta = 9, kCellMeta = 11;
+// Checkpoints before 2026-12-14 held one more cell value (a length drift that nothing read),
+// before the wedge opening.
+constexpr std::size_t kOldCellMeta = 12;
 
 std::vector<double> pack_state(const State& s) {
   return {static_cast<double>(s.samples), static_cast<double>(s.first_step), static_cast<double>(s.last_step),
@@ -29,11 +32,11 @@ std::vector<double> pack_state(const State& s) {
 void pack_cell(const PeriodicCell::State& c, std::vector<double>& out) {
   for (double v : {c.length.x, c.length.y, c.length.z, double(c.periodic[0]), double(c.periodic[1]),
                    double(c.periodic[2]), double(c.lees_edwards), c.shear_rate, c.offset_at_build, c.drift,
-                   c.length_drift, c.wedge_opening})
+                   c.wedge_opening})
     out.push_back(v);
 }
 
-PeriodicCell::State unpack_cell(const double* v) {
+PeriodicCell::State unpack_cell(const double* v, std::size_t n_values) {
   PeriodicCell::State c;
   c.length = {v[0], v[1], v[2]};
   c.periodic = {v[3] != 0, v[4] != 0, v[5] != 0};
@@ -41,8 +44,7 @@ PeriodicCell::State unpack_cell(const double* v) {
   c.shear_rate = v[7];
   c.offset_at_build = v[8];
   c.drift = v[9];
-  c.length_drift = v[10];
-  c.wedge_opening = v[11];
+  c.wedge_opening = v[n_values == kOldCellMeta ? 11 : 10];
   return c;
 }
 
@@ -53,9 +55,10 @@ void save_state(const State& s, const std::string& key, std::vector<double> meta
 }
 
 // The accumulator under `key`; its arrays must fit `values` (nodes x snapshot components).
-State load_state(const CheckpointExtras& x, const std::string& key, std::size_t meta_size, std::size_t values) {
+State load_state(const CheckpointExtras& x, const std::string& key, std::size_t meta_size, std::size_t values,
+                 std::size_t old_meta_size = 0) {
   const std::vector<double>& m = x.array(key + ".meta");
-  if (m.size() != meta_size) throw CheckpointError("checkpoint: '" + key + ".meta' has a bad length");
+  if (m.size() != meta_size && (old_meta_size == 0 || m.size() != old_meta_size)) throw CheckpointError("checkpoint: '" + key + ".meta' has a bad length");
   State s;
   s.samples = static_cast<long>(m[0]);
   s.first_step = static_cast<long>(m[1]);
@@ -111,8 +114,9 @@ void Observer::load(const CheckpointExtras& x) {
   written_.clear();
   for (std::size_t k = 0; k < static_cast<std::size_t>(windows); ++k) {
     const std::string key = window_key(prefix, k);
-    const State s = load_state(x, key, kStateMeta + kCellMeta, values);
-    written_.push_back({s, unpack_cell(x.array(key + ".meta").data() + kStateMeta)});
+    const State s = load_state(x, key, kStateMeta + kCellMeta, values, kStateMeta + kOldCellMeta);
+    const std::vector<double>& meta = x.array(key + ".meta");
+    written_.push_back({s, unpack_cell(meta.data() + kStateMeta, meta.size() - kStateMeta)});
     // Rewritten into the new output file exactly as the interrupted run wrote it.
     cg_.restore(s);
     if (file_) cg_.write(*file_, PeriodicCell::from_state(written_.back().cell));

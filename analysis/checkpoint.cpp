@@ -334,7 +334,6 @@ void write_cell(Writer& w, hid_t parent, const char* name, const PeriodicCell::S
   w.attribute(g, "shear_rate", c.shear_rate);
   w.attribute(g, "offset_at_build", c.offset_at_build);
   w.attribute(g, "drift", c.drift);
-  w.attribute(g, "length_drift", c.length_drift);
   w.attribute(g, "wedge_opening", c.wedge_opening);
 }
 
@@ -351,7 +350,7 @@ PeriodicCell::State read_cell(const Reader& r, hid_t parent, const char* name) {
   c.shear_rate = r.attribute<double>(g, "shear_rate");
   c.offset_at_build = r.attribute<double>(g, "offset_at_build");
   c.drift = r.attribute<double>(g, "drift");
-  c.length_drift = r.attribute<double>(g, "length_drift");
+  // (Checkpoints before 2026-12-14 also hold "length_drift", a sum that nothing read: ignored.)
   // Written since the split-bottom scene is checkpointed; a cuboid cell before.
   if (H5Aexists(g, "wedge_opening") > 0) c.wedge_opening = r.attribute<double>(g, "wedge_opening");
   if (!(c.wedge_opening >= 0 && c.wedge_opening <= 0.5 * std::numbers::pi + 1e-12))

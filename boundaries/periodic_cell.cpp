@@ -40,7 +40,6 @@ void PeriodicCell::start_halo_build() {
   if (o >= length_.x) o = 0;
   offset_at_build_ = o;
   drift_ = 0;
-  length_drift_ = 0;
 }
 
 Mat3 PeriodicCell::affine_deformation_since(const PeriodicCell& at_build) const {

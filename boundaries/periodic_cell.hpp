@@ -42,7 +42,7 @@ class PeriodicCell {
   void advance(double dt) { drift_ += shear_rate_ * length_.y * dt; }
 
   // Stress control: a box length changes, positions are remapped affinely by the caller.
-  void set_length(int d, double L) { length_drift_ += std::abs(L - length_[d]); length_[d] = L; }
+  void set_length(int d, double L) { length_[d] = L; }
 
   // The mean flow's deformation since `at_build` (this cell at the last halo build), as the
   // map M with x(t) = (I + M) x(build) for a point carried by it: the box stretches on the
@@ -63,12 +63,11 @@ class PeriodicCell {
     Vec3 length;
     std::array<bool, 3> periodic{};
     bool lees_edwards = false;
-    double shear_rate = 0, offset_at_build = 0, drift = 0, length_drift = 0;
+    double shear_rate = 0, offset_at_build = 0, drift = 0;
     double wedge_opening = 0;  // 0: a cuboid cell
   };
   State state() const {
-    return {length_, periodic_, lees_edwards_, shear_rate_, offset_at_build_, drift_, length_drift_,
-            wedge_ ? opening_ : 0.0};
+    return {length_, periodic_, lees_edwards_, shear_rate_, offset_at_build_, drift_, wedge_ ? opening_ : 0.0};
   }
   static PeriodicCell from_state(const State& s) {
     PeriodicCell c(s.length, s.periodic);
@@ -76,7 +75,6 @@ class PeriodicCell {
     c.shear_rate_ = s.shear_rate;
     c.offset_at_build_ = s.offset_at_build;
     c.drift_ = s.drift;
-    c.length_drift_ = s.length_drift;
     if (s.wedge_opening > 0) c.enable_wedge(s.wedge_opening);
     return c;
   }
@@ -132,7 +130,6 @@ class PeriodicCell {
   double shear_rate_ = 0;
   double offset_at_build_ = 0;  // in [0, L_x)
   double drift_ = 0;
-  double length_drift_ = 0;  // sum of |change| of box lengths since the build (kept in checkpoints)
 };
 
 template <class Emit>
