@@ -780,7 +780,10 @@ Simulation resume_simulation(CheckpointData& d, const ContactParams& contact, do
   now.position = d.position_now;
   now.last_virial = d.last_virial;
   now.last_contacts = d.last_contacts;
-  Simulation sim(std::move(d.particles), PeriodicCell::from_state(d.cell_at_build), contact, dt, skin, domain);
+  // read_checkpoint hands each rank its own particles when the rank count is the writer's.
+  const bool own_part = domain.parallel() && d.ranks == domain.size();
+  Simulation sim(std::move(d.particles), PeriodicCell::from_state(d.cell_at_build), contact, dt, skin, domain,
+                 own_part ? Simulation::Handed::own_part : Simulation::Handed::whole_scene);
   if (before_rebuild) before_rebuild(sim);
   sim.resume(now);
   return sim;

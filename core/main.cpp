@@ -118,7 +118,7 @@ int run_split_bottom_command(Config& cfg, bool check_only, const std::string& re
     if (mpi.rank() == 0) std::cout << "\n# resolved config\n" << cfg.resolved_toml() << "\n";
     return 0;
   }
-  Domain domain = mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.common.ranks) : Domain{};
+  Domain domain = mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.common.ranks, scene.common.balance) : Domain{};
   if (mpi.rank() == 0 && domain.parallel())
     std::printf("domain decomposition: %d x %d x %d ranks\n", domain.dims()[0], domain.dims()[1], domain.dims()[2]);
   const RunOptions options = restart_options(scene.output_file, cfg.resolved_toml(), restart, resume, mpi);
@@ -150,7 +150,7 @@ int run_command(const std::string& config_path, const std::vector<std::string>& 
     if (mpi.rank() == 0) std::cout << "\n# resolved config\n" << cfg.resolved_toml() << "\n";
     return 0;
   }
-  Domain domain = mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks) : Domain{};
+  Domain domain = mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks, scene.balance) : Domain{};
   if (mpi.rank() == 0 && domain.parallel())
     std::printf("domain decomposition: %d x %d x %d ranks\n", domain.dims()[0], domain.dims()[1], domain.dims()[2]);
   const RunOptions options = restart_options(scene.output_file, cfg.resolved_toml(), restart, resume, mpi);
@@ -177,7 +177,7 @@ int cg_command(const std::string& run_path, const std::string& config_path, cons
     out += "_cg.h5";
   }
   if (out == run_path) throw ConfigError("cg: the output file must differ from the run file '" + run_path + "'");
-  Domain domain = mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks) : Domain{};
+  Domain domain = mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks, scene.balance) : Domain{};
   const cg::PostprocessResult r =
       cg::postprocess(run_path, scene, out, cfg.resolved_toml(), build_info(mpi.size()), MPI_COMM_WORLD, domain);
   if (mpi.rank() == 0)

@@ -63,6 +63,7 @@ struct SceneConfig {
   double skin = 0;
   bool velocity_predictor = true;
   std::array<int, 3> ranks{0, 0, 0};  // MPI ranks per axis, 0 = automatic (MPI_Dims_create)
+  bool balance = true;                // move the ranks' planes to equal particle counts (Domain::balance)
 
   // simple shear
   std::string shear_mode;     // "stress_controlled" or "constant_volume"

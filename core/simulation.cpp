@@ -40,11 +40,10 @@ double sum_elastic_energy(const Particles& p, const NeighborList& nl, const Cont
 }  // namespace
 
 Simulation::Simulation(Particles particles, PeriodicCell cell, ContactParams contact, double dt, double skin,
-                       Domain domain)
+                       Domain domain, Handed handed)
     : p_(std::move(particles)), cell_(cell), contact_(contact), nl_(skin), domain_(domain), dt_(dt) {
-  // Every rank may be handed the whole scene: each keeps what lies in its sub-box.
   wrap_owned(p_, cell_);
-  keep_owned(p_, domain_, cell_.length());
+  if (handed == Handed::whole_scene) keep_owned(p_, domain_, cell_.length());
   select_contact_law(contact_, [&](auto law) {
     using Law = decltype(law);
     kernel_ = ContactForceKernel<Law>{};
@@ -89,6 +88,7 @@ void Simulation::rebuild() {
   for (auto& c : contributions_) c->stash_histories(p_);
   p_.drop_ghosts();
   wrap_owned(p_, cell_);  // in a wedge: rotates spins and the stashed histories too
+  domain_.balance(p_.x, p_.n_owned, cell_.length(), halo_width_);
   migrate(p_, domain_, cell_.length());
   p_.permute(NeighborList::spatial_order(p_, domain_.lo(cell_.length()), domain_.hi(cell_.length()), halo_width_));
   cell_.start_halo_build();

@@ -91,9 +91,13 @@ struct Observer {
 
 class Simulation {
  public:
-  // `particles` may be the whole scene on every rank: each rank keeps those in its sub-box.
+  // What each rank is handed: the whole scene (each rank keeps those in its sub-box of equal
+  // slabs; the first rebuild balances and migrates), or its own part (a checkpoint read back on
+  // as many ranks as wrote it: each rank's particles of the balanced planes then, which the
+  // first rebuild computes again from the same positions).
+  enum class Handed { whole_scene, own_part };
   Simulation(Particles particles, PeriodicCell cell, ContactParams contact, double dt, double skin,
-             Domain domain = {});
+             Domain domain = {}, Handed handed = Handed::whole_scene);
 
   // --- set-up -------------------------------------------------------------------------------
   void set_gravity(const Vec3& g) { gravity_ = g; }

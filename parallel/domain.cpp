@@ -7,7 +7,7 @@
 
 namespace rheodem {
 
-Domain::Domain(MPI_Comm comm, std::array<int, 3> dims) : comm_(comm) {
+Domain::Domain(MPI_Comm comm, std::array<int, 3> dims, bool balancing) : comm_(comm), balancing_(balancing) {
   MPI_Comm_rank(comm, &rank_);
   MPI_Comm_size(comm, &size_);
   int d[3] = {dims[0], dims[1], dims[2]};
@@ -18,21 +18,58 @@ Domain::Domain(MPI_Comm comm, std::array<int, 3> dims) : comm_(comm) {
                                 " x " + std::to_string(dims[2]) + " does not fit " + std::to_string(size_) + " ranks");
   dims_ = {d[0], d[1], d[2]};
   coords_ = {rank_ % dims_[0], (rank_ / dims_[0]) % dims_[1], rank_ / (dims_[0] * dims_[1])};
+  for (int k = 0; k < 3; ++k) {
+    planes_[k].resize(dims_[k] + 1);
+    for (int s = 0; s <= dims_[k]; ++s) planes_[k][s] = static_cast<double>(s) / dims_[k];
+  }
 }
 
 Vec3 Domain::lo(const Vec3& box) const {
-  return {box.x * coords_[0] / dims_[0], box.y * coords_[1] / dims_[1], box.z * coords_[2] / dims_[2]};
+  return {box.x * planes_[0][coords_[0]], box.y * planes_[1][coords_[1]], box.z * planes_[2][coords_[2]]};
 }
 
 Vec3 Domain::hi(const Vec3& box) const {
-  return {box.x * (coords_[0] + 1) / dims_[0], box.y * (coords_[1] + 1) / dims_[1], box.z * (coords_[2] + 1) / dims_[2]};
+  return {box.x * planes_[0][coords_[0] + 1], box.y * planes_[1][coords_[1] + 1], box.z * planes_[2][coords_[2] + 1]};
 }
 
 int Domain::owner_of(const Vec3& x, const Vec3& box) const {
-  std::array<int, 3> c;
-  for (int d = 0; d < 3; ++d)
-    c[d] = std::clamp(static_cast<int>(std::floor(x[d] / box[d] * dims_[d])), 0, dims_[d] - 1);
-  return rank_of(c);
+  return rank_of({slab_of(x.x / box.x, 0), slab_of(x.y / box.y, 1), slab_of(x.z / box.z, 2)});
+}
+
+// A histogram of the coordinate along each split axis (counts are exact in doubles), summed
+// over ranks; each plane goes where the cumulative count reaches its share, interpolated
+// within its bin, then is held min_width clear of its neighbours (an equal split when the box
+// is too short for that).
+void Domain::balance(const std::vector<Vec3>& x, std::size_t n, const Vec3& box, double min_width) {
+  if (!balancing_ || !parallel()) return;
+  constexpr int kBins = 512;
+  for (int d = 0; d < 3; ++d) {
+    if (dims_[d] == 1) continue;
+    std::vector<double> count(kBins, 0.0);
+    for (std::size_t i = 0; i < n; ++i)
+      count[std::clamp(static_cast<int>(std::floor(x[i][d] / box[d] * kBins)), 0, kBins - 1)] += 1;
+    sum_in_place(count.data(), kBins);
+    double total = 0;
+    for (double c : count) total += c;
+    const int slabs = dims_[d];
+    const double gap = min_width / box[d];
+    std::vector<double>& plane = planes_[d];
+    if (total == 0 || gap * slabs > 1) {
+      for (int s = 0; s <= slabs; ++s) plane[s] = static_cast<double>(s) / slabs;
+      continue;
+    }
+    double below = 0;  // particles in the bins before b
+    int b = 0;
+    for (int s = 1; s < slabs; ++s) {
+      const double share = total * s / slabs;
+      while (b < kBins - 1 && below + count[b] < share) below += count[b++];
+      const double within = count[b] > 0 ? (share - below) / count[b] : 0.0;
+      plane[s] = (b + std::clamp(within, 0.0, 1.0)) / kBins;
+    }
+    // At least `gap` between neighbouring planes: forward from 0, then back from 1.
+    for (int s = 1; s < slabs; ++s) plane[s] = std::max(plane[s], plane[s - 1] + gap);
+    for (int s = slabs - 1; s >= 1; --s) plane[s] = std::min(plane[s], plane[s + 1] - gap);
+  }
 }
 
 double Domain::sum(double v) const {

@@ -1,8 +1,11 @@
 #pragma once
 // Domain decomposition: a Cartesian grid of MPI ranks over the (breathing) box. Each rank owns
-// the particles in its sub-box, given as fractions of the box so the sub-boxes follow the box
-// when stress control changes L_y. A default-constructed Domain is serial and makes no MPI
-// calls at all (unit tests run without MPI_Init).
+// the particles in its sub-box. The grid's planes are fractions of the box, so the sub-boxes
+// follow the box when stress control changes L_y: equal slabs at first, then, with balancing,
+// moved at every pair-list rebuild so that each slab of the grid holds as many particles as
+// the others (balance()): a split-bottom wedge's bounding box is mostly empty near the axis.
+// A default-constructed Domain is serial and makes no MPI calls at all (unit tests run without
+// MPI_Init).
 #include <mpi.h>
 
 #include <algorithm>
@@ -18,7 +21,7 @@ class Domain {
  public:
   Domain() = default;  // serial, no MPI
   // dims: ranks per axis, 0 = let MPI_Dims_create choose.
-  Domain(MPI_Comm comm, std::array<int, 3> dims);
+  Domain(MPI_Comm comm, std::array<int, 3> dims, bool balancing = true);
 
   bool parallel() const { return size_ > 1; }
   int rank() const { return rank_; }
@@ -41,21 +44,35 @@ class Domain {
   double max(double v) const;
   void sum_in_place(double* v, int n) const;
 
+  // Collective. With balancing on, moves the grid's planes along every axis split over several
+  // ranks to the quantiles of the particles' coordinates along it (all ranks' owned particles
+  // x[0, n)), so that each slab holds 1/dims of them, keeping every slab at least min_width
+  // wide. The planes depend only on the set of positions, not on which rank holds which.
+  void balance(const std::vector<Vec3>& x, std::size_t n, const Vec3& box, double min_width);
+  // The grid's planes along axis d, as fractions of the box: dims[d] + 1 values from 0 to 1.
+  const std::vector<double>& planes(int d) const { return planes_[d]; }
+
  private:
+  // The slab along axis d that holds the fraction f of the box (outside [0, 1): the edge slab).
+  int slab_of(double f, int d) const {
+    const std::vector<double>& c = planes_[d];
+    return static_cast<int>(std::upper_bound(c.begin() + 1, c.end() - 1, f) - (c.begin() + 1));
+  }
   int rank_of(const std::array<int, 3>& c) const { return (c[2] * dims_[1] + c[1]) * dims_[0] + c[0]; }
   MPI_Comm comm_ = MPI_COMM_NULL;
   int rank_ = 0, size_ = 1;
   std::array<int, 3> dims_{1, 1, 1}, coords_{0, 0, 0};
+  std::array<std::vector<double>, 3> planes_{{{0.0, 1.0}, {0.0, 1.0}, {0.0, 1.0}}};
+  bool balancing_ = false;
 };
 
 template <class F>
 void Domain::for_each_rank_near(const Vec3& x, double width, const Vec3& box, F&& f) const {
   int c_lo[3], c_hi[3];
   for (int d = 0; d < 3; ++d) {
-    const double w = box[d] / dims_[d];
-    // Clamped like owner_of: the edge ranks also take what lies beyond the box (open faces).
-    c_lo[d] = std::clamp(static_cast<int>(std::floor((x[d] - width) / w)), 0, dims_[d] - 1);
-    c_hi[d] = std::clamp(static_cast<int>(std::floor((x[d] + width) / w)), 0, dims_[d] - 1);
+    // Like owner_of: the edge ranks also take what lies beyond the box (open faces).
+    c_lo[d] = slab_of((x[d] - width) / box[d], d);
+    c_hi[d] = slab_of((x[d] + width) / box[d], d);
   }
   for (int cz = c_lo[2]; cz <= c_hi[2]; ++cz)
     for (int cy = c_lo[1]; cy <= c_hi[1]; ++cy)

@@ -12,6 +12,7 @@
 
 #include "cases/packing.hpp"
 #include "contact/parameter_helpers.hpp"
+#include "analysis/checkpoint.hpp"
 #include "core/simulation.hpp"
 #include "tests/gather_state.hpp"
 
@@ -168,20 +169,23 @@ TEST(Parallel, ParticleCrossingShearedFaceAndRankBoundaryArrivesOnce) {
   }
 }
 
-TEST(Parallel, RankWithEmptySubDomainFollowsSerialTrajectory) {
-  // A dense frictional cluster in the lower x half of a large box; rank 1's sub-box [L/2, L)
-  // holds no particle at the start (and only a few ghosts' worth of space is ever reached).
+// A dense frictional cluster filling x in [0, L/3) of a box open along x.
+Simulation cluster_in_wide_box(Domain dom) {
   const double tc = std::numbers::pi * std::sqrt(0.5 * sphere_mass(0.5, 1.0) / 1e5);
-  auto make = [&](Domain dom) {
-    Packing pk = dense_scene(9);
-    Particles p;
-    for (std::size_t i = 0; i < pk.particles.n_owned; ++i)
-      p.add(pk.particles.id[i], pk.particles.radius[i], 1.0, pk.particles.x[i], pk.particles.v[i], pk.particles.w[i]);
-    const Vec3 box{3.0 * pk.box.x, pk.box.y, pk.box.z};  // the cluster fills x in [0, L/3)
-    return Simulation(std::move(p), PeriodicCell(box, {false, true, true}), frictional(), tc / 50, 0.1, dom);
-  };
+  Packing pk = dense_scene(9);
+  Particles p;
+  for (std::size_t i = 0; i < pk.particles.n_owned; ++i)
+    p.add(pk.particles.id[i], pk.particles.radius[i], 1.0, pk.particles.x[i], pk.particles.v[i], pk.particles.w[i]);
+  const Vec3 box{3.0 * pk.box.x, pk.box.y, pk.box.z};
+  return Simulation(std::move(p), PeriodicCell(box, {false, true, true}), frictional(), tc / 50, 0.1, dom);
+}
+
+TEST(Parallel, RankWithEmptySubDomainFollowsSerialTrajectory) {
+  // Without balancing, rank 1's sub-box [L/2, L) holds no particle at the start (and only a
+  // few ghosts' worth of space is ever reached).
+  auto make = [](Domain dom) { return cluster_in_wide_box(dom); };
   Simulation serial = make(Domain{});
-  Simulation parallel = make(Domain(MPI_COMM_WORLD, {2, 1, 1}));
+  Simulation parallel = make(Domain(MPI_COMM_WORLD, {2, 1, 1}, /*balancing=*/false));
   long owned = static_cast<long>(parallel.particles().n_owned);
   if (world_rank() == 1) {
     EXPECT_EQ(owned, 0) << "rank 1 should start empty";
@@ -199,4 +203,33 @@ TEST(Parallel, RankWithEmptySubDomainFollowsSerialTrajectory) {
   EXPECT_LT(diff, 1e-10);
   EXPECT_EQ(mp.contacts, ms.contacts);
   EXPECT_NEAR(mp.elastic_energy / ms.elastic_energy, 1.0, 1e-10);
+}
+
+// Balancing moves the plane between the ranks to the cluster's median at the first rebuild:
+// both ranks then hold half of it (not all and nothing), the trajectory is still the serial
+// one, and a checkpoint read back on 2 ranks hands each rank the particles of those planes.
+TEST(Parallel, BalancedPlaneSplitsAnUnevenClusterInHalvesAndSurvivesACheckpoint) {
+  Simulation serial = cluster_in_wide_box(Domain{});
+  Simulation parallel = cluster_in_wide_box(Domain(MPI_COMM_WORLD, {2, 1, 1}));
+  const long n = serial.global_count();
+  serial.step();
+  parallel.step();
+  const long owned = static_cast<long>(parallel.particles().n_owned);
+  EXPECT_NEAR(static_cast<double>(owned), 0.5 * n, 0.02 * n) << "rank " << world_rank() << " of " << n;
+  const double plane = parallel.domain().planes(0)[1];
+  EXPECT_GT(plane, 0.0);
+  EXPECT_LT(plane, 1.0 / 3.0) << "the plane lies inside the cluster";
+  for (int s = 0; s < 200; ++s) {
+    serial.step();
+    parallel.step();
+    ASSERT_EQ(parallel.global_count(), n) << "step " << s;
+  }
+  EXPECT_LT(max_position_difference(gather_state(serial), gather_state(parallel)), 1e-10);
+
+  CheckpointData d = capture_checkpoint(parallel);
+  // A fresh Domain, as a restarted program makes it: equal slabs until the first rebuild.
+  Simulation resumed = resume_simulation(d, frictional(), parallel.dt(), 0.1, Domain(MPI_COMM_WORLD, {2, 1, 1}));
+  EXPECT_EQ(resumed.global_count(), n);
+  EXPECT_EQ(static_cast<long>(resumed.particles().n_owned), static_cast<long>(parallel.particles().n_owned));
+  EXPECT_EQ(max_position_difference(gather_state(parallel), gather_state(resumed)), 0.0);
 }
