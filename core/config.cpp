@@ -25,15 +25,16 @@ std::vector<std::string> split_key(const std::string& key) {
   return parts;
 }
 
+// The node's kind with its article ("an integer"), for messages.
 const char* type_name(const toml::node& n) {
   switch (n.type()) {
-    case toml::node_type::table: return "table";
-    case toml::node_type::array: return "array";
-    case toml::node_type::string: return "string";
-    case toml::node_type::integer: return "integer";
-    case toml::node_type::floating_point: return "number";
-    case toml::node_type::boolean: return "boolean";
-    default: return "date/time";
+    case toml::node_type::table: return "a table";
+    case toml::node_type::array: return "an array";
+    case toml::node_type::string: return "a string";
+    case toml::node_type::integer: return "an integer";
+    case toml::node_type::floating_point: return "a number";
+    case toml::node_type::boolean: return "a boolean";
+    default: return "a date/time";
   }
 }
 
@@ -158,7 +159,7 @@ std::optional<double> Config::optional_double(const std::string& key, Range r) {
   impl_->used.insert(key);
   auto v = n->value<double>();
   if (!v || n->is_boolean())
-    throw ConfigError("config key '" + key + "' = " + describe_value(*n) + " is a " + type_name(*n) +
+    throw ConfigError("config key '" + key + "' = " + describe_value(*n) + " is " + type_name(*n) +
                       ": a number in " + r.describe() + " is expected");
   if (!r.contains(*v))
     throw ConfigError("config key '" + key + "' = " + format_number(*v) + " is out of range: allowed " +
@@ -185,7 +186,7 @@ std::int64_t Config::get_int(const std::string& key, std::int64_t fallback, std:
     else if (dv && std::floor(*dv) == *dv && std::abs(*dv) < 9e15)
       v = static_cast<std::int64_t>(*dv);  // 1e6 written as a float is still a whole number
     else
-      throw ConfigError("config key '" + key + "' = " + describe_value(*n) + " is a " + type_name(*n) +
+      throw ConfigError("config key '" + key + "' = " + describe_value(*n) + " is " + type_name(*n) +
                         ": a whole number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "] is expected");
     if (v < lo || v > hi)
       throw ConfigError("config key '" + key + "' = " + std::to_string(v) + " is out of range: allowed [" +
@@ -202,7 +203,7 @@ bool Config::get_bool(const std::string& key, bool fallback) {
     impl_->used.insert(key);
     auto b = n->as_boolean();
     if (!b)
-      throw ConfigError("config key '" + key + "' = " + describe_value(*n) + " is a " + type_name(*n) +
+      throw ConfigError("config key '" + key + "' = " + describe_value(*n) + " is " + type_name(*n) +
                         ": true or false is expected");
     v = b->get();
   }
@@ -217,7 +218,7 @@ std::string Config::get_string(const std::string& key, const std::string& fallba
     impl_->used.insert(key);
     auto s = n->as_string();
     if (!s)
-      throw ConfigError("config key '" + key + "' = " + describe_value(*n) + " is a " + type_name(*n) +
+      throw ConfigError("config key '" + key + "' = " + describe_value(*n) + " is " + type_name(*n) +
                         ": a string is expected");
     v = s->get();
   }
@@ -245,11 +246,11 @@ std::vector<std::string> Config::subtables(const std::string& key) const {
   if (!n) return names;
   const toml::table* t = n->as_table();
   if (!t)
-    throw ConfigError("config key '" + key + "' = " + describe_value(*n) + " is a " + type_name(*n) +
+    throw ConfigError("config key '" + key + "' = " + describe_value(*n) + " is " + type_name(*n) +
                       ": allowed is a table of tables ([" + key + ".NAME])");
   for (auto&& [k, v] : *t) {
     if (!v.is_table())
-      throw ConfigError("config key '" + key + "." + std::string(k.str()) + "' = " + describe_value(v) + " is a " +
+      throw ConfigError("config key '" + key + "." + std::string(k.str()) + "' = " + describe_value(v) + " is " +
                         type_name(v) + ": allowed is a table ([" + key + "." + std::string(k.str()) + "])");
     names.emplace_back(k.str());
   }
