@@ -55,10 +55,9 @@ void save_state(const State& s, const std::string& key, std::vector<double> meta
 }
 
 // The accumulator under `key`; its arrays must fit `values` (nodes x snapshot components).
-State load_state(const CheckpointExtras& x, const std::string& key, std::size_t meta_size, std::size_t values,
-                 std::size_t old_meta_size = 0) {
+State load_state(const CheckpointExtras& x, const std::string& key, std::size_t meta_size, std::size_t values) {
   const std::vector<double>& m = x.array(key + ".meta");
-  if (m.size() != meta_size && (old_meta_size == 0 || m.size() != old_meta_size)) throw CheckpointError("checkpoint: '" + key + ".meta' has a bad length");
+  if (m.size() != meta_size) throw CheckpointError("checkpoint: '" + key + ".meta' has a bad length");
   State s;
   s.samples = static_cast<long>(m[0]);
   s.first_step = static_cast<long>(m[1]);
@@ -114,9 +113,10 @@ void Observer::load(const CheckpointExtras& x) {
   written_.clear();
   for (std::size_t k = 0; k < static_cast<std::size_t>(windows); ++k) {
     const std::string key = window_key(prefix, k);
-    const State s = load_state(x, key, kStateMeta + kCellMeta, values, kStateMeta + kOldCellMeta);
     const std::vector<double>& meta = x.array(key + ".meta");
-    written_.push_back({s, unpack_cell(meta.data() + kStateMeta, meta.size() - kStateMeta)});
+    const std::size_t cell_values = meta.size() == kStateMeta + kOldCellMeta ? kOldCellMeta : kCellMeta;
+    const State s = load_state(x, key, kStateMeta + cell_values, values);
+    written_.push_back({s, unpack_cell(meta.data() + kStateMeta, cell_values)});
     // Rewritten into the new output file exactly as the interrupted run wrote it.
     cg_.restore(s);
     if (file_) cg_.write(*file_, PeriodicCell::from_state(written_.back().cell));

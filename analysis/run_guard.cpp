@@ -73,13 +73,15 @@ void RunGuard::checkpoint_at_end(const Simulation& sim) {
   if (setup_.checkpoints && periodic && !stop_) checkpoint(sim);
 }
 
-// Steps are known to every rank; wall time and signals are not, so rank 0's clock and any
-// rank's signal are combined in one allreduce every signal_check_interval steps.
+// The steps where observe() may read the particles: those it checks the invariants at, or may
+// checkpoint at (checkpoint_due's steps).
 bool RunGuard::reads_particles(long step) const {
-  const CheckpointInputs& in = setup_.inputs;
-  if (step % in.invariant_interval == 0) return true;
-  return setup_.checkpoints && (step_interval_reached(step) || step % in.signal_check_interval == 0);
+  if (invariant_check_step(step)) return true;
+  return setup_.checkpoints && (step_interval_reached(step) || signal_check_step(step));
 }
+
+bool RunGuard::invariant_check_step(long step) const { return step % setup_.inputs.invariant_interval == 0; }
+bool RunGuard::signal_check_step(long step) const { return step % setup_.inputs.signal_check_interval == 0; }
 
 // The periodic checkpoint by step count is due (last_step_ < 0: none observed yet, so not due).
 bool RunGuard::step_interval_reached(long step) const {
@@ -87,14 +89,15 @@ bool RunGuard::step_interval_reached(long step) const {
   return in.interval_steps > 0 && last_step_ >= 0 && step - last_step_ >= in.interval_steps;
 }
 
-// True only at the steps reads_particles() names: the step interval reached, or a signal and
-// wall-clock check (every signal_check_interval steps).
+// Steps are known to every rank; wall time and signals are not, so rank 0's clock and any
+// rank's signal are combined in one allreduce every signal_check_interval steps. True only at
+// the steps reads_particles() names: the step interval reached, or a signal and wall-clock check.
 bool RunGuard::checkpoint_due(const Simulation& sim) {
   const CheckpointInputs& in = setup_.inputs;
   const long step = sim.step_count();
   if (last_step_ < 0) last_step_ = step;
   bool due = step_interval_reached(step);
-  if (step % in.signal_check_interval != 0) return due;
+  if (!signal_check_step(step)) return due;
   int rank = 0;
   MPI_Comm_rank(comm_, &rank);
   int flags[2] = {in.on_signal ? static_cast<int>(g_signal) : 0, 0};
@@ -110,7 +113,7 @@ bool RunGuard::checkpoint_due(const Simulation& sim) {
 }
 
 void RunGuard::observe(const Simulation& sim) {
-  if (sim.step_count() % setup_.inputs.invariant_interval == 0) check_invariants(sim);
+  if (invariant_check_step(sim.step_count())) check_invariants(sim);
   if (!setup_.checkpoints) return;
   if (checkpoint_due(sim)) {
     checkpoint(sim);

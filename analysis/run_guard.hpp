@@ -80,7 +80,10 @@ class RunGuard : public Observer {
   CheckpointData capture(const Simulation& sim) const;
   void check_invariants(const Simulation& sim);
   bool checkpoint_due(const Simulation& sim);
+  // The step tests that observe() and reads_particles() share.
   bool step_interval_reached(long step) const;
+  bool invariant_check_step(long step) const;
+  bool signal_check_step(long step) const;
 
   RunGuardSetup setup_;
   MPI_Comm comm_;
