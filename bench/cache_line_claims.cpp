@@ -4,7 +4,9 @@
 // passes, each thread reads a fraction of the other half (as the pair loop reads the particles
 // across a chunk boundary). Prints the loop's time per pass for each fraction, without and with
 // a claim pass before the loop, and the extra time per line read by the other core.
-//   usage: OMP_NUM_THREADS=2 build/bench_cache_line_claims [PARTICLES=4096] [PASSES=5000]
+// The default size, 5166, is SS4096's owned particles plus ghosts; sizes whose arrays are a
+// multiple of 4 KiB (4096 Vec3) add 4K-aliasing stalls to every store (see bench/thread_layout.cpp).
+//   usage: OMP_NUM_THREADS=2 build/bench_cache_line_claims [PARTICLES=5166] [PASSES=5000]
 #include <omp.h>
 
 #include <cstdio>
@@ -57,7 +59,7 @@ double seconds_per_pass(Arrays& a, double shared, bool claim, int passes) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::size_t n = argc > 1 ? std::strtoul(argv[1], nullptr, 10) : 4096;
+  const std::size_t n = argc > 1 ? std::strtoul(argv[1], nullptr, 10) : 5166;
   const int passes = argc > 2 ? std::atoi(argv[2]) : 5000;
   Arrays a(n);
   const double lines_per_particle = 3.0 * sizeof(Vec3) / 64.0;  // x, v and w

@@ -192,6 +192,10 @@ void Simulation::kick_and_drift(double h, double dt) {
 // owned forces for the new evaluation (gravity, no torque): one pass over the particles fewer.
 // "Aside" is a swap of the arrays, not a copy: two arrays fewer written per step. The ghosts'
 // slots of the new p_.v and p_.w are stale until the halo refresh, which comes next.
+// No line claims here: the arrays this pass writes (the old v_half_ and w_half_ storage) were
+// written by this thread's previous kick and read since only by this thread's kick and drift,
+// so their lines are already in its cache for writing (claiming them cost ~4 us per step at 2
+// threads for nothing).
 void Simulation::predict_velocities_and_reset_forces() {
   const double h = 0.5 * dt_;
   v_half_.resize(p_.v.size());
@@ -203,7 +207,7 @@ void Simulation::predict_velocities_and_reset_forces() {
     p_.w[i] = w_half_[i] + (h * p_.inv_inertia[i]) * p_.t[i];
     p_.f[i] = p_.mass[i] * gravity_;
     p_.t[i] = {};
-  }, p_.v, p_.w);
+  });
 }
 
 // The second half kick, from the kept v(t + dt/2) with the new forces (the prediction is

@@ -61,10 +61,11 @@ struct GhostWriters {
 // Takes this thread's ownership of the cache lines of elements [first, last) before a loop
 // rewrites them, when another thread has read them since (the chunk boundaries of the pair
 // loop, the sources of ghosts). A line another core has read is shared; the first store to it
-// must wait for the other copy to be invalidated. Inside a loop with much arithmetic per store
-// these waits run one after another (about 80 ns each on the 2-core development VM); in this
-// loop of bare stores they overlap (a few ns per line). Writes back one byte of each line with
-// the value it has, from an element this thread owns: no other thread writes those bytes.
+// must wait for the other copy to be invalidated. Inside a loop with arithmetic per store this
+// costs ~14 ns per line on the 2-core development VM, in this loop of bare stores ~7 ns
+// (bench/cache_line_claims); but claiming lines that are already this core's costs too, so only
+// loops that rewrite what other threads read claim. Writes back one byte of each line with the
+// value it has, from an element this thread owns: no other thread writes those bytes.
 template <class T>
 inline void claim_for_writing(T* first, T* last) {
   std::uintptr_t line = ~std::uintptr_t{0};
@@ -85,7 +86,7 @@ inline std::pair<std::size_t, std::size_t> this_thread_range(std::size_t n) {
 // Inside a parallel region, with more than one thread: claim_for_writing of this thread's
 // elements [first, last) of each of `arrays`.
 template <class... Arrays>
-inline void claim_range(std::size_t first, std::size_t last, Arrays&... arrays) {
+inline void claim_range([[maybe_unused]] std::size_t first, [[maybe_unused]] std::size_t last, Arrays&... arrays) {
   if (omp_team_size() == 1) return;
   (claim_for_writing(arrays.data() + first, arrays.data() + last), ...);
 }
