@@ -123,6 +123,46 @@ CgOutput read_cg(const std::string& path) {
   return out;
 }
 
+herr_t collect_window_meta(hid_t, const char* name, const H5L_info_t*, void* names_ptr) {
+  const std::string n = name;
+  if (n.find(".window.") != std::string::npos && n.size() > 5 && n.compare(n.size() - 5, 5, ".meta") == 0)
+    static_cast<std::vector<std::string>*>(names_ptr)->push_back(n);
+  return 0;
+}
+
+// A copy of checkpoint `from` whose coarse-graining windows are recorded as checkpoints before
+// 2026-12-14 recorded them: one more cell value (a length drift that nothing read) before the
+// wedge opening. The inserted value is not 0, so reading it as the wedge opening would show.
+void write_with_old_window_layout(const std::string& from, const std::string& to) {
+  constexpr std::size_t kWedgeOpeningAt = 9 + 10;  // state values, then the cell's 11th
+  fs::copy_file(from, to, fs::copy_options::overwrite_existing);
+  const hid_t f = H5Fopen(to.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  ASSERT_GE(f, 0) << to;
+  const hid_t g = H5Gopen2(f, "/state", H5P_DEFAULT);
+  std::vector<std::string> names;
+  H5Literate(g, H5_INDEX_NAME, H5_ITER_INC, nullptr, collect_window_meta, &names);
+  ASSERT_EQ(names.size(), 2u) << "the profile's two written windows (the box average has none yet)";
+  for (const std::string& name : names) {
+    const hid_t d = H5Dopen2(g, name.c_str(), H5P_DEFAULT);
+    const hid_t space = H5Dget_space(d);
+    std::vector<double> v(H5Sget_simple_extent_npoints(space));
+    H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+    H5Sclose(space);
+    H5Dclose(d);
+    ASSERT_EQ(v.size(), kWedgeOpeningAt + 1) << name;
+    v.insert(v.begin() + kWedgeOpeningAt, 0.25);
+    H5Ldelete(g, name.c_str(), H5P_DEFAULT);
+    const hsize_t n = v.size();
+    const hid_t s = H5Screate_simple(1, &n, nullptr);
+    const hid_t out = H5Dcreate2(g, name.c_str(), H5T_NATIVE_DOUBLE, s, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    H5Dwrite(out, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+    H5Dclose(out);
+    H5Sclose(s);
+  }
+  H5Gclose(g);
+  H5Fclose(f);
+}
+
 }  // namespace
 
 TEST(CheckpointCg, RestartInsideTheAveragingWritesTheSameCgOutputBitwise) {
@@ -136,13 +176,23 @@ TEST(CheckpointCg, RestartInsideTheAveragingWritesTheSameCgOutputBitwise) {
   EXPECT_EQ(mid.extras.number("cg.profile.windows"), 2.0) << "windows written before the stop";
   EXPECT_GT(mid.extras.array("cg.profile.current.meta")[0], 0.0) << "the stop must fall inside a window";
   EXPECT_GT(mid.extras.array("cg.box.current.meta")[0], 5.0) << "and inside the box average";
+  // The same checkpoint with its windows in the old layout, read back by a third run below.
+  const std::string old_layout = dir() + "/old_layout.ckpt.h5";
+  if (world_rank() == 0) write_with_old_window_layout(first.checkpoint, old_layout);
+  MPI_Barrier(MPI_COMM_WORLD);
   const SimpleShearResult rest = run(dir() + "/parts.h5", 0.08, first.checkpoint);
   ASSERT_FALSE(rest.interrupted);
   EXPECT_EQ(rest.resumed_from_step, mid.step);
+  const SimpleShearResult from_old = run(dir() + "/from_old_layout.h5", 0.08, old_layout);
+  EXPECT_EQ(from_old.resumed_from_step, mid.step);
   MPI_Barrier(MPI_COMM_WORLD);  // files closed on every rank
   if (world_rank() != 0) return;
 
   const CgOutput a = read_cg(dir() + "/whole.h5"), b = read_cg(dir() + "/parts.h5");
+  const CgOutput c = read_cg(dir() + "/from_old_layout.h5");
+  EXPECT_EQ(a.data.size(), c.data.size());
+  for (const auto& [path, v] : a.data) EXPECT_TRUE(c.data.count(path) && same_bits(v, c.data.at(path))) << path;
+  EXPECT_EQ(a.attributes, c.attributes) << "from the old window layout";
   ASSERT_GE(a.data.size(), 40u);
   EXPECT_EQ(a.data.size(), b.data.size());
   for (const auto& [path, v] : a.data) {

@@ -8,29 +8,9 @@ exe=$1
 src=$2
 dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
-cat > "$dir/job.toml" <<TOML
-[scene]
-type = "simple_shear"
-[particles]
-count = 128
-[contact]
-stiffness = 1e8
-restitution = 0.804
-friction = 0.5
-[shear]
-p_star = 0.01
-inertial_number = 0.05
-[preparation]
-pressure_tolerance = 0.1
-[run]
-strain = 5.0   # long enough (~2 s on an idle core) that the signal always arrives before the end
-[steady]
-min_strain = 0.1
-window_strain = 0.3
-[output]
-file = "$dir/job.h5"
-quiet = true
-TOML
+source "$src/tests/tiny_shear_scene.sh"
+# strain 5: long enough (~2 s on an idle core) that the signal always arrives before the end.
+tiny_shear_scene 128 0.05 5.0 "$dir/job.h5" "quiet = true" > "$dir/job.toml"
 export RHEODEM="$exe" SLURM_NTASKS=2 OMPI_MCA_rmaps_base_oversubscribe=1
 bash "$src/cluster/checkpointed_job.sbatch" "$dir/job.toml" > "$dir/log1.txt" 2>&1 &
 job=$!

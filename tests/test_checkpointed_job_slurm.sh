@@ -42,32 +42,9 @@ slurm_local_start "$T" --requeue-delay 5 || fail "SLURM start"
 # A tiny scene: 256 spheres, a few seconds of shear on 2 ranks (strain 5). Not quiet, so the log shows
 # when the shear has begun. interval_steps: no periodic checkpoint falls inside this run, but
 # both runs write a final one, the state compared below.
+source tests/tiny_shear_scene.sh
 write_config() {  # write_config OUTPUT_FILE
-  cat <<TOML
-[scene]
-type = "simple_shear"
-[particles]
-count = 256
-[contact]
-stiffness = 1e8
-restitution = 0.804
-friction = 0.5
-[shear]
-p_star = 0.01
-inertial_number = 0.1
-[preparation]
-pressure_tolerance = 0.1
-[run]
-strain = $strain
-[steady]
-min_strain = 0.1
-window_strain = 0.3
-[checkpoint]
-interval_steps = 100000000
-[output]
-file = "$1"
-snapshot_strain = 0.0
-TOML
+  tiny_shear_scene 256 0.1 "$strain" "$1" "snapshot_strain = 0.0" $'[checkpoint]\ninterval_steps = 100000000'
 }
 mkdir -p "$T/ref"
 write_config "$T/job.h5" > "$T/job.toml"
