@@ -137,8 +137,7 @@ class ContactForceKernel {
   void operator()(Particles& p, NeighborList& nl, const ContactParams& cp, double dt,
                   ContactSums& sums, KernelBuffers& buffers) const {
     if (sums.wanted) sums.resize(p.n_owned);
-    static const int forced = getenv("RHEODEM_CHUNKS") ? atoi(getenv("RHEODEM_CHUNKS")) : 0;
-    const int n_threads = forced ? forced : omp_threads();
+    const int n_threads = omp_threads();
     const Mode mode = buffers.keep ? Mode::stored : (n_threads == 1 ? Mode::direct : Mode::chunked);
     if (mode == Mode::stored) buffers.force.resize(nl.n_pairs());
     if (mode == Mode::chunked) buffers.chunks.plan(nl, p.size(), n_threads);
