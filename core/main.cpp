@@ -40,6 +40,11 @@ struct MpiSession {
   int size() const { int r; MPI_Comm_size(MPI_COMM_WORLD, &r); return r; }
 };
 
+// The ranks' domain decomposition that the scene's [parallel] table asks for (serial on 1 rank).
+Domain scene_domain(const SceneConfig& scene, const MpiSession& mpi) {
+  return mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks, scene.balance) : Domain{};
+}
+
 std::map<std::string, std::string> build_info(int ranks) {
   int threads = 1;
 #ifdef _OPENMP
@@ -118,7 +123,7 @@ int run_split_bottom_command(Config& cfg, bool check_only, const std::string& re
     if (mpi.rank() == 0) std::cout << "\n# resolved config\n" << cfg.resolved_toml() << "\n";
     return 0;
   }
-  Domain domain = mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.common.ranks, scene.common.balance) : Domain{};
+  Domain domain = scene_domain(scene.common, mpi);
   if (mpi.rank() == 0 && domain.parallel())
     std::printf("domain decomposition: %d x %d x %d ranks\n", domain.dims()[0], domain.dims()[1], domain.dims()[2]);
   const RunOptions options = restart_options(scene.output_file, cfg.resolved_toml(), restart, resume, mpi);
@@ -150,7 +155,7 @@ int run_command(const std::string& config_path, const std::vector<std::string>& 
     if (mpi.rank() == 0) std::cout << "\n# resolved config\n" << cfg.resolved_toml() << "\n";
     return 0;
   }
-  Domain domain = mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks, scene.balance) : Domain{};
+  Domain domain = scene_domain(scene, mpi);
   if (mpi.rank() == 0 && domain.parallel())
     std::printf("domain decomposition: %d x %d x %d ranks\n", domain.dims()[0], domain.dims()[1], domain.dims()[2]);
   const RunOptions options = restart_options(scene.output_file, cfg.resolved_toml(), restart, resume, mpi);
@@ -177,7 +182,7 @@ int cg_command(const std::string& run_path, const std::string& config_path, cons
     out += "_cg.h5";
   }
   if (out == run_path) throw ConfigError("cg: the output file must differ from the run file '" + run_path + "'");
-  Domain domain = mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks, scene.balance) : Domain{};
+  Domain domain = scene_domain(scene, mpi);
   const cg::PostprocessResult r =
       cg::postprocess(run_path, scene, out, cfg.resolved_toml(), build_info(mpi.size()), MPI_COMM_WORLD, domain);
   if (mpi.rank() == 0)

@@ -18,10 +18,12 @@ Domain::Domain(MPI_Comm comm, std::array<int, 3> dims, bool balancing) : comm_(c
                                 " x " + std::to_string(dims[2]) + " does not fit " + std::to_string(size_) + " ranks");
   dims_ = {d[0], d[1], d[2]};
   coords_ = {rank_ % dims_[0], (rank_ / dims_[0]) % dims_[1], rank_ / (dims_[0] * dims_[1])};
-  for (int k = 0; k < 3; ++k) {
-    planes_[k].resize(dims_[k] + 1);
-    for (int s = 0; s <= dims_[k]; ++s) planes_[k][s] = static_cast<double>(s) / dims_[k];
-  }
+  for (int k = 0; k < 3; ++k) split_equally(k);
+}
+
+void Domain::split_equally(int d) {
+  planes_[d].resize(dims_[d] + 1);
+  for (int s = 0; s <= dims_[d]; ++s) planes_[d][s] = static_cast<double>(s) / dims_[d];
 }
 
 Vec3 Domain::lo(const Vec3& box) const {
@@ -55,7 +57,7 @@ void Domain::balance(const std::vector<Vec3>& x, std::size_t n, const Vec3& box,
     const double gap = min_width / box[d];
     std::vector<double>& plane = planes_[d];
     if (total == 0 || gap * slabs > 1) {
-      for (int s = 0; s <= slabs; ++s) plane[s] = static_cast<double>(s) / slabs;
+      split_equally(d);
       continue;
     }
     double below = 0;  // particles in the bins before b

@@ -58,6 +58,7 @@ class Domain {
     const std::vector<double>& c = planes_[d];
     return static_cast<int>(std::upper_bound(c.begin() + 1, c.end() - 1, f) - (c.begin() + 1));
   }
+  void split_equally(int d);  // the planes along axis d: dims[d] slabs of equal width
   int rank_of(const std::array<int, 3>& c) const { return (c[2] * dims_[1] + c[1]) * dims_[0] + c[0]; }
   MPI_Comm comm_ = MPI_COMM_NULL;
   int rank_ = 0, size_ = 1;

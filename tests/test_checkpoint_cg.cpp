@@ -123,6 +123,20 @@ CgOutput read_cg(const std::string& path) {
   return out;
 }
 
+// `b` holds every dataset of `a`, bit for bit, and the same group attributes.
+void expect_same_cg(const CgOutput& a, const CgOutput& b, const std::string& which) {
+  EXPECT_EQ(a.data.size(), b.data.size()) << which;
+  for (const auto& [path, v] : a.data) {
+    const auto it = b.data.find(path);
+    if (it == b.data.end()) {
+      ADD_FAILURE() << path << " missing " << which;
+      continue;
+    }
+    EXPECT_TRUE(same_bits(v, it->second)) << path << " " << which;
+  }
+  EXPECT_EQ(a.attributes, b.attributes) << "samples, step ranges, evaluations " << which;
+}
+
 herr_t collect_window_meta(hid_t, const char* name, const H5L_info_t*, void* names_ptr) {
   const std::string n = name;
   if (n.find(".window.") != std::string::npos && n.size() > 5 && n.compare(n.size() - 5, 5, ".meta") == 0)
@@ -188,20 +202,12 @@ TEST(CheckpointCg, RestartInsideTheAveragingWritesTheSameCgOutputBitwise) {
   MPI_Barrier(MPI_COMM_WORLD);  // files closed on every rank
   if (world_rank() != 0) return;
 
-  const CgOutput a = read_cg(dir() + "/whole.h5"), b = read_cg(dir() + "/parts.h5");
-  const CgOutput c = read_cg(dir() + "/from_old_layout.h5");
-  EXPECT_EQ(a.data.size(), c.data.size());
-  for (const auto& [path, v] : a.data) EXPECT_TRUE(c.data.count(path) && same_bits(v, c.data.at(path))) << path;
-  EXPECT_EQ(a.attributes, c.attributes) << "from the old window layout";
+  const CgOutput a = read_cg(dir() + "/whole.h5");
   ASSERT_GE(a.data.size(), 40u);
-  EXPECT_EQ(a.data.size(), b.data.size());
-  for (const auto& [path, v] : a.data) {
-    ASSERT_TRUE(b.data.count(path)) << path << " missing after the restart";
-    EXPECT_TRUE(same_bits(v, b.data.at(path))) << path;
-  }
+  expect_same_cg(a, read_cg(dir() + "/parts.h5"), "after the restart");
+  expect_same_cg(a, read_cg(dir() + "/from_old_layout.h5"), "after the restart from the old window layout");
   EXPECT_TRUE(a.data.count("profile/0004/velocity")) << "5 profile windows (0000..0003 complete, 0004 the rest)";
   EXPECT_TRUE(a.data.count("box/0000/stress_err"));
   ASSERT_TRUE(a.attributes.count("profile/0002@samples"));
   EXPECT_EQ(a.attributes.at("profile/0002@samples"), 3.0);
-  EXPECT_EQ(a.attributes, b.attributes) << "samples, step ranges, evaluations";
 }
