@@ -49,7 +49,7 @@ Mat3 PeriodicCell::affine_deformation_since(const PeriodicCell& at_build) const 
   return M;
 }
 
-int PeriodicCell::wrap(Vec3& x, Vec3& v) const {
+int PeriodicCell::wrap(Vec3& x, Vec3& v, Vec3* v_half) const {
   if (wedge_) {
     // At most one turn per rebuild: particles move far less than the wedge's width between them.
     int k = 0;
@@ -57,6 +57,7 @@ int PeriodicCell::wrap(Vec3& x, Vec3& v) const {
     else if (distance_to_second_face(x) <= 0 && (x.x > 0 || x.y > 0)) k = -1;
     x = rotate(x, k);
     v = rotate(v, k);
+    if (v_half) *v_half = rotate(*v_half, k);
     return k;
   }
   if (periodic_[1]) {
@@ -65,6 +66,7 @@ int PeriodicCell::wrap(Vec3& x, Vec3& v) const {
       x.y -= k * length_.y;
       x.x -= k * shear_offset();
       v.x -= k * shear_velocity_jump();
+      if (v_half) v_half->x -= k * shear_velocity_jump();
     }
   }
   for (int d : {0, 2}) {

@@ -96,7 +96,8 @@ class PeriodicCell {
   // Brings a particle that left the cell back in (x and v change across a Lees-Edwards face).
   // In a wedge it returns the rotation applied (0 if none): spin and contact histories stored
   // with the particle must be rotated by the same (see wrap_owned in boundaries/wrap.hpp).
-  int wrap(Vec3& x, Vec3& v) const;
+  // v_half (the velocity predictor's half-step velocity, if kept) changes as v does.
+  int wrap(Vec3& x, Vec3& v, Vec3* v_half = nullptr) const;
 
   Vec3 image_position(const Vec3& x, Image im) const {
     const Vec3 y = rotate(x, im.rot);

@@ -10,8 +10,7 @@ void attach_to_wall(Particles& p, std::size_t i, Motion kind) {
   if (kind == Motion::free) return;
   p.inv_mass[i] = 0;
   p.inv_inertia[i] = 0;
-  p.v[i] = {};
-  p.w[i] = {};
+  p.set_velocity(i, {}, {});
 }
 
 void PrescribedRotation::apply(Simulation& sim, double dt) {
@@ -20,10 +19,12 @@ void PrescribedRotation::apply(Simulation& sim, double dt) {
   const Vec3 spin{0, 0, omega_};
   for (std::size_t i = 0; i < p.n_owned; ++i) {
     if (motion_of(p, i) != Motion::rotating) continue;
-    const Vec3 before = p.x[i] - dt * p.v[i];
+    // The drift velocity: with the predictor, controls run while v holds the prediction (equal
+    // to v_half for a wall particle, whose inverse mass is zero, but v_half is what moved x).
+    const Vec3 drift = p.half_step ? p.v_half[i] : p.v[i];
+    const Vec3 before = p.x[i] - dt * drift;
     p.x[i] = {c * before.x - s * before.y, s * before.x + c * before.y, before.z};
-    p.v[i] = cross(spin, p.x[i]);
-    p.w[i] = spin;
+    p.set_velocity(i, cross(spin, p.x[i]), spin);
   }
 }
 

@@ -12,10 +12,11 @@ ContactHistory rotated(const ContactHistory& h, const PeriodicCell& cell, int k)
 void wrap_owned(Particles& p, const PeriodicCell& cell) {
   const bool stashed = p.history_first.size() == p.n_owned + 1;
   for (std::size_t i = 0; i < p.n_owned; ++i) {
-    const int k = cell.wrap(p.x[i], p.v[i]);
+    const int k = cell.wrap(p.x[i], p.v[i], p.half_step ? &p.v_half[i] : nullptr);
     if (k == 0) continue;
     p.w[i] = cell.rotate(p.w[i], k);
-    // The last forces too: the velocity predictor kicks with them after the rebuild.
+    if (p.half_step) p.w_half[i] = cell.rotate(p.w_half[i], k);
+    // The last forces too: the next kick uses them where a checkpoint's rebuild (resume) precedes it.
     p.f[i] = cell.rotate(p.f[i], k);
     p.t[i] = cell.rotate(p.t[i], k);
     if (!stashed) continue;

@@ -20,8 +20,8 @@ namespace rheodem {
 // Rotates the vectors of a contact history by k * opening about z.
 ContactHistory rotated(const ContactHistory& h, const PeriodicCell& cell, int k);
 
-// Wraps x and v of all owned particles; in a wedge also rotates w, the last force and torque
-// (the velocity predictor uses them after the rebuild) and the stashed histories.
+// Wraps x and v (and the predictor's v_half) of all owned particles; in a wedge also rotates
+// w (and w_half), the last force and torque and the stashed histories.
 void wrap_owned(Particles& p, const PeriodicCell& cell);
 
 }  // namespace rheodem

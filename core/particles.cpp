@@ -22,7 +22,17 @@ void Particles::add(std::int64_t gid, double r, double density, const Vec3& pos,
   w.push_back(omega);
   f.push_back({});
   t.push_back({});
+  if (half_step) {
+    v_half.push_back(vel);
+    w_half.push_back(omega);
+  }
   n_owned = size();
+}
+
+void Particles::keep_half_step(bool on) {
+  half_step = on;
+  v_half.assign(on ? size() : 0, {});
+  w_half.assign(on ? size() : 0, {});
 }
 
 std::size_t Particles::push_copy(std::size_t s) {
@@ -37,12 +47,20 @@ std::size_t Particles::push_copy(std::size_t s) {
   w.push_back(w[s]);
   f.push_back({});
   t.push_back({});
+  if (half_step) {  // a ghost: unused
+    v_half.push_back({});
+    w_half.push_back({});
+  }
   return size() - 1;
 }
 
 void Particles::resize(std::size_t n) {
   id.resize(n); species.resize(n); radius.resize(n); mass.resize(n); inv_mass.resize(n);
   inv_inertia.resize(n); x.resize(n); v.resize(n); w.resize(n); f.resize(n); t.resize(n);
+  if (half_step) {
+    v_half.resize(n);
+    w_half.resize(n);
+  }
 }
 
 void Particles::drop_ghosts() { resize(n_owned); }
@@ -58,7 +76,7 @@ std::vector<std::uint32_t> Particles::keep_ghosts(const std::vector<std::uint8_t
       id[to] = id[from]; species[to] = species[from]; radius[to] = radius[from]; mass[to] = mass[from];
       inv_mass[to] = inv_mass[from]; inv_inertia[to] = inv_inertia[from];
       x[to] = x[from]; v[to] = v[from]; w[to] = w[from]; f[to] = f[from]; t[to] = t[from];
-    }
+    }  // (ghosts' half-step entries are unused)
     ++to;
   }
   resize(to);
@@ -79,6 +97,10 @@ void Particles::permute(const std::vector<std::uint32_t>& order) {
   apply_order(mass, order); apply_order(inv_mass, order); apply_order(inv_inertia, order);
   apply_order(x, order); apply_order(v, order); apply_order(w, order);
   apply_order(f, order); apply_order(t, order);
+  if (half_step) {
+    apply_order(v_half, order);
+    apply_order(w_half, order);
+  }
   const bool has_history = history_first.size() == n_owned + 1;
   n_owned = order.size();
   if (!has_history) return;

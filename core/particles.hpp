@@ -19,6 +19,24 @@ struct Particles {
   std::vector<Vec3> f, t;        // force, torque
   std::size_t n_owned = 0;
 
+  // The velocity predictor's half-step velocities v(t + dt/2) and w(t + dt/2), while v and w hold
+  // the predicted ones that the dashpots see (from the kick and drift to the final half kick).
+  // With `half_step` on they have an entry per particle like every other field (the ghosts'
+  // entries are unused) and travel with v and w: wrapping maps them by the same image, sorting
+  // and migration carry them. Off (empty) without the predictor.
+  std::vector<Vec3> v_half, w_half;
+  bool half_step = false;
+  void keep_half_step(bool on);
+  // Sets both the velocity and, with half_step, the half-step velocity (a prescribed motion).
+  void set_velocity(std::size_t i, const Vec3& vel, const Vec3& omega) {
+    v[i] = vel;
+    w[i] = omega;
+    if (half_step) {
+      v_half[i] = vel;
+      w_half[i] = omega;
+    }
+  }
+
   // Contact histories carried by each owned particle between pair-list rebuilds (CSR by local
   // index, partner global id > own id); filled by the neighbour list before wrapping,
   // migration or sorting, and emptied again into the new pair list.

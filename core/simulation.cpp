@@ -187,36 +187,41 @@ void Simulation::kick_and_drift(double h, double dt) {
   }, p_.x, p_.v, p_.w);
 }
 
-// Keeps v(t + dt/2) aside and puts the prediction v(t + dt/2) + dt/2 f(t)/m in its place, for
-// the dashpots of this step's forces. f(t) is not needed after this, so the same pass resets the
-// owned forces for the new evaluation (gravity, no torque): one pass over the particles fewer.
-// "Aside" is a swap of the arrays, not a copy: two arrays fewer written per step. The ghosts'
-// slots of the new p_.v and p_.w are stale until the halo refresh, which comes next.
-// No line claims here: the arrays this pass writes (the old v_half_ and w_half_ storage) were
-// written by this thread's previous kick and read since only by this thread's kick and drift,
-// so their lines are already in its cache for writing (claiming them cost ~4 us per step at 2
-// threads for nothing).
-void Simulation::predict_velocities_and_reset_forces() {
-  const double h = 0.5 * dt_;
-  v_half_.resize(p_.v.size());
-  w_half_.resize(p_.w.size());
-  p_.v.swap(v_half_);
-  p_.w.swap(w_half_);
+// With the predictor, the first half kick, the drift and the prediction for this step's dashpots
+// in one pass: v(t + dt/2) = v(t) + dt/2 f(t)/m goes to v_half (and moves x), and v takes the
+// prediction v(t + dt/2) + dt/2 f(t)/m. f(t) is not needed after this, so the same pass resets
+// the owned forces for the new evaluation (gravity, no torque). The ghosts' slots of v and w are
+// stale until the halo refresh. `deferred`: v(t) is v_half + dt/2 f(t)/m, the last step's final
+// half kick, which was left to this pass; the same operations as the final kick and then this
+// pass, so bitwise the same, with one pass over the particles instead of two (or three: the
+// prediction used to be a pass of its own, after the rebuild; now the rebuild carries v_half).
+// Claims: x, v and w are read by other threads in the pair loop and the halo; v_half, w_half
+// and the forces only by this thread since it last wrote them.
+template <bool deferred>
+void Simulation::kick_drift_and_predict(double h, double dt) {
   for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
-    p_.v[i] = v_half_[i] + (h * p_.inv_mass[i]) * p_.f[i];
-    p_.w[i] = w_half_[i] + (h * p_.inv_inertia[i]) * p_.t[i];
+    const Vec3 dv = (h * p_.inv_mass[i]) * p_.f[i], dw = (h * p_.inv_inertia[i]) * p_.t[i];
+    const Vec3 v_half = deferred ? (p_.v_half[i] + dv) + dv : p_.v[i] + dv;
+    const Vec3 w_half = deferred ? (p_.w_half[i] + dw) + dw : p_.w[i] + dw;
+    p_.v_half[i] = v_half;
+    p_.w_half[i] = w_half;
+    p_.x[i] += dt * v_half;
+    p_.v[i] = v_half + dv;
+    p_.w[i] = w_half + dw;
     p_.f[i] = p_.mass[i] * gravity_;
     p_.t[i] = {};
-  });
+  }, p_.x, p_.v, p_.w);
+  velocities_predicted_ = true;
 }
 
 // The second half kick, from the kept v(t + dt/2) with the new forces (the prediction is
 // discarded; bitwise the same as restoring v(t + dt/2) and kicking).
 void Simulation::kick_from_half_step(double h) {
   for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
-    p_.v[i] = v_half_[i] + (h * p_.inv_mass[i]) * p_.f[i];
-    p_.w[i] = w_half_[i] + (h * p_.inv_inertia[i]) * p_.t[i];
+    p_.v[i] = p_.v_half[i] + (h * p_.inv_mass[i]) * p_.f[i];
+    p_.w[i] = p_.w_half[i] + (h * p_.inv_inertia[i]) * p_.t[i];
   }, p_.v, p_.w);
+  velocities_predicted_ = false;
 }
 
 bool Simulation::sums_wanted_next_step() const {
@@ -256,7 +261,7 @@ void Simulation::initialise() {
 
 void Simulation::step() { advance(false); }
 
-// The final half kick: v(t + dt) from v(t + dt/2) (kept aside by the predictor) and f(t + dt).
+// The final half kick: v(t + dt) from v(t + dt/2) (p_.v_half with the predictor) and f(t + dt).
 void Simulation::final_kick(double h) {
   if (predict_) kick_from_half_step(h);
   else kick(h);
@@ -266,12 +271,10 @@ void Simulation::final_kick(double h) {
 // forces f(t); the same operations in the same order as final_kick() then kick_and_drift(), so
 // bitwise the same, with one pass over the particles instead of two.
 void Simulation::final_kick_then_kick_and_drift(double h, double dt) {
-  const std::vector<Vec3>& v_from = predict_ ? v_half_ : p_.v;
-  const std::vector<Vec3>& w_from = predict_ ? w_half_ : p_.w;
   for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
     const Vec3 dv = (h * p_.inv_mass[i]) * p_.f[i], dw = (h * p_.inv_inertia[i]) * p_.t[i];
-    p_.v[i] = (v_from[i] + dv) + dv;
-    p_.w[i] = (w_from[i] + dw) + dw;
+    p_.v[i] = (p_.v[i] + dv) + dv;
+    p_.w[i] = (p_.w[i] + dw) + dw;
     p_.x[i] += dt * p_.v[i];
   }, p_.x, p_.v, p_.w);
 }
@@ -284,13 +287,18 @@ bool Simulation::observers_read_particles() const {
 
 void Simulation::advance(bool may_defer) {
   initialise();
-  if (final_kick_pending_) final_kick_then_kick_and_drift(0.5 * dt_, dt_);
-  else kick_and_drift(0.5 * dt_, dt_);
+  if (p_.half_step != predict_) p_.keep_half_step(predict_);  // after set_velocity_predictor
+  if (predict_) {
+    if (final_kick_pending_) kick_drift_and_predict<true>(0.5 * dt_, dt_);
+    else kick_drift_and_predict<false>(0.5 * dt_, dt_);
+  } else {
+    if (final_kick_pending_) final_kick_then_kick_and_drift(0.5 * dt_, dt_);
+    else kick_and_drift(0.5 * dt_, dt_);
+  }
   final_kick_pending_ = false;
   cell_.advance(dt_);
   for (auto& c : controls_) c->apply(*this, dt_);
   if (pair_list_outdated()) rebuild();
-  if (predict_) predict_velocities_and_reset_forces();
   halo_.update(p_, cell_, domain_, buffer_.chunks.ghost_writers);
   compute_forces(sums_wanted_next_step(), /*owned_forces_reset=*/predict_);
   time_ += dt_;
@@ -346,7 +354,9 @@ void Simulation::remap_length(int d, double L) {
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     const double old = p_.x[i][d];
     p_.x[i][d] = old * scale;
-    p_.v[i].x += rate * (p_.x[i][d] - old);
+    const double dv = rate * (p_.x[i][d] - old);
+    p_.v[i].x += dv;
+    if (p_.half_step) p_.v_half[i].x += dv;
   }
   cell_.set_length(d, L);
 }
@@ -418,11 +428,15 @@ Measurement Simulation::measure_stress() const {
   // velocity and the solid volume. Wall particles (boundaries/walls.hpp: fixed or rotating) move
   // as prescribed, with zero inverse mass and inertia: their motion is the boundary's, not part
   // of the grains' fluctuation energy (and 1 / inv_inertia would be infinite).
+  // Between the predictor's pass and the final half kick the integrator's velocities are the
+  // half-step ones (the stress control reads them there), not the dashpots' predictions.
+  const std::vector<Vec3>& vel = velocities_predicted_ ? p_.v_half : p_.v;
+  const std::vector<Vec3>& spin = velocities_predicted_ ? p_.w_half : p_.w;
   Vec3 mean_v;
   double mass = 0;
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     if (!is_grain(i)) continue;
-    Vec3 v = p_.v[i];
+    Vec3 v = vel[i];
     v.x -= streaming_rate_ * p_.x[i].y;
     mean_v += p_.mass[i] * v;
     mass += p_.mass[i];
@@ -437,12 +451,12 @@ Measurement Simulation::measure_stress() const {
   double solid = 0;
   for (std::size_t i = 0; i < p_.n_owned; ++i) {
     if (!is_grain(i)) continue;
-    Vec3 v = p_.v[i];
+    Vec3 v = vel[i];
     v.x -= streaming_rate_ * p_.x[i].y;
     v -= mean_v;
     add_outer(m.kinetic_stress, v, v, p_.mass[i]);
     m.kinetic_energy += 0.5 * p_.mass[i] * norm2(v);
-    m.rotational_energy += 0.5 / p_.inv_inertia[i] * norm2(p_.w[i]);
+    m.rotational_energy += 0.5 / p_.inv_inertia[i] * norm2(spin[i]);
     m.potential_energy -= p_.mass[i] * dot(gravity_, p_.x[i]);
     const double r = p_.radius[i];
     solid += 4.0 / 3.0 * std::numbers::pi * r * r * r;

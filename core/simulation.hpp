@@ -1,9 +1,10 @@
 #pragma once
 // The time loop. One step reads like the physics:
-//   1. half kick + drift (velocity Verlet, translation and rotation)
+//   1. half kick + drift (velocity Verlet, translation and rotation), and in the same pass the
+//      prediction of v(t+dt) for the dashpots
 //   2. boundaries move (Lees-Edwards offset, stress control rescales L_y)
 //   3. on a rebuild: wrap particles into the cell, rebuild the halo and the pair list
-//   4. predict v(t+dt) for the dashpots, refresh ghost positions and velocities
+//   4. refresh ghost positions and velocities
 //   5. contact forces (OpenMP, deterministic), ghost forces back to their owners
 //   6. half kick (inside run(), deferred to the next step's pass 1 when no observer reads
 //      the particles at this step: Observer::reads_particles)
@@ -195,11 +196,12 @@ class Simulation {
   void rebuild();
   bool pair_list_outdated() const;
   // owned_forces_reset: the owned particles' forces hold gravity and their torques zero already
-  // (predict_velocities_and_reset_forces); otherwise they are reset here. Ghosts always are.
+  // (kick_drift_and_predict); otherwise they are reset here. Ghosts always are.
   void compute_forces(bool want_sums, bool owned_forces_reset = false);
   void kick(double half_dt);
   void kick_and_drift(double half_dt, double dt);
-  void predict_velocities_and_reset_forces();
+  template <bool deferred>
+  void kick_drift_and_predict(double half_dt, double dt);
   void kick_from_half_step(double half_dt);
   // The deferred final half kick of the last step, then this step's kick and drift, in one pass.
   void final_kick_then_kick_and_drift(double half_dt, double dt);
@@ -234,7 +236,9 @@ class Simulation {
   bool initialised_ = false;
   bool predict_ = true;
   bool final_kick_pending_ = false;  // the last step's final half kick is not applied yet
-  std::vector<Vec3> v_half_, w_half_;
+  // From kick_drift_and_predict to the final half kick, p_.v and p_.w hold the predicted
+  // velocities and p_.v_half, p_.w_half the integrator's (what the kinetic stress reads).
+  bool velocities_predicted_ = false;
 
   std::function<void(Particles&, NeighborList&, const ContactParams&, double, ContactSums&, KernelBuffers&)> kernel_;
   std::function<double(const Particles&, const NeighborList&, const ContactParams&,

@@ -6,12 +6,18 @@ namespace rheodem {
 
 namespace {
 
-constexpr int kFixed = kParticleDoubles + 7;  // + force, torque, history count: before the histories
+// + force, torque, (with Particles::half_step) the half-step velocity and spin, history count:
+// before the histories. Every rank runs the same integrator, so sender and receiver agree.
+int fixed_doubles(const Particles& p) { return kParticleDoubles + 7 + (p.half_step ? 6 : 0); }
 constexpr int kHistory = 9;  // partner id + 8 doubles
 
 void pack(const Particles& p, std::size_t i, std::vector<double>& b) {
   pack_particle(p, i, p.x[i], p.v[i], p.w[i], b);
   b.insert(b.end(), {p.f[i].x, p.f[i].y, p.f[i].z, p.t[i].x, p.t[i].y, p.t[i].z});
+  if (p.half_step) {
+    const Vec3 &vh = p.v_half[i], &wh = p.w_half[i];
+    b.insert(b.end(), {vh.x, vh.y, vh.z, wh.x, wh.y, wh.z});
+  }
   const bool has = p.history_first.size() == p.n_owned + 1;
   const std::uint32_t h0 = has ? p.history_first[i] : 0, h1 = has ? p.history_first[i + 1] : 0;
   b.push_back(pack_int(h1 - h0));
@@ -28,10 +34,18 @@ std::size_t unpack(const double* b, Particles& p) {
   const std::size_t a = p.size();
   p.resize(a + 1);
   unpack_particle(b, p, a);
-  p.f[a] = {b[15], b[16], b[17]};
-  p.t[a] = {b[18], b[19], b[20]};
-  const auto n_hist = unpack_int(b[21]);
-  const double* h = b + kFixed;
+  const double* q = b + kParticleDoubles;
+  p.f[a] = {q[0], q[1], q[2]};
+  p.t[a] = {q[3], q[4], q[5]};
+  q += 6;
+  if (p.half_step) {
+    p.v_half[a] = {q[0], q[1], q[2]};
+    p.w_half[a] = {q[3], q[4], q[5]};
+    q += 6;
+  }
+  const auto n_hist = unpack_int(q[0]);
+  const int n_fixed = fixed_doubles(p);
+  const double* h = b + n_fixed;
   for (std::int64_t k = 0; k < n_hist; ++k, h += kHistory) {
     StoredHistory s;
     s.partner = unpack_int(h[0]);
@@ -42,7 +56,7 @@ std::size_t unpack(const double* b, Particles& p) {
     p.history_store.push_back(s);
   }
   p.history_first.push_back(static_cast<std::uint32_t>(p.history_store.size()));
-  return kFixed + n_hist * kHistory;
+  return n_fixed + n_hist * kHistory;
 }
 
 }  // namespace

@@ -146,6 +146,43 @@ double mean_of(const std::vector<double>& x, std::size_t a, std::size_t b) {
 
 }  // namespace
 
+// A box change inside a step (from a control, as the stress control makes it) shifts every
+// particle's x velocity by gamma_dot times its change of y, so the velocity fluctuations are
+// kept; with the velocity predictor this must reach the integrator's half-step velocity, not
+// only the prediction the dashpots see. Free spheres (no contacts, no gravity) in a
+// Lees-Edwards box: their velocities are constant but for the remap.
+TEST(SimpleShear, RemapInsideAStepKeepsVelocityFluctuations) {
+  struct RemapAt : BoundaryControl {
+    long step;
+    double factor;
+    RemapAt(long s, double f) : step(s), factor(f) {}
+    void apply(Simulation& sim, double) override {
+      if (sim.step_count() == step) sim.remap_length(1, sim.cell().length().y * factor);
+    }
+  };
+  const double rate = 0.5, factor = 1.01;
+  for (bool predictor : {true, false}) {
+    Particles p;
+    const std::vector<double> ys{2.0, 5.0, 8.0};
+    for (std::size_t k = 0; k < ys.size(); ++k)
+      p.add(static_cast<std::int64_t>(k), 0.5, 1.0, {1.0 + 3.0 * k, ys[k], 5.0}, {0.01 * k, 0, 0.02});
+    PeriodicCell cell({10, 10, 10}, {true, true, true});
+    cell.enable_lees_edwards(rate);
+    Simulation sim(std::move(p), cell, contact_params(), 1e-3, 0.1);
+    sim.set_velocity_predictor(predictor);
+    sim.set_streaming_profile(rate);
+    sim.add_control(std::make_unique<RemapAt>(5, factor));
+    sim.run(10);  // deferred final kicks between the steps, one at the end
+    const Particles& q = sim.particles();
+    for (std::size_t i = 0; i < q.n_owned; ++i) {
+      const std::size_t k = static_cast<std::size_t>(q.id[i]);
+      const double expected = 0.01 * k + rate * (ys[k] * factor - ys[k]);
+      EXPECT_NEAR(q.v[i].x, expected, 1e-12) << "predictor " << predictor << ", sphere " << k;
+      EXPECT_NEAR(q.x[i].y, ys[k] * factor, 1e-12);
+    }
+  }
+}
+
 // ------------------------------------------------------------------------------------------
 // 1. Stress control: sigma_yy held at P in steady shear, then a step of the target to 2P.
 // ------------------------------------------------------------------------------------------
