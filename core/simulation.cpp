@@ -252,6 +252,12 @@ std::vector<Simulation::ContactRecord> Simulation::recorded_contacts() const {
   return out;
 }
 
+void Simulation::set_velocity_predictor(bool on) {
+  if (on != predict_ && (final_kick_pending_ || velocities_predicted_))
+    throw std::logic_error("Simulation::set_velocity_predictor inside run(): switch the scheme between runs");
+  predict_ = on;
+}
+
 void Simulation::initialise() {
   if (initialised_) return;
   rebuild();
@@ -287,7 +293,8 @@ bool Simulation::observers_read_particles() const {
 
 void Simulation::advance(bool may_defer) {
   initialise();
-  if (p_.half_step != predict_) p_.keep_half_step(predict_);  // after set_velocity_predictor
+  // After set_velocity_predictor (never while a final kick is pending): size or drop v_half.
+  if (p_.half_step != predict_) p_.keep_half_step(predict_);
   if (predict_) {
     if (final_kick_pending_) kick_drift_and_predict<true>(0.5 * dt_, dt_);
     else kick_drift_and_predict<false>(0.5 * dt_, dt_);

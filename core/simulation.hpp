@@ -109,7 +109,9 @@ class Simulation {
   void clear_controls_and_observers() { controls_.clear(); observers_.clear(); }
   // Shear profile subtracted from velocities in the kinetic stress and energy: v_x = rate*(y - y0).
   void set_streaming_profile(double rate) { streaming_rate_ = rate; }
-  void set_velocity_predictor(bool on) { predict_ = on; }
+  // Between runs, not from a control or observer inside one (the deferred final half kick would
+  // find the other scheme's velocities): throws std::logic_error there.
+  void set_velocity_predictor(bool on);
 
   // --- running ------------------------------------------------------------------------------
   void initialise();  // halo, pair list and forces at t = 0 (called by run if needed)

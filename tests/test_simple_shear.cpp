@@ -183,6 +183,28 @@ TEST(SimpleShear, RemapInsideAStepKeepsVelocityFluctuations) {
   }
 }
 
+// The integration scheme changes between runs only: a control that switches the predictor off
+// inside a step (while v holds the prediction and v_half the state) gets an error, not a
+// silently wrong final kick; between runs the switch works.
+TEST(SimpleShear, PredictorSwitchesOnlyBetweenRuns) {
+  struct SwitchOff : BoundaryControl {
+    void apply(Simulation& sim, double) override { sim.set_velocity_predictor(false); }
+  };
+  Particles p;
+  p.add(0, 0.5, 1.0, {5, 5, 5}, {0.1, 0, 0});
+  Simulation sim(std::move(p), PeriodicCell({10, 10, 10}, {true, true, true}), contact_params(), 1e-3, 0.1);
+  sim.run(3);
+  sim.add_control(std::make_unique<SwitchOff>());
+  EXPECT_THROW(sim.run(3), std::logic_error);
+  Particles q;
+  q.add(0, 0.5, 1.0, {5, 5, 5}, {0.1, 0, 0});
+  Simulation between(std::move(q), PeriodicCell({10, 10, 10}, {true, true, true}), contact_params(), 1e-3, 0.1);
+  between.run(3);
+  between.set_velocity_predictor(false);
+  between.run(3);
+  EXPECT_NEAR(between.particles().x[0].x, 5 + 0.1 * 6e-3, 1e-12);
+}
+
 // ------------------------------------------------------------------------------------------
 // 1. Stress control: sigma_yy held at P in steady shear, then a step of the target to 2P.
 // ------------------------------------------------------------------------------------------
