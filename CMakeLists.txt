@@ -62,6 +62,7 @@ add_library(rheodem_engine STATIC
   parallel/domain.cpp
   parallel/exchange.cpp
   parallel/halo.cpp
+  parallel/shared_mailbox.cpp
   parallel/migration.cpp
   boundaries/stress_control.cpp
   analysis/run_file.cpp

@@ -68,6 +68,20 @@ void Halo::plan_messages(const Domain& dom) {
   };
   plan(state_, kState, kTagState, true);
   plan(force_, kForce, kTagForce, false);
+  // Collective (build and prune run on every rank): a mailbox per wire, made again when some
+  // rank's messages outgrow it, with room for growth so that this is rare.
+  if (!dom.parallel() || !shared_node_) return;
+  for (Wire* wire : {&state_, &force_}) {
+    const std::size_t need = wire->out.size();
+    const double outgrown = dom.max(!wire->mailbox || need > wire->mailbox->capacity() ? 1.0 : 0.0);
+    if (outgrown == 0) continue;
+    wire->mailbox.reset();
+    wire->mailbox = SharedMailbox::create(dom, 2 * need + 1024);
+    if (!wire->mailbox) {  // not one node: plain messages from now on
+      shared_node_ = false;
+      return;
+    }
+  }
 }
 
 void Halo::reverse_add(std::vector<double>& values, const Domain& dom) const {

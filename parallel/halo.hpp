@@ -12,6 +12,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "boundaries/image.hpp"
@@ -19,6 +20,7 @@
 #include "core/threads.hpp"
 #include "parallel/domain.hpp"
 #include "parallel/exchange.hpp"
+#include "parallel/shared_mailbox.hpp"
 
 namespace rheodem {
 
@@ -71,8 +73,14 @@ class Halo {
     std::vector<double> out, in;
     std::vector<std::size_t> out_first, in_first;  // per rank: first double of its block in out / in
     std::vector<Message> sends, recvs;
+    std::shared_ptr<SharedMailbox> mailbox;  // all ranks on one node: the messages go through it
+    void send_and_receive(const Domain& dom) const {
+      if (mailbox) mailbox->exchange(dom, sends, recvs);
+      else exchange_messages(dom, sends, recvs);
+    }
   };
   mutable Wire state_, force_;
+  bool shared_node_ = true;  // until a mailbox could not be made: the ranks span several nodes
   void plan_messages(const Domain& dom);
   template <class Cell>
   static void sort_by_image_position(std::vector<Entry>& list, const Particles& p, const Cell& cell, double cell_size);
@@ -189,7 +197,7 @@ void Halo::update(Particles& p, const Cell& cell, const Domain& dom, const Ghost
       w[k] = cell.image_spin(p.w[e.local], e.image);
     }
   }
-  exchange_messages(dom, state_.sends, state_.recvs);
+  state_.send_and_receive(dom);
   for (int r = 0; r < n_ranks; ++r) {
     if (r == me) continue;
     const std::size_t a = n0 + recv_first_[r], m = recv_count_[r];
@@ -215,7 +223,7 @@ void Halo::reverse_forces(Particles& p, const Cell& cell, const Domain& dom) con
       std::copy(p.f.begin() + a, p.f.begin() + a + m, f);
       std::copy(p.t.begin() + a, p.t.begin() + a + m, f + m);
     }
-    exchange_messages(dom, force_.sends, force_.recvs);
+    force_.send_and_receive(dom);
   }
   // Added in rank order, then send order: deterministic for a given decomposition. Each thread
   // adds to the owned particles of its static range (whose forces it writes elsewhere too), in

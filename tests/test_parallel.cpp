@@ -14,6 +14,7 @@
 #include "contact/parameter_helpers.hpp"
 #include "analysis/checkpoint.hpp"
 #include "core/simulation.hpp"
+#include "parallel/shared_mailbox.hpp"
 #include "tests/gather_state.hpp"
 
 using namespace rheodem;
@@ -232,4 +233,23 @@ TEST(Parallel, BalancedPlaneSplitsAnUnevenClusterInHalvesAndSurvivesACheckpoint)
   EXPECT_EQ(resumed.global_count(), n);
   EXPECT_EQ(static_cast<long>(resumed.particles().n_owned), static_cast<long>(parallel.particles().n_owned));
   EXPECT_EQ(max_position_difference(gather_state(parallel), gather_state(resumed)), 0.0);
+}
+
+// The halo's shared-memory mailbox delivers every message intact, round after round, with the
+// sizes changing between rounds (as after a rebuild), and falls back to MPI for messages that
+// do not fit its window: contents that name round, sender and position, so that a stale or
+// half-written message, or one read from the wrong place, fails.
+TEST(Parallel, SharedMailboxDeliversEveryRoundThroughTheWindowOrMpi) {
+  const Domain dom(MPI_COMM_WORLD, {2, 1, 1});
+  auto box = SharedMailbox::create(dom, 300);
+  ASSERT_TRUE(box) << "mpirun -np 2 on one node: the ranks share memory";
+  const int me = dom.rank(), peer = 1 - me;
+  for (int round = 0; round < 400; ++round) {
+    const int n_out = 50 + (round * 37 + me * 101) % 400;  // some above the 300-double window
+    const int n_in = 50 + (round * 37 + peer * 101) % 400;
+    std::vector<double> out(n_out), in(n_in, -1.0);
+    for (int k = 0; k < n_out; ++k) out[k] = round * 1e6 + me * 1e5 + k;
+    box->exchange(dom, {{peer, out.data(), n_out, 7}}, {{peer, in.data(), n_in, 7}});
+    for (int k = 0; k < n_in; ++k) ASSERT_EQ(in[k], round * 1e6 + peer * 1e5 + k) << "round " << round << ", " << k;
+  }
 }
