@@ -134,6 +134,7 @@ void read_time(Config& cfg, SceneConfig& s) {
   for (int d = 0; d < 3; ++d)
     s.ranks[d] = static_cast<int>(cfg.get_int(std::string("parallel.ranks_") + "xyz"[d], 0, 0, 1 << 20));
   s.balance = cfg.get_bool("parallel.balance", true);
+  s.shared_memory_halo = cfg.get_bool("parallel.shared_memory_halo", true);
   s.skin = s.particles.mean_diameter * cfg.get_double("neighbor.skin_over_diameter", 0.2, Range::left_open(0.0, 2.0));
 }
 

@@ -64,6 +64,7 @@ struct SceneConfig {
   bool velocity_predictor = true;
   std::array<int, 3> ranks{0, 0, 0};  // MPI ranks per axis, 0 = automatic (MPI_Dims_create)
   bool balance = true;                // move the ranks' planes to equal particle counts (Domain::balance)
+  bool shared_memory_halo = true;     // halo messages through shared memory on one node (SharedMailbox)
 
   // simple shear
   std::string shear_mode;     // "stress_controlled" or "constant_volume"

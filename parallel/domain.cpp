@@ -7,7 +7,8 @@
 
 namespace rheodem {
 
-Domain::Domain(MPI_Comm comm, std::array<int, 3> dims, bool balancing) : comm_(comm), balancing_(balancing) {
+Domain::Domain(MPI_Comm comm, std::array<int, 3> dims, bool balancing, bool shared_memory_halo)
+    : comm_(comm), balancing_(balancing), shared_memory_halo_(shared_memory_halo) {
   MPI_Comm_rank(comm, &rank_);
   MPI_Comm_size(comm, &size_);
   int d[3] = {dims[0], dims[1], dims[2]};

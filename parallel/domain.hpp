@@ -20,13 +20,15 @@ namespace rheodem {
 class Domain {
  public:
   Domain() = default;  // serial, no MPI
-  // dims: ranks per axis, 0 = let MPI_Dims_create choose.
-  Domain(MPI_Comm comm, std::array<int, 3> dims, bool balancing = true);
+  // dims: ranks per axis, 0 = let MPI_Dims_create choose. shared_memory_halo: the halo's
+  // messages may go through shared memory when all ranks share a node (parallel/shared_mailbox).
+  Domain(MPI_Comm comm, std::array<int, 3> dims, bool balancing = true, bool shared_memory_halo = true);
 
   bool parallel() const { return size_ > 1; }
   int rank() const { return rank_; }
   int size() const { return size_; }
   MPI_Comm comm() const { return comm_; }
+  bool shared_memory_halo() const { return shared_memory_halo_; }
   const std::array<int, 3>& dims() const { return dims_; }
   const std::array<int, 3>& coords() const { return coords_; }
 
@@ -65,6 +67,7 @@ class Domain {
   std::array<int, 3> dims_{1, 1, 1}, coords_{0, 0, 0};
   std::array<std::vector<double>, 3> planes_{{{0.0, 1.0}, {0.0, 1.0}, {0.0, 1.0}}};
   bool balancing_ = false;
+  bool shared_memory_halo_ = false;
 };
 
 template <class F>

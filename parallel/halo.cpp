@@ -70,7 +70,7 @@ void Halo::plan_messages(const Domain& dom) {
   plan(force_, kForce, kTagForce, false);
   // Collective (build and prune run on every rank): a mailbox per wire, made again when some
   // rank's messages outgrow it, with room for growth so that this is rare.
-  if (!dom.parallel() || !shared_node_) return;
+  if (!dom.parallel() || !dom.shared_memory_halo() || !shared_node_) return;
   for (Wire* wire : {&state_, &force_}) {
     const std::size_t need = wire->out.size();
     const double outgrown = dom.max(!wire->mailbox || need > wire->mailbox->capacity() ? 1.0 : 0.0);

@@ -76,6 +76,7 @@ inline const std::vector<BadCase>& bad_inputs() {
     {"more ranks than the box has room for", {"parallel.ranks_x=4"}, {"parallel.ranks_x", "4", "at most"}},
     {"negative ranks", {"parallel.ranks_y=-1"}, {"parallel.ranks_y", "-1"}},
     {"balancing not a boolean", {"parallel.balance=3"}, {"parallel.balance", "3", "true or false"}},
+    {"shared-memory halo not a boolean", {"parallel.shared_memory_halo=on"}, {"parallel.shared_memory_halo", "on", "true or false"}},
     {"checkpoint keep 0", {"checkpoint.keep=0"}, {"checkpoint.keep", "0", "[1, 1000]"}},
     {"negative checkpoint interval", {"checkpoint.interval_steps=-5"}, {"checkpoint.interval_steps", "-5"}},
     {"negative checkpoint wall time", {"checkpoint.interval_minutes=-1"}, {"checkpoint.interval_minutes", "-1"}},
