@@ -6,9 +6,9 @@ namespace rheodem {
 
 namespace {
 
-// + force, torque, (with Particles::half_step) the half-step velocity and spin, history count:
-// before the histories. Every rank runs the same integrator, so sender and receiver agree.
-int fixed_doubles(const Particles& p) { return kParticleDoubles + 7 + (p.half_step ? 6 : 0); }
+// A migrant on the wire: the particle (pack_particle), force, torque, with Particles::half_step
+// the half-step velocity and spin (every rank runs the same integrator, so sender and receiver
+// agree), the history count, then the histories.
 constexpr int kHistory = 9;  // partner id + 8 doubles
 
 void pack(const Particles& p, std::size_t i, std::vector<double>& b) {
@@ -44,8 +44,7 @@ std::size_t unpack(const double* b, Particles& p) {
     q += 6;
   }
   const auto n_hist = unpack_int(q[0]);
-  const int n_fixed = fixed_doubles(p);
-  const double* h = b + n_fixed;
+  const double* h = q + 1;
   for (std::int64_t k = 0; k < n_hist; ++k, h += kHistory) {
     StoredHistory s;
     s.partner = unpack_int(h[0]);
@@ -56,7 +55,7 @@ std::size_t unpack(const double* b, Particles& p) {
     p.history_store.push_back(s);
   }
   p.history_first.push_back(static_cast<std::uint32_t>(p.history_store.size()));
-  return n_fixed + n_hist * kHistory;
+  return static_cast<std::size_t>(h - b);
 }
 
 }  // namespace

@@ -184,9 +184,8 @@ Simulation cluster_in_wide_box(Domain dom) {
 TEST(Parallel, RankWithEmptySubDomainFollowsSerialTrajectory) {
   // Without balancing, rank 1's sub-box [L/2, L) holds no particle at the start (and only a
   // few ghosts' worth of space is ever reached).
-  auto make = [](Domain dom) { return cluster_in_wide_box(dom); };
-  Simulation serial = make(Domain{});
-  Simulation parallel = make(Domain(MPI_COMM_WORLD, {2, 1, 1}, /*balancing=*/false));
+  Simulation serial = cluster_in_wide_box(Domain{});
+  Simulation parallel = cluster_in_wide_box(Domain(MPI_COMM_WORLD, {2, 1, 1}, /*balancing=*/false));
   long owned = static_cast<long>(parallel.particles().n_owned);
   if (world_rank() == 1) {
     EXPECT_EQ(owned, 0) << "rank 1 should start empty";
