@@ -28,6 +28,7 @@
 #include "core/config.hpp"
 #include "core/scene_config.hpp"
 #include "tests/checkpoint_test_support.hpp"
+#include "tests/gather_state.hpp"
 
 using namespace rheodem;
 namespace fs = std::filesystem;
@@ -39,7 +40,7 @@ using test::world_size;
 using test::same_bits;
 
 // The small shear scene of checkpoint_test_support.hpp, averaged from strain 0.
-const std::string kScene = std::string(test::kSmallShearScene) + R"(
+const std::string kScene = test::small_shear_scene() + R"(
 [steady]
 min_strain = 0.0
 window_strain = 0.01
@@ -191,24 +192,15 @@ TEST(Checkpoint, RestartOnAnotherRankCountKeepsParticlesAndHistories) {
   }
   Simulation parallel = continue_on(MPI_COMM_WORLD, world_domain());
   for (int s = 0; s < 200; ++s) parallel.step();
-  // Gather the parallel state on rank 0 and compare.
-  const Particles& p = parallel.particles();
-  std::vector<double> mine;
-  for (std::size_t i = 0; i < p.n_owned; ++i)
-    for (double v : {double(p.id[i]), p.x[i].x, p.x[i].y, p.x[i].z, p.v[i].x, p.v[i].y, p.v[i].z}) mine.push_back(v);
-  int n = static_cast<int>(mine.size());
-  std::vector<int> counts(world_size()), offsets(world_size(), 0);
-  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
-  for (int r = 1; r < world_size(); ++r) offsets[r] = offsets[r - 1] + counts[r - 1];
-  std::vector<double> all(world_rank() == 0 ? offsets.back() + counts.back() : 0);
-  MPI_Gatherv(mine.data(), n, MPI_DOUBLE, all.data(), counts.data(), offsets.data(), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  // The parallel state, gathered by global id, against the serial one.
+  const auto parallel_state = test::gather_state(parallel);
   if (world_rank() != 0) return;
-  ASSERT_EQ(all.size() / 7, serial_state.size());
+  ASSERT_EQ(parallel_state.size(), serial_state.size());
   double worst = 0;
-  for (std::size_t k = 0; k < all.size(); k += 7) {
-    auto it = serial_state.find(static_cast<std::int64_t>(all[k]));
+  for (const auto& [id, state] : parallel_state) {
+    const auto it = serial_state.find(id);
     ASSERT_NE(it, serial_state.end());
-    for (int d = 0; d < 3; ++d) worst = std::max(worst, std::abs(all[k + 1 + d] - it->second[d]));
+    for (int d = 0; d < 3; ++d) worst = std::max(worst, std::abs(state[d] - it->second[d]));
   }
   std::printf("1-rank vs 2-rank continuation of a 2-rank checkpoint: max |dx| after 200 steps %.2e (box %.3g)\n", worst,
               box_x);

@@ -27,6 +27,7 @@
 #include "cases/split_bottom/split_bottom_checkpoint.hpp"
 #include "core/config.hpp"
 #include "tests/checkpoint_test_support.hpp"
+#include "tests/gather_state.hpp"
 
 using namespace rheodem;
 namespace fs = std::filesystem;
@@ -242,23 +243,14 @@ TEST(SplitBottomCheckpoint, RestartOnAnotherRankCountKeepsParticlesAndHistories)
   }
   SplitBottomSetup parallel = continue_on(MPI_COMM_WORLD, world_domain());
   parallel.sim.run(200);
-  const Particles& p = parallel.sim.particles();
-  std::vector<double> mine;
-  for (std::size_t i = 0; i < p.n_owned; ++i)
-    for (double v : {double(p.id[i]), p.x[i].x, p.x[i].y, p.x[i].z}) mine.push_back(v);
-  int n = static_cast<int>(mine.size());
-  std::vector<int> counts(world_size()), offsets(world_size(), 0);
-  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
-  for (int r = 1; r < world_size(); ++r) offsets[r] = offsets[r - 1] + counts[r - 1];
-  std::vector<double> gathered(world_rank() == 0 ? offsets.back() + counts.back() : 0);
-  MPI_Gatherv(mine.data(), n, MPI_DOUBLE, gathered.data(), counts.data(), offsets.data(), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  const auto parallel_state = test::gather_state(parallel.sim);
   if (world_rank() != 0) return;
-  ASSERT_EQ(gathered.size() / 4, serial_x.size());
+  ASSERT_EQ(parallel_state.size(), serial_x.size());
   double worst = 0;
-  for (std::size_t k = 0; k < gathered.size(); k += 4) {
-    const auto it = serial_x.find(static_cast<std::int64_t>(gathered[k]));
+  for (const auto& [id, state] : parallel_state) {
+    const auto it = serial_x.find(id);
     ASSERT_NE(it, serial_x.end());
-    worst = std::max(worst, norm(Vec3{gathered[k + 1], gathered[k + 2], gathered[k + 3]} - it->second));
+    worst = std::max(worst, norm(Vec3{state[0], state[1], state[2]} - it->second));
   }
   std::printf("1-rank vs 2-rank continuation of a 2-rank split-bottom checkpoint: max |dx| after 200 steps %.2e m\n",
               worst);
