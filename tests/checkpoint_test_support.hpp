@@ -8,6 +8,9 @@
 
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -16,23 +19,17 @@
 namespace rheodem::test {
 
 // The small stress-controlled simple-shear scene of test_checkpoint and test_checkpoint_cg
-// (I = 0.05: fast to prepare and shear; friction on, so tangential springs are part of the
-// state), without its [steady] table, and the [output] keys both use; each test puts its own
-// tables in between and appends the output file name.
-inline constexpr const char* kSmallShearScene = R"([scene]
-type = "simple_shear"
-[particles]
-count = 128
-[contact]
-stiffness = 1e8
-restitution = 0.804
-friction = 0.5
-[shear]
-p_star = 0.01
-inertial_number = 0.05
-[preparation]
-pressure_tolerance = 0.1
-)";
+// (tests/small_shear_scene.toml, which the shell-driven checkpoint tests run too), without its
+// run tables, and the [output] keys both use; each test puts its own tables in between and
+// appends the output file name.
+inline std::string small_shear_scene() {
+  const std::string path = std::string(RHEODEM_TEST_DIR) + "/small_shear_scene.toml";
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot read " + path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
 inline constexpr const char* kSmallShearOutput = R"([output]
 quiet = true
 time_series_strain = 0.002

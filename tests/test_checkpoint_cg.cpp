@@ -32,7 +32,7 @@ using test::same_bits;
 // The scene of test_checkpoint.cpp with two live CG definitions. Strain per step ~1.6e-4 here:
 // the profile evaluates every ~30 steps from strain 0.01 on and writes a window every 3
 // evaluations; the box average covers the whole run.
-const std::string kScene = std::string(test::kSmallShearScene) + R"(
+const std::string kScene = test::small_shear_scene() + R"(
 [steady]
 min_strain = 0.0
 window_strain = 0.004

@@ -1,21 +1,11 @@
-# Sourced by the checkpointed-job tests: the small simple-shear scene they run, in one place.
+# Sourced by the checkpointed-job tests: prints the small simple-shear scene they run
+# (tests/small_shear_scene.toml, shared with the C++ checkpoint tests) and its run tables.
 #   tiny_shear_scene COUNT INERTIAL_NUMBER STRAIN OUTPUT_FILE [OUTPUT_KEYS] [MORE_TABLES]
-# prints the TOML; OUTPUT_KEYS are extra lines of [output], MORE_TABLES extra tables after it.
+# OUTPUT_KEYS are extra lines of [output], MORE_TABLES extra tables after it.
+tiny_shear_scene_file="$(dirname "${BASH_SOURCE[0]}")/small_shear_scene.toml"
 tiny_shear_scene() {
+  sed -e "s/^count = .*/count = $1/" -e "s/^inertial_number = .*/inertial_number = $2/" "$tiny_shear_scene_file"
   cat <<TOML
-[scene]
-type = "simple_shear"
-[particles]
-count = $1
-[contact]
-stiffness = 1e8
-restitution = 0.804
-friction = 0.5
-[shear]
-p_star = 0.01
-inertial_number = $2
-[preparation]
-pressure_tolerance = 0.1
 [run]
 strain = $3
 [steady]
