@@ -71,13 +71,18 @@ void Halo::plan_messages(const Domain& dom) {
   // Collective (build and prune run on every rank): a mailbox per wire, made again when some
   // rank's messages outgrow it, with room for growth so that this is rare.
   if (!dom.parallel() || !dom.shared_memory_halo() || !shared_node_) return;
-  for (Wire* wire : {&state_, &force_}) {
-    const std::size_t need = wire->out.size();
-    const double outgrown = dom.max(!wire->mailbox || need > wire->mailbox->capacity() ? 1.0 : 0.0);
-    if (outgrown == 0) continue;
-    wire->mailbox.reset();
-    wire->mailbox = SharedMailbox::create(dom, 2 * need + 1024);
-    if (!wire->mailbox) {  // not one node: plain messages from now on
+  // One reduction for both wires: how many ranks outgrew each mailbox.
+  Wire* const wires[2] = {&state_, &force_};
+  double outgrown[2];
+  for (int k = 0; k < 2; ++k)
+    outgrown[k] = !wires[k]->mailbox || wires[k]->out.size() > wires[k]->mailbox->capacity() ? 1.0 : 0.0;
+  dom.sum_in_place(outgrown, 2);
+  for (int k = 0; k < 2; ++k) {
+    if (outgrown[k] == 0) continue;
+    Wire& wire = *wires[k];
+    wire.mailbox.reset();
+    wire.mailbox = SharedMailbox::create(dom, 2 * wire.out.size() + 1024);
+    if (!wire.mailbox) {  // not one node: plain messages from now on
       shared_node_ = false;
       return;
     }
