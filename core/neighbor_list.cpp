@@ -208,19 +208,24 @@ void NeighborList::stash_histories(Particles& p) const {
   }
 }
 
+// Each thread restores the pairs of its range of particles (a pair belongs to its owner i).
 void NeighborList::restore_histories(const Particles& p) {
   if (p.history_first.size() != p.n_owned + 1) return;  // nothing stashed
-  for (std::size_t i = 0; i < p.n_owned; ++i) {
-    const std::uint32_t h0 = p.history_first[i], h1 = p.history_first[i + 1];
-    if (h0 == h1) continue;
-    for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k) {
-      const std::int64_t gid = p.id[partner_[k]];
-      for (std::uint32_t h = h0; h < h1; ++h)
-        if (p.history_store[h].partner == gid) {
-          set_history(k, p.history_store[h].history);
-          touching_[k] = 1;
-          break;
-        }
+#pragma omp parallel
+  {
+    const auto [i0, i1] = this_thread_range(p.n_owned);
+    for (std::size_t i = i0; i < i1; ++i) {
+      const std::uint32_t h0 = p.history_first[i], h1 = p.history_first[i + 1];
+      if (h0 == h1) continue;
+      for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k) {
+        const std::int64_t gid = p.id[partner_[k]];
+        for (std::uint32_t h = h0; h < h1; ++h)
+          if (p.history_store[h].partner == gid) {
+            set_history(k, p.history_store[h].history);
+            touching_[k] = 1;
+            break;
+          }
+      }
     }
   }
 }
