@@ -1,5 +1,5 @@
 #pragma once
-// Rheology models mu(I, p*), phi(I, p*), C(I, p*) of ../shared/MISSION.md and the proposed
+// Rheology models mu(I, p*), phi(I, p*), C(I, p*) of docs/science.md and the proposed
 // coordination-number forms, fitted to a sweep table with the generic least-squares fitter.
 //
 // Every fit minimises the residuals normalised by the model's data, (y - f)/y, so the fitted

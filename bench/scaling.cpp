@@ -1,5 +1,5 @@
 // Cost per particle-step and memory per particle against system size on one rank.
-// The SS4096 start (../shared/bench/ss4096_start.txt: a sheared, steady Lees-Edwards packing of
+// The SS4096 start (bench/data/ss4096_start.txt: a sheared, steady Lees-Edwards packing of
 // 4096 polydisperse spheres) tiled n x n x n times, so every size runs the same local flow:
 // the same density, contact network, velocity fluctuations and shear rate (the copies' x
 // velocities follow the streaming profile gamma_dot y of the larger box). SS4096 contact
@@ -43,7 +43,7 @@ Particles tiled(const Packing& start, int copies, double rate) {
 int main(int argc, char** argv) {
   const int copies = argc > 1 ? std::atoi(argv[1]) : 1;
   const long steps = argc > 2 ? std::atol(argv[2]) : 300;
-  const std::string file = argc > 3 ? argv[3] : "../shared/bench/ss4096_start.txt";
+  const std::string file = argc > 3 ? argv[3] : "bench/data/ss4096_start.txt";
   const Packing start = read_start_file(file, 1.0);
   const double rate = 0.316;
   Particles p = tiled(start, copies, rate);

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Tiles a Lees-Edwards start file (../shared/bench/ss4096_start.txt format) C x C x C times.
+"""Tiles a Lees-Edwards start file (bench/data/ss4096_start.txt format) C x C x C times.
 
 Every copy keeps the local flow of the original: positions shifted by whole box lengths, the x
 velocity raised by gammadot * (y shift) so that it still includes the streaming profile of the

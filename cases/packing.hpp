@@ -25,7 +25,7 @@ Packing random_packing(const std::vector<double>& radii, double density, double 
 std::vector<double> bidisperse_radii(std::int64_t count, std::int64_t n_large, double d_small, double d_large);
 
 // Reads "id x y z radius vx vy vz" rows after a header line that names Lx= Ly= Lz= (and
-// optionally gammadot=), as in shared/bench/ss4096_start.txt.
+// optionally gammadot=), as in bench/data/ss4096_start.txt.
 Packing read_start_file(const std::string& path, double density);
 
 }  // namespace rheodem

@@ -186,7 +186,7 @@ void read_simple_shear(Config& cfg, SceneConfig& s) {
     throw ConfigError("config: 'steady.min_strain' + 'steady.window_strain' = " +
                       num(s.steady_min_strain + s.steady_window_strain) + " exceeds 'run.strain' = " + num(s.strain) +
                       ": the run would end before a steady window could be averaged");
-  // The fitted forms are first-order expansions valid for I < 0.5 and p* < 0.1 (MISSION.md).
+  // The fitted forms are first-order expansions valid for I < 0.5 and p* < 0.1 (docs/science.md).
   if (s.p_star > 0.1)
     s.warnings.push_back("p* = " + num(s.p_star) + " is above 0.1, outside the validity of the rheology model " +
                          "(overlaps exceed ~10% of a diameter): results are not comparable with the fits");

@@ -25,7 +25,7 @@ struct ParticleInputs {
   double large_volume_share = 0.5;
   std::int64_t large_count = 0;
   double density = 0;
-  std::string start_file;     // optional: "id x y z radius vx vy vz" rows (see shared/bench)
+  std::string start_file;     // optional: "id x y z radius vx vy vz" rows (see bench/data)
   double d_min() const {
     if (distribution == "uniform") return 2.0 * mean_diameter / (1.0 + polydispersity);
     const double f_large = double(large_count) / double(count);
@@ -88,7 +88,7 @@ struct SceneConfig {
   bool quiet = false;
   CheckpointInputs checkpoint;
 
-  // Inputs that run but lie outside the range the rheology model (MISSION.md) is valid for.
+  // Inputs that run but lie outside the range the rheology model (docs/science.md) is valid for.
   std::vector<std::string> warnings;
 
   // coarse graining: [cg.<name>] tables, evaluated live (analysis/cg.hpp)

@@ -1,6 +1,6 @@
 // Comparison with an independent code: the shared SS4096 state evaluated by LAMMPS
 // (compute pressure NULL virial at step 0, tangential springs zero) gives a contact-virial
-// pressure of 1050.41381702 with 13398 contacts (shared/bench/README.md). The trace does not
+// pressure of 1050.41381702 with 13398 contacts (bench/data/README.md). The trace does not
 // see tangential forces, so this checks the normal law, the mass-scaled damping and the
 // Lees-Edwards velocity jump of images across the sheared faces.
 #include <gtest/gtest.h>
@@ -13,7 +13,7 @@
 using namespace rheodem;
 
 #ifndef RHEODEM_SHARED_BENCH
-#define RHEODEM_SHARED_BENCH "../shared/bench"
+#define RHEODEM_SHARED_BENCH "bench/data"
 #endif
 
 namespace {

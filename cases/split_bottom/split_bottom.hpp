@@ -1,5 +1,5 @@
 #pragma once
-// Scene 2: the split-bottom ring shear cell (MISSION.md), simulated in a wedge
+// Scene 2: the split-bottom ring shear cell (docs/science.md), simulated in a wedge
 // 0 <= phi < opening with rotational periodic faces.
 //
 //   - grains between a fixed inner cylinder (R_i) and an outer cylinder (R_o) rotating at
