@@ -29,7 +29,10 @@ if(RHEODEM_OPENMP)
   find_package(OpenMP REQUIRED COMPONENTS CXX)
 endif()
 
-add_compile_options(-Wall -Wextra -Wno-unknown-pragmas)
+# -ffp-contract=off: no fused multiply-adds, so every vector width of the pair kernel and every
+# -march give the scalar code's rounding (contact/kernel_isa.hpp). -Wno-psabi: the kernel's
+# AVX vectors never cross a call (all inlined), so GCC's note on their calling convention is moot.
+add_compile_options(-Wall -Wextra -Wno-unknown-pragmas -ffp-contract=off -Wno-psabi)
 if(RHEODEM_NATIVE)
   add_compile_options(-march=native)
 endif()
@@ -53,6 +56,7 @@ endif()
 # The engine library: everything but main(), so tests link the same code the program runs.
 add_library(rheodem_engine STATIC
   core/particles.cpp
+  contact/kernel_isa.cpp
   core/neighbor_list.cpp
   core/simulation.cpp
   core/config.cpp

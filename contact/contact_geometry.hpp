@@ -1,12 +1,12 @@
 #pragma once
 // What a contact law needs to know about one overlapping pair, and what it returns.
 //
-// Lanes: the force kernel evaluates two contacts at once where the law allows it (see
-// ContactLaw::lanes). The same source serves both: a law part written for a real type R is
-// instantiated with R = double (one contact, the API the tests use) and with R = Lanes (two
-// contacts, one per lane). Every lane operation is the IEEE operation of the scalar code, and
-// lanes never mix, so a contact gets bitwise the same result in either form and whichever
-// contact shares its vector.
+// Lanes: the force kernel evaluates W contacts at once where the law allows it (see
+// ContactLaw::lanes). The same source serves every width: a law part written for a real type R
+// is instantiated with R = double (one contact, the API the tests use) and with R = LanesOf<W>
+// (W contacts, one per lane). Every lane operation is the IEEE operation of the scalar code
+// (the build forbids contracting a*b+c into a fused multiply-add), and lanes never mix, so a
+// contact gets bitwise the same result in every form and whichever contacts share its vector.
 #include <cmath>
 #include <type_traits>
 
@@ -16,8 +16,8 @@
 
 #include "core/vec3.hpp"
 
-// GCC and Clang vector extensions: plain arithmetic on pairs of doubles (SSE2 on x86-64,
-// NEON on arm64); other compilers evaluate one contact at a time. -DRHEODEM_LANES=0 forces
+// GCC and Clang vector extensions: plain arithmetic on vectors of doubles (SSE2, AVX2 and
+// AVX-512 on x86-64, NEON on arm64); other compilers evaluate one contact at a time. -DRHEODEM_LANES=0 forces
 // that too (the results are the same, bit for bit).
 #ifndef RHEODEM_LANES
 #if defined(__GNUC__)
@@ -25,6 +25,14 @@
 #else
 #define RHEODEM_LANES 0
 #endif
+#endif
+
+// x86-64 builds with GCC or Clang also compile the kernel for AVX2 and AVX-512 (function
+// target attributes) and pick the widest at run time (contact/kernel_isa.hpp).
+#if RHEODEM_LANES && defined(__x86_64__) && defined(__GNUC__)
+#define RHEODEM_X86_KERNELS 1
+#else
+#define RHEODEM_X86_KERNELS 0
 #endif
 
 // The pair loop relies on the whole law being inlined into it (its values then stay in
@@ -38,43 +46,90 @@
 namespace rheodem {
 
 #if RHEODEM_LANES
-using Lanes = double __attribute__((vector_size(16)));
-using LaneMask = long long __attribute__((vector_size(16)));  // per lane: all ones or zero
-
-// Vec3 of two contacts, one per lane.
-struct LaneVec3 {
-  Lanes x{}, y{}, z{};
+// W contacts, one per lane: W = 2 (SSE2, NEON), 4 (AVX2) or 8 (AVX-512). The force kernel is
+// compiled once per width with the instruction set that width needs and picks the widest the
+// processor has at run time (see core/contact_forces.hpp); the law parts below are the same
+// source for every width.
+template <int W> struct LaneVectors;
+template <> struct LaneVectors<2> {
+  using Real = double __attribute__((vector_size(16)));
+  using Mask = long long __attribute__((vector_size(16)));  // per lane: all ones or zero
 };
-inline LaneVec3 operator+(const LaneVec3& a, const LaneVec3& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-inline LaneVec3 operator-(const LaneVec3& a, const LaneVec3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-inline LaneVec3 operator-(const LaneVec3& a) { return {-a.x, -a.y, -a.z}; }
-inline LaneVec3 operator*(Lanes s, const LaneVec3& a) { return {s * a.x, s * a.y, s * a.z}; }
-inline LaneVec3 operator*(double s, const LaneVec3& a) { return {s * a.x, s * a.y, s * a.z}; }
-inline LaneVec3& operator+=(LaneVec3& a, const LaneVec3& b) { return a = a + b; }
-inline LaneVec3& operator-=(LaneVec3& a, const LaneVec3& b) { return a = a - b; }
-inline Lanes dot(const LaneVec3& a, const LaneVec3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-inline Lanes norm2(const LaneVec3& a) { return dot(a, a); }
-inline LaneVec3 cross(const LaneVec3& a, const LaneVec3& b) {
+template <> struct LaneVectors<4> {
+  using Real = double __attribute__((vector_size(32)));
+  using Mask = long long __attribute__((vector_size(32)));
+};
+template <> struct LaneVectors<8> {
+  using Real = double __attribute__((vector_size(64)));
+  using Mask = long long __attribute__((vector_size(64)));
+};
+template <int W> using LanesOf = typename LaneVectors<W>::Real;
+using Lanes = LanesOf<2>;
+using LaneMask = LaneVectors<2>::Mask;
+
+template <class V> inline constexpr int lane_width = 0;  // 0: not a lane type
+template <> inline constexpr int lane_width<LanesOf<2>> = 2;
+template <> inline constexpr int lane_width<LanesOf<4>> = 4;
+template <> inline constexpr int lane_width<LanesOf<8>> = 8;
+template <class V> concept LaneReal = lane_width<V> > 0;
+template <class M> concept LaneMaskType = std::is_same_v<M, LaneVectors<2>::Mask> ||
+                                          std::is_same_v<M, LaneVectors<4>::Mask> ||
+                                          std::is_same_v<M, LaneVectors<8>::Mask>;
+template <LaneReal V> using MaskFor = typename LaneVectors<lane_width<V>>::Mask;
+
+// Vec3 of W contacts, one per lane.
+template <LaneReal V>
+struct LaneVec3 {
+  V x{}, y{}, z{};
+};
+template <LaneReal V> LaneVec3<V> operator+(const LaneVec3<V>& a, const LaneVec3<V>& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+template <LaneReal V> LaneVec3<V> operator-(const LaneVec3<V>& a, const LaneVec3<V>& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+template <LaneReal V> LaneVec3<V> operator-(const LaneVec3<V>& a) { return {-a.x, -a.y, -a.z}; }
+template <LaneReal V> LaneVec3<V> operator*(V s, const LaneVec3<V>& a) { return {s * a.x, s * a.y, s * a.z}; }
+template <LaneReal V> LaneVec3<V> operator*(double s, const LaneVec3<V>& a) { return {s * a.x, s * a.y, s * a.z}; }
+template <LaneReal V> LaneVec3<V>& operator+=(LaneVec3<V>& a, const LaneVec3<V>& b) { return a = a + b; }
+template <LaneReal V> LaneVec3<V>& operator-=(LaneVec3<V>& a, const LaneVec3<V>& b) { return a = a - b; }
+template <LaneReal V> V dot(const LaneVec3<V>& a, const LaneVec3<V>& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+template <LaneReal V> V norm2(const LaneVec3<V>& a) { return dot(a, a); }
+template <LaneReal V> LaneVec3<V> cross(const LaneVec3<V>& a, const LaneVec3<V>& b) {
   return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
 }
 
-inline Lanes square_root(Lanes a) {
+// The IEEE square root per lane. The lane loop is compiled to one vector sqrt by the
+// vectoriser in the kernel's instruction set; SSE2 says so directly.
+template <LaneReal V>
+RHEODEM_INLINE V square_root(V a) {
 #if defined(__SSE2__)
-  return _mm_sqrt_pd(a);
-#else
-  return Lanes{std::sqrt(a[0]), std::sqrt(a[1])};
+  if constexpr (lane_width<V> == 2) return _mm_sqrt_pd(a);
 #endif
+  V r;
+  for (int l = 0; l < lane_width<V>; ++l) r[l] = __builtin_sqrt(a[l]);
+  return r;
 }
-inline Lanes magnitude(Lanes a) {  // |a| per lane (clears the sign bit, as std::abs does)
-  return (Lanes)((LaneMask)a & ~(LaneMask)Lanes{-0.0, -0.0});
+template <LaneReal V>
+RHEODEM_INLINE V magnitude(V a) {  // |a| per lane (clears the sign bit, as std::abs does)
+  using M = MaskFor<V>;
+  return (V)((M)a & ~(M)(-0.0 - V{}));
 }
-inline Lanes select(LaneMask m, Lanes a, Lanes b) { return (Lanes)(((LaneMask)a & m) | ((LaneMask)b & ~m)); }
-inline LaneVec3 select(LaneMask m, const LaneVec3& a, const LaneVec3& b) {
+template <LaneReal V>
+RHEODEM_INLINE V select(MaskFor<V> m, V a, V b) {
+  using M = MaskFor<V>;
+  return (V)(((M)a & m) | ((M)b & ~m));
+}
+template <LaneReal V>
+RHEODEM_INLINE LaneVec3<V> select(MaskFor<V> m, const LaneVec3<V>& a, const LaneVec3<V>& b) {
   return {select(m, a.x, b.x), select(m, a.y, b.y), select(m, a.z, b.z)};
 }
-inline bool any(LaneMask m) { return (m[0] | m[1]) != 0; }
+template <LaneMaskType M>
+RHEODEM_INLINE bool any(M m) {
+  constexpr int w = sizeof(M) / sizeof(long long);
+  long long bits = m[0];
+  for (int l = 1; l < w; ++l) bits |= m[l];
+  return bits != 0;
+}
 #else
-using Lanes = double;  // never used as lanes: ContactLaw::lanes is false
+template <int W> using LanesOf = double;  // never used as lanes: ContactLaw::lanes is false
+using Lanes = double;
 #endif
 
 // The scalar forms of the same helpers.
@@ -87,34 +142,28 @@ inline bool any(bool m) { return m; }
 // The vector and comparison types that go with a real type.
 template <class R> struct LaneTypes { using Vec = Vec3; using Mask = bool; static constexpr int width = 1; };
 #if RHEODEM_LANES
-template <> struct LaneTypes<Lanes> { using Vec = LaneVec3; using Mask = LaneMask; static constexpr int width = 2; };
+template <LaneReal V> struct LaneTypes<V> {
+  using Vec = LaneVec3<V>;
+  using Mask = MaskFor<V>;
+  static constexpr int width = lane_width<V>;
+};
 #endif
 template <class R> using VecOf = typename LaneTypes<R>::Vec;
 template <class R> using MaskOf = typename LaneTypes<R>::Mask;
 
-// a in every lane.
+// a in every lane (a - (+0) is a exactly, -0 included).
 template <class R>
 R splat(double a) {
   if constexpr (std::is_same_v<R, double>) return a;
-  else return R{a, a};
+  else return a - R{};
 }
 
-// Packs a into lane 0 and b into lane 1 (one contact: a alone), and takes lane l apart again.
-template <class R>
-R pack(double a, [[maybe_unused]] double b) {
-  if constexpr (std::is_same_v<R, double>) return a;
-  else return R{a, b};
-}
-template <class R>
-VecOf<R> pack(const Vec3& a, [[maybe_unused]] const Vec3& b) {
-  if constexpr (std::is_same_v<R, double>) return a;
-  else return {R{a.x, b.x}, R{a.y, b.y}, R{a.z, b.z}};
-}
+// Lane l of a, and lane l's Vec3.
 inline double lane(double a, int) { return a; }
 inline const Vec3& lane(const Vec3& a, int) { return a; }
 #if RHEODEM_LANES
-inline double lane(Lanes a, int l) { return a[l]; }
-inline Vec3 lane(const LaneVec3& a, int l) { return {a.x[l], a.y[l], a.z[l]}; }
+template <LaneReal V> double lane(V a, int l) { return a[l]; }
+template <LaneReal V> Vec3 lane(const LaneVec3<V>& a, int l) { return {a.x[l], a.y[l], a.z[l]}; }
 #endif
 
 template <class R>

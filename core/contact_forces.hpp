@@ -6,10 +6,13 @@
 //     the pairs in contact are appended to a short list. This pass has no data-dependent
 //     branch: about a third of the listed pairs are not in contact, in no predictable order,
 //     and a mispredicted branch there used to cost more than the whole distance test.
-//  2. the contacts of that list through the contact law, two at a time where the law allows
-//     it (ContactLaw::lanes): the law's long chain of dependent sqrt, division and products
-//     then serves two contacts, which is what bounds this kernel (latency, not instruction
-//     count). A contact's result does not depend on which contact shares its lanes.
+//  2. the contacts of that list through the contact law, W at a time where the law allows it
+//     (ContactLaw::lanes), W = the vector width of the processor (contact/kernel_isa.hpp): a
+//     gather copies each contact's partner data into a structure of arrays, the law runs on
+//     whole vectors of W contacts, and a scatter adds the forces to the particles in pair order.
+//     The law is a long chain of dependent sqrt, division and products per contact; W lanes
+//     serve W contacts with the same chain. A contact's result does not depend on which
+//     contacts share its lanes, nor on W: every width gives the scalar law's bits.
 //
 // Determinism: every particle receives its pair forces in increasing pair order, whatever the
 // number of threads, so the result is bitwise identical for any OMP_NUM_THREADS.
@@ -24,11 +27,13 @@
 //  - Kept pair forces (observers that read every contact's force): each pair force is stored,
 //    then every particle gathers its pair forces in increasing pair order.
 #include <algorithm>
+#include <cstring>
 #include <cstdint>
 #include <vector>
 
 #include "contact/contact_law.hpp"
 #include "contact/contact_parameters.hpp"
+#include "contact/kernel_isa.hpp"
 #include "core/neighbor_list.hpp"
 #include "core/particles.hpp"
 #include "core/threads.hpp"
@@ -125,10 +130,40 @@ struct ThreadChunks {
 //    gathered (bitwise the same forces, see above), so that observers such as coarse graining can
 //    read each contact's force exactly as the step applied it; other evaluations do not store.
 //  - chunks: the plan of the chunked threaded path.
+//  - isa: the kernel's instruction set (the widest the processor has, unless chosen).
 struct KernelBuffers {
   std::vector<PairForce> force;
   bool keep = false;
   ThreadChunks chunks;
+  KernelIsa isa = best_kernel_isa();
+};
+
+
+// One block's contacts in a structure of arrays: pass 1 writes the pair geometry and indices,
+// the gather the partner data, the law its results; each field is a contiguous run of
+// `capacity` doubles, so the law loads and stores whole vectors of contacts.
+struct ContactStage {
+  enum Field {
+    rx, ry, rz, d2,        // r_ij = x_i - x_j and |r_ij|^2 (pass 1)
+    vx, vy, vz,            // v_i - v_j
+    wix, wiy, wiz, wjx, wjy, wjz,
+    ri, rj, mi, mj,
+    sx, sy, sz,            // tangential spring: before the law, then after it
+    fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz,  // the law's force on i and torques
+    n_fields
+  };
+  std::vector<double> data;
+  std::vector<std::uint32_t> pair_index;  // i, j, k of contact c at 3c, 3c+1, 3c+2
+  std::size_t capacity = 0;
+
+  // Room for n contacts plus the padding of a last, partly filled vector of 8.
+  void reserve(std::size_t n) {
+    if (n + 8 <= capacity) return;
+    capacity = (n + 8 + 63) / 64 * 64;
+    data.assign(n_fields * capacity, 0.0);
+    pair_index.assign(3 * capacity, 0);
+  }
+  double* field(Field f) { return data.data() + f * capacity; }
 };
 
 template <class Law>
@@ -141,16 +176,17 @@ class ContactForceKernel {
     const Mode mode = buffers.keep ? Mode::stored : (n_threads == 1 ? Mode::direct : Mode::chunked);
     if (mode == Mode::stored) buffers.force.resize(nl.n_pairs());
     if (mode == Mode::chunked) buffers.chunks.plan(nl, p.size(), n_threads);
-    // The mode and the sums flag are fixed for a whole evaluation: each combination gets its
-    // own pair loop, with no per-pair tests of them.
+    // The mode, the sums flag and the width are fixed for a whole evaluation: each combination
+    // gets its own pair loop, with no per-pair tests of them.
     const typename Law::Prepared law(cp);
     if (scratch_.size() < static_cast<std::size_t>(n_threads)) scratch_.resize(n_threads);
+    const KernelIsa isa = Law::lanes ? buffers.isa : KernelIsa::scalar;
     auto run = [&]<bool want_sums>() {
       switch (mode) {
-        case Mode::direct: pair_loop<Mode::direct, want_sums>(p, nl, law, dt, sums, buffers, scratch_); break;
-        case Mode::chunked: pair_loop<Mode::chunked, want_sums>(p, nl, law, dt, sums, buffers, scratch_); break;
+        case Mode::direct: pair_loop<Mode::direct, want_sums>(isa, p, nl, law, dt, sums, buffers, scratch_); break;
+        case Mode::chunked: pair_loop<Mode::chunked, want_sums>(isa, p, nl, law, dt, sums, buffers, scratch_); break;
         case Mode::stored:
-          pair_loop<Mode::stored, want_sums>(p, nl, law, dt, sums, buffers, scratch_);
+          pair_loop<Mode::stored, want_sums>(isa, p, nl, law, dt, sums, buffers, scratch_);
           gather(p, nl, buffers);
           break;
       }
@@ -163,20 +199,8 @@ class ContactForceKernel {
   // How pair forces reach the particles (see the top of this file).
   enum class Mode { direct, chunked, stored };
   using Prepared = typename Law::Prepared;
-  // One contact per evaluation, or two in lanes.
-  using Real = std::conditional_t<Law::lanes, Lanes, double>;
-  static constexpr int kWidth = LaneTypes<Real>::width;
-  // Owned particles per block: the contact list of a block (about 100 entries) stays in L1.
+  // Owned particles per block: the staged contacts of a block (about 100) stay in L1.
   static constexpr std::size_t kBlock = 32;
-
-  using Started = typename Law::template Started<Real>;  // a contact between the law's two stages
-
-  // A pair that pass 1 found in contact.
-  struct Contact {
-    Vec3 rij;   // x_i - x_j
-    double d2;  // |rij|^2
-    std::uint32_t i, j, k;  // owner, partner, pair
-  };
 
   // The particle and pair arrays the passes use. Raw __restrict pointers: the byte-sized
   // touching flags may alias anything, and would otherwise make the compiler reload every
@@ -205,48 +229,54 @@ class ContactForceKernel {
   // those vectors sit side by side, and appending to them in place would bounce their shared
   // cache line between the cores at every append.
   struct alignas(64) Scratch {  // threads' scratches on separate cache lines
-    std::vector<Contact> list;
-    std::vector<Started> started;
+    ContactStage stage;
     std::vector<std::vector<SharedContribution>> listed;
   };
 
-  // The blocks of owned particles [i_begin, i_end) through both passes. On x86-64 builds
-  // without AVX this is compiled twice: as is (SSE2), and with the VEX encoding of the same
-  // instructions, taken when the processor
-  // has AVX. The three-operand form saves the register copies that SSE2's two-operand form needs
-  // (a fifth of this loop's instructions): about 6% of the kernel's time. Same operations, so
-  // bitwise the same results (no FMA: that would change the rounding).
-  template <Mode mode, bool want_sums>
+  // The blocks of owned particles [i_begin, i_end) through both passes, with W lanes. The
+  // widths past SSE2 are compiled for their instruction sets by the wrappers below; everything
+  // the law calls is inlined into them, so it is compiled for that set too.
+  template <int W, Mode mode, bool want_sums>
   RHEODEM_INLINE static void blocks(const Arrays& a, const Prepared& law, double dt, ContactSums& sums,
                                     std::size_t i_begin, std::size_t i_end, Scratch& scratch) {
     for (std::size_t i0 = i_begin; i0 < i_end; i0 += kBlock)
-      block<mode, want_sums>(a, law, dt, sums, i0, std::min(i_end, i0 + kBlock), scratch);
+      block<W, mode, want_sums>(a, law, dt, sums, i0, std::min(i_end, i0 + kBlock), scratch);
   }
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__AVX__)
+#if RHEODEM_X86_KERNELS
   template <Mode mode, bool want_sums>
-  [[gnu::target("avx")]] static void blocks_avx(const Arrays& a, const Prepared& law, double dt, ContactSums& sums,
-                                                std::size_t i_begin, std::size_t i_end, Scratch& scratch) {
-    blocks<mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
+  [[gnu::target("avx2")]] static void blocks_avx2(const Arrays& a, const Prepared& law, double dt, ContactSums& sums,
+                                                  std::size_t i_begin, std::size_t i_end, Scratch& scratch) {
+    blocks<4, mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
   }
   template <Mode mode, bool want_sums>
-  static void run_blocks(const Arrays& a, const Prepared& law, double dt, ContactSums& sums, std::size_t i_begin,
-                         std::size_t i_end, Scratch& scratch) {
-    static const bool avx = __builtin_cpu_supports("avx");
-    if (avx) blocks_avx<mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
-    else blocks<mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
-  }
-#else
-  template <Mode mode, bool want_sums>
-  static void run_blocks(const Arrays& a, const Prepared& law, double dt, ContactSums& sums, std::size_t i_begin,
-                         std::size_t i_end, Scratch& scratch) {
-    blocks<mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
+  [[gnu::target("avx512f,avx512dq")]] static void blocks_avx512(const Arrays& a, const Prepared& law, double dt,
+                                                              ContactSums& sums, std::size_t i_begin,
+                                                              std::size_t i_end, Scratch& scratch) {
+    blocks<8, mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
   }
 #endif
+  template <Mode mode, bool want_sums>
+  static void run_blocks(KernelIsa isa, const Arrays& a, const Prepared& law, double dt, ContactSums& sums,
+                         std::size_t i_begin, std::size_t i_end, Scratch& scratch) {
+    if constexpr (Law::lanes) {
+      switch (isa) {
+#if RHEODEM_X86_KERNELS
+        case KernelIsa::avx512: return blocks_avx512<mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
+        case KernelIsa::avx2: return blocks_avx2<mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
+#endif
+        case KernelIsa::scalar: return blocks<1, mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
+        default: return blocks<2, mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
+      }
+    } else {
+      (void)isa;
+      blocks<1, mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
+    }
+  }
 
   // want_sums: per-particle virial and contact counts.
   template <Mode mode, bool want_sums>
-  static void pair_loop(Particles& p, NeighborList& nl, const Prepared& law_params, double dt, ContactSums& sums,
-                        KernelBuffers& buffers, std::vector<Scratch>& scratch_of_thread) {
+  static void pair_loop(KernelIsa isa, Particles& p, NeighborList& nl, const Prepared& law_params, double dt,
+                        ContactSums& sums, KernelBuffers& buffers, std::vector<Scratch>& scratch_of_thread) {
     // A local copy: the compiler can keep the constants in registers, where a reference
     // would have to be re-read after every store that might alias it.
     const Prepared law = law_params;
@@ -256,7 +286,7 @@ class ContactForceKernel {
                    nl.touching_data(), buffers.force.data(), chunks.shared.data(), p.n_owned};
     if constexpr (mode == Mode::direct) {
       Scratch& scratch = scratch_of_thread[0];
-      run_blocks<mode, want_sums>(a, law, dt, sums, 0, a.n_owned, scratch);
+      run_blocks<mode, want_sums>(isa, a, law, dt, sums, 0, a.n_owned, scratch);
     } else if constexpr (mode == Mode::chunked) {
       const int n_chunks = chunks.n_chunks();
 #pragma omp parallel
@@ -273,7 +303,7 @@ class ContactForceKernel {
             to.clear();
           }
           const auto [i0, i1] = chunks.owned_range(a.n_owned, c);
-          run_blocks<mode, want_sums>(a, law, dt, sums, i0, i1, scratch);
+          run_blocks<mode, want_sums>(isa, a, law, dt, sums, i0, i1, scratch);
           scratch.listed.swap(chunks.listed[c]);
         }
 #pragma omp barrier
@@ -294,26 +324,34 @@ class ContactForceKernel {
         const std::size_t n_blocks = (a.n_owned + kBlock - 1) / kBlock;
 #pragma omp for schedule(dynamic, 2)
         for (std::size_t b = 0; b < n_blocks; ++b)
-          block<mode, want_sums>(a, law, dt, sums, b * kBlock, std::min(a.n_owned, (b + 1) * kBlock), scratch);
+          run_blocks<mode, want_sums>(isa, a, law, dt, sums, b * kBlock, std::min(a.n_owned, (b + 1) * kBlock),
+                                      scratch);
       }
     }
   }
 
   // Both passes over the block of owned particles [i0, i1).
-  template <Mode mode, bool want_sums>
+  template <int W, Mode mode, bool want_sums>
   RHEODEM_INLINE static void block(const Arrays& a, const Prepared& law, double dt, ContactSums& sums,
                                    std::size_t i0, std::size_t i1, Scratch& scratch) {
-    const std::size_t n_pairs = a.first[i1] - a.first[i0];
-    if (scratch.list.size() < n_pairs) scratch.list.resize(n_pairs);
-    const std::uint32_t n_contacts = find_contacts<mode>(a, i0, i1, scratch.list.data());
-    evaluate_contacts<mode, want_sums>(a, law, dt, sums, scratch.list.data(), n_contacts, scratch);
+    ContactStage& stage = scratch.stage;
+    stage.reserve(a.first[i1] - a.first[i0]);
+    const std::uint32_t n_contacts = find_contacts<mode>(a, i0, i1, stage);
+    if (n_contacts == 0) return;
+    if constexpr (W == 1) {
+      evaluate_one_by_one<mode, want_sums>(a, law, dt, sums, stage, n_contacts, scratch);
+    } else {
+      gather_partners<W>(a, stage, n_contacts);
+      evaluate_lanes<W>(law, dt, stage, n_contacts);
+      scatter_forces<mode, want_sums>(a, sums, stage, n_contacts, scratch);
+    }
   }
 
-  // Pass 1 over the pairs of owned particles [i0, i1): returns how many are in contact, listed
-  // in pair order in `found`.
+  // Pass 1 over the pairs of owned particles [i0, i1): returns how many are in contact, staged
+  // in pair order.
   template <Mode mode>
   RHEODEM_INLINE static std::uint32_t find_contacts(const Arrays& a, std::size_t i0, std::size_t i1,
-                                                    Contact* __restrict found) {
+                                                    ContactStage& stage) {
     // Local copies: __restrict is not honoured on struct members, and without it every
     // pointer would be reloaded after each store to the byte-sized touching flags.
     const Vec3* __restrict x = a.x;
@@ -324,6 +362,11 @@ class ContactForceKernel {
     Vec3* __restrict spring = a.spring;
     HistoryRest* __restrict rest = a.rest;
     PairForce* __restrict stored = a.stored;
+    double* __restrict rx = stage.field(ContactStage::rx);
+    double* __restrict ry = stage.field(ContactStage::ry);
+    double* __restrict rz = stage.field(ContactStage::rz);
+    double* __restrict d2s = stage.field(ContactStage::d2);
+    std::uint32_t* __restrict index = stage.pair_index.data();
     std::uint32_t n = 0;
     for (std::size_t i = i0; i < i1; ++i) {
       const Vec3 xi = x[i];
@@ -336,17 +379,14 @@ class ContactForceKernel {
         const double rsum = ri + radius[j];
         const std::uint32_t in_contact = !(d2 >= rsum * rsum);
         const std::uint32_t was_touching = touching[k];
-        // Branch-free append: always written, kept only if in contact. (Field by field: GCC
-        // assembles aggregates on the stack and copies them with wider loads than the stores,
-        // which stalls store forwarding.)
-        Contact& entry = found[n];
-        entry.rij.x = rij.x;
-        entry.rij.y = rij.y;
-        entry.rij.z = rij.z;
-        entry.d2 = d2;
-        entry.i = static_cast<std::uint32_t>(i);
-        entry.j = j;
-        entry.k = k;
+        // Branch-free append: always written, kept only if in contact.
+        rx[n] = rij.x;
+        ry[n] = rij.y;
+        rz[n] = rij.z;
+        d2s[n] = d2;
+        index[3 * n] = static_cast<std::uint32_t>(i);
+        index[3 * n + 1] = j;
+        index[3 * n + 2] = k;
         n += in_contact;
         // Contacts made or broken are rare, so this branch is well predicted (a test of
         // `was && !in` would branch on the unpredictable flag itself). A broken contact
@@ -364,120 +404,245 @@ class ContactForceKernel {
     return n;
   }
 
-  // The fields of ContactHistory that lane-capable parts use, for two contacts.
-  struct LaneHistory {
-    VecOf<Real> tangential_spring;
-  };
-  // The law's input for the contacts of lanes 0 and 1 (one contact: A alone).
-  RHEODEM_INLINE static ContactInputT<Real> contact_input(const Arrays& a, const Contact& A, const Contact& B,
-                                                          double dt) {
-    using R = Real;
-    const Vec3* __restrict v = a.v;
-    const Vec3* __restrict w = a.w;
-    const double* __restrict radius = a.radius;
-    const double* __restrict mass = a.mass;
-    const VecOf<R> rij = pack<R>(A.rij, B.rij);
-    const R d2 = pack<R>(A.d2, B.d2);
+  // The law's input for contact c, one contact at a time.
+  RHEODEM_INLINE static ContactInput contact_input(const Arrays& a, ContactStage& st, std::uint32_t c, double dt) {
+    const std::uint32_t i = st.pair_index[3 * c], j = st.pair_index[3 * c + 1];
+    const Vec3 rij{st.field(ContactStage::rx)[c], st.field(ContactStage::ry)[c], st.field(ContactStage::rz)[c]};
+    const double d2 = st.field(ContactStage::d2)[c];
     // 1/|r| as |r| (1/|r|^2): the sqrt and the division run in parallel, not in series.
-    const R dist = square_root(d2);
-    const R inv_d2 = 1.0 / d2;
-    ContactInputT<R> in;
+    const double dist = std::sqrt(d2);
+    const double inv_d2 = 1.0 / d2;
+    ContactInput in;
     in.n = (dist * inv_d2) * rij;
-    in.r_i = pack<R>(radius[A.i], radius[B.i]);
-    in.r_j = pack<R>(radius[A.j], radius[B.j]);
+    in.r_i = a.radius[i];
+    in.r_j = a.radius[j];
     in.overlap = (in.r_i + in.r_j) - dist;
-    in.v_rel = pack<R>(v[A.i], v[B.i]) - pack<R>(v[A.j], v[B.j]);
-    in.w_i = pack<R>(w[A.i], w[B.i]);
-    in.w_j = pack<R>(w[A.j], w[B.j]);
-    const R m_i = pack<R>(mass[A.i], mass[B.i]), m_j = pack<R>(mass[A.j], mass[B.j]);
+    in.v_rel = a.v[i] - a.v[j];
+    in.w_i = a.w[i];
+    in.w_j = a.w[j];
+    const double m_i = a.mass[i], m_j = a.mass[j];
     in.m_eff = m_i * m_j / (m_i + m_j);
     in.dt = dt;
     return in;
   }
 
-  // Adds one contact's force to i and j (direct; chunked, unless shared: then listed) or stores
-  // it (stored), and adds its sums.
+  // Pass 2 for laws with scalar-only parts: each contact through the law with its whole history.
   template <Mode mode, bool want_sums>
-  RHEODEM_INLINE static void add_contact(const Arrays& a, ContactSums& sums, Scratch& scratch, const Contact& e,
-                                         const Vec3& force, const Vec3& torque_i, const Vec3& torque_j) {
-    Vec3* __restrict f = a.f;
-    Vec3* __restrict t = a.t;
-    if constexpr (mode == Mode::direct) {
-      f[e.i] += force;
-      t[e.i] += torque_i;
-      f[e.j] -= force;
-      t[e.j] += torque_j;
-    } else if constexpr (mode == Mode::chunked) {
-      if (const std::uint16_t to = a.shared[e.i]) {
-        scratch.listed[to - 1].push_back({e.i, force, torque_i});
-      } else {
-        f[e.i] += force;
-        t[e.i] += torque_i;
-      }
-      if (const std::uint16_t to = a.shared[e.j]) {
-        scratch.listed[to - 1].push_back({e.j, -force, torque_j});
-      } else {
-        f[e.j] -= force;
-        t[e.j] += torque_j;
-      }
-    } else {
-      a.stored[e.k] = {force, torque_i, torque_j};
-    }
-    if constexpr (want_sums) {
-      add_outer(sums.virial[e.i], e.rij, force);
-      ++sums.contacts[e.i];
-      if (e.j >= a.n_owned) ++sums.ghost_contacts[e.i];
+  RHEODEM_INLINE static void evaluate_one_by_one(const Arrays& a, const Prepared& law, double dt,
+                                                 ContactSums& sums, ContactStage& st, std::uint32_t n_contacts,
+                                                 Scratch& scratch) {
+    Vec3* __restrict spring = a.spring;
+    HistoryRest* __restrict rest = a.rest;
+    for (std::uint32_t c = 0; c < n_contacts; ++c) {
+      const std::uint32_t k = st.pair_index[3 * c + 2];
+      ContactHistory h = joined(spring[k], rest[k]);
+      const PairForce pf = Law::evaluate(contact_input(a, st, c, dt), h, law);
+      spring[k] = h.tangential_spring;
+      rest[k] = rest_of(h);
+      add_contact<mode, want_sums>(a, sums, scratch, st, c, pf.force, pf.torque_i, pf.torque_j);
     }
   }
 
-  // Pass 2: the listed contacts through the law, kWidth at a time. A last lane without a
-  // contact repeats the previous one; its results are dropped.
-  template <Mode mode, bool want_sums>
-  RHEODEM_INLINE static void evaluate_contacts(const Arrays& a, const Prepared& law, double dt,
-                                               ContactSums& sums, const Contact* __restrict found,
-                                               std::uint32_t n_contacts, Scratch& scratch) {
-    std::vector<Started>& started = scratch.started;
-    Vec3* __restrict spring = a.spring;
-    if constexpr (kWidth == 1) {
-      HistoryRest* __restrict rest = a.rest;
-      for (std::uint32_t c = 0; c < n_contacts; ++c) {
-        const Contact& A = found[c];
-        ContactHistory h = joined(spring[A.k], rest[A.k]);
-        const PairForce pf = Law::evaluate(contact_input(a, A, A, dt), h, law);
-        spring[A.k] = h.tangential_spring;
-        rest[A.k] = rest_of(h);
-        add_contact<mode, want_sums>(a, sums, scratch, A, pf.force, pf.torque_i, pf.torque_j);
-      }
-    } else {
-      // Two loops: start() for all the block's contacts, then finish() (see ContactLaw::start).
-      const std::uint32_t n_groups = (n_contacts + kWidth - 1) / kWidth;
-      if (started.size() < n_groups) started.resize(n_groups);
-      Started* __restrict s = started.data();
-      for (std::uint32_t q = 0; q < n_groups; ++q) {
-        const std::uint32_t c = q * kWidth;
-        const Contact& A = found[c];
-        const Contact& B = found[c + 1 < n_contacts ? c + 1 : c];
-        LaneHistory h;
-        if constexpr (Law::has_tangential)
-          h.tangential_spring = pack<Real>(spring[A.k], spring[B.k]);
-        s[q] = Law::start(contact_input(a, A, B, dt), h, law);
-      }
-      for (std::uint32_t q = 0; q < n_groups; ++q) {
-        const std::uint32_t c = q * kWidth;
-        const bool has_b = c + 1 < n_contacts;
-        const Contact& A = found[c];
-        const Contact& B = found[has_b ? c + 1 : c];
-        LaneHistory h;  // finish() stores the new spring in it (lane-capable laws change only that)
-        const PairForceT<Real> pf = Law::finish(s[q], h, law);
-        if constexpr (Law::has_tangential) {
-          spring[A.k] = lane(h.tangential_spring, 0);
-          if (has_b) spring[B.k] = lane(h.tangential_spring, 1);
-        }
-        add_contact<mode, want_sums>(a, sums, scratch, A, lane(pf.force, 0), lane(pf.torque_i, 0), lane(pf.torque_j, 0));
-        if (has_b)
-          add_contact<mode, want_sums>(a, sums, scratch, B, lane(pf.force, 1), lane(pf.torque_i, 1), lane(pf.torque_j, 1));
+  // Pass 2a: each staged contact's partner data and spring, copied into the stage's arrays;
+  // the padding of the last vector repeats the last contact (its results are never read).
+  template <int W>
+  RHEODEM_INLINE static void gather_partners(const Arrays& a, ContactStage& st, std::uint32_t n_contacts) {
+    using F = ContactStage;
+    const Vec3* __restrict v = a.v;
+    const Vec3* __restrict w = a.w;
+    const double* __restrict radius = a.radius;
+    const double* __restrict mass = a.mass;
+    const Vec3* __restrict spring = a.spring;
+    const std::uint32_t* __restrict index = st.pair_index.data();
+    double* __restrict vx = st.field(F::vx), * __restrict vy = st.field(F::vy), * __restrict vz = st.field(F::vz);
+    double* __restrict wix = st.field(F::wix), * __restrict wiy = st.field(F::wiy), * __restrict wiz = st.field(F::wiz);
+    double* __restrict wjx = st.field(F::wjx), * __restrict wjy = st.field(F::wjy), * __restrict wjz = st.field(F::wjz);
+    double* __restrict ri = st.field(F::ri), * __restrict rj = st.field(F::rj);
+    double* __restrict mi = st.field(F::mi), * __restrict mj = st.field(F::mj);
+    double* __restrict sx = st.field(F::sx), * __restrict sy = st.field(F::sy), * __restrict sz = st.field(F::sz);
+    for (std::uint32_t c = 0; c < n_contacts; ++c) {
+      const std::uint32_t i = index[3 * c], j = index[3 * c + 1];
+      const Vec3 vij = v[i] - v[j];
+      vx[c] = vij.x;
+      vy[c] = vij.y;
+      vz[c] = vij.z;
+      wix[c] = w[i].x;
+      wiy[c] = w[i].y;
+      wiz[c] = w[i].z;
+      wjx[c] = w[j].x;
+      wjy[c] = w[j].y;
+      wjz[c] = w[j].z;
+      ri[c] = radius[i];
+      rj[c] = radius[j];
+      mi[c] = mass[i];
+      mj[c] = mass[j];
+      if constexpr (Law::has_tangential) {
+        const Vec3 s = spring[index[3 * c + 2]];
+        sx[c] = s.x;
+        sy[c] = s.y;
+        sz[c] = s.z;
       }
     }
+    const std::uint32_t padded = (n_contacts + W - 1) / W * W;
+    for (int f = 0; f < F::fx; ++f) {
+      double* __restrict column = st.field(static_cast<F::Field>(f));
+      for (std::uint32_t c = n_contacts; c < padded; ++c) column[c] = column[n_contacts - 1];
+    }
+  }
+
+  // The fields of ContactHistory that lane-capable parts use, for W contacts.
+  template <class R>
+  struct LaneHistory {
+    VecOf<R> tangential_spring;
+  };
+
+  // Pass 2b: the law on whole vectors of W staged contacts. The vectors are independent, so the
+  // processor overlaps one vector's chain of dependent operations with the next one's.
+  template <int W>
+  RHEODEM_INLINE static void evaluate_lanes(const Prepared& law, double dt, ContactStage& st,
+                                            std::uint32_t n_contacts) {
+    using R = LanesOf<W>;
+    using F = ContactStage;
+    auto load = [&](F::Field f, std::uint32_t c) {
+      R r;
+      std::memcpy(&r, st.field(f) + c, sizeof r);
+      return r;
+    };
+    auto store = [&](F::Field f, std::uint32_t c, R r) { std::memcpy(st.field(f) + c, &r, sizeof r); };
+    for (std::uint32_t c = 0; c < n_contacts; c += W) {
+      const VecOf<R> rij{load(F::rx, c), load(F::ry, c), load(F::rz, c)};
+      const R d2 = load(F::d2, c);
+      // 1/|r| as |r| (1/|r|^2): the sqrt and the division run in parallel, not in series.
+      const R dist = square_root(d2);
+      const R inv_d2 = 1.0 / d2;
+      ContactInputT<R> in;
+      in.n = (dist * inv_d2) * rij;
+      in.r_i = load(F::ri, c);
+      in.r_j = load(F::rj, c);
+      in.overlap = (in.r_i + in.r_j) - dist;
+      in.v_rel = {load(F::vx, c), load(F::vy, c), load(F::vz, c)};
+      in.w_i = {load(F::wix, c), load(F::wiy, c), load(F::wiz, c)};
+      in.w_j = {load(F::wjx, c), load(F::wjy, c), load(F::wjz, c)};
+      const R m_i = load(F::mi, c), m_j = load(F::mj, c);
+      in.m_eff = m_i * m_j / (m_i + m_j);
+      in.dt = dt;
+      LaneHistory<R> h;
+      if constexpr (Law::has_tangential) h.tangential_spring = {load(F::sx, c), load(F::sy, c), load(F::sz, c)};
+      const PairForceT<R> pf = Law::finish(Law::start(in, h, law), h, law);
+      store(F::fx, c, pf.force.x);
+      store(F::fy, c, pf.force.y);
+      store(F::fz, c, pf.force.z);
+      store(F::tix, c, pf.torque_i.x);
+      store(F::tiy, c, pf.torque_i.y);
+      store(F::tiz, c, pf.torque_i.z);
+      store(F::tjx, c, pf.torque_j.x);
+      store(F::tjy, c, pf.torque_j.y);
+      store(F::tjz, c, pf.torque_j.z);
+      if constexpr (Law::has_tangential) {
+        store(F::sx, c, h.tangential_spring.x);
+        store(F::sy, c, h.tangential_spring.y);
+        store(F::sz, c, h.tangential_spring.z);
+      }
+    }
+  }
+
+  // Pass 2c: the staged results to the particles and springs, contact by contact in pair order.
+  // The contacts of one owner i come one after another: its force and torque are summed in
+  // registers (in the same order, so bitwise the same sums) and stored once, instead of a
+  // store-to-load round trip per contact. Nothing else writes f[i] meanwhile (j != i).
+  template <Mode mode, bool want_sums>
+  RHEODEM_INLINE static void scatter_forces(const Arrays& a, ContactSums& sums, ContactStage& st,
+                                            std::uint32_t n_contacts, Scratch& scratch) {
+    using F = ContactStage;
+    Vec3* __restrict spring = a.spring;
+    Vec3* __restrict f = a.f;
+    Vec3* __restrict t = a.t;
+    const std::uint32_t* __restrict index = st.pair_index.data();
+    const double* __restrict fx = st.field(F::fx), * __restrict fy = st.field(F::fy), * __restrict fz = st.field(F::fz);
+    const double* __restrict tix = st.field(F::tix), * __restrict tiy = st.field(F::tiy), * __restrict tiz = st.field(F::tiz);
+    const double* __restrict tjx = st.field(F::tjx), * __restrict tjy = st.field(F::tjy), * __restrict tjz = st.field(F::tjz);
+    const double* __restrict sx = st.field(F::sx), * __restrict sy = st.field(F::sy), * __restrict sz = st.field(F::sz);
+    if constexpr (mode == Mode::stored) {
+      for (std::uint32_t c = 0; c < n_contacts; ++c) {
+        if constexpr (Law::has_tangential) spring[index[3 * c + 2]] = {sx[c], sy[c], sz[c]};
+        add_contact<mode, want_sums>(a, sums, scratch, st, c, {fx[c], fy[c], fz[c]}, {tix[c], tiy[c], tiz[c]},
+                                     {tjx[c], tjy[c], tjz[c]});
+      }
+      return;
+    }
+    std::uint32_t owner = index[0];
+    Vec3 f_owner = f[owner], t_owner = t[owner];
+    for (std::uint32_t c = 0; c < n_contacts; ++c) {
+      const std::uint32_t i = index[3 * c], j = index[3 * c + 1];
+      if (i != owner) {
+        f[owner] = f_owner;
+        t[owner] = t_owner;
+        owner = i;
+        f_owner = f[i];
+        t_owner = t[i];
+      }
+      if constexpr (Law::has_tangential) spring[index[3 * c + 2]] = {sx[c], sy[c], sz[c]};
+      const Vec3 force{fx[c], fy[c], fz[c]};
+      const Vec3 torque_i{tix[c], tiy[c], tiz[c]}, torque_j{tjx[c], tjy[c], tjz[c]};
+      if (mode == Mode::chunked && a.shared[i]) {
+        scratch.listed[a.shared[i] - 1].push_back({i, force, torque_i});
+      } else {
+        f_owner += force;
+        t_owner += torque_i;
+      }
+      if (mode == Mode::chunked && a.shared[j]) {
+        scratch.listed[a.shared[j] - 1].push_back({j, -force, torque_j});
+      } else {
+        f[j] -= force;
+        t[j] += torque_j;
+      }
+      if constexpr (want_sums) add_sums(a, sums, st, c, force);
+    }
+    f[owner] = f_owner;
+    t[owner] = t_owner;
+  }
+
+  // Adds staged contact c's force to i and j (direct; chunked, unless shared: then listed) or
+  // stores it (stored), and adds its sums.
+  template <Mode mode, bool want_sums>
+  RHEODEM_INLINE static void add_contact(const Arrays& a, ContactSums& sums, Scratch& scratch, ContactStage& st,
+                                         std::uint32_t c, const Vec3& force, const Vec3& torque_i,
+                                         const Vec3& torque_j) {
+    Vec3* __restrict f = a.f;
+    Vec3* __restrict t = a.t;
+    const std::uint32_t i = st.pair_index[3 * c], j = st.pair_index[3 * c + 1];
+    if constexpr (mode == Mode::direct) {
+      f[i] += force;
+      t[i] += torque_i;
+      f[j] -= force;
+      t[j] += torque_j;
+    } else if constexpr (mode == Mode::chunked) {
+      if (const std::uint16_t to = a.shared[i]) {
+        scratch.listed[to - 1].push_back({i, force, torque_i});
+      } else {
+        f[i] += force;
+        t[i] += torque_i;
+      }
+      if (const std::uint16_t to = a.shared[j]) {
+        scratch.listed[to - 1].push_back({j, -force, torque_j});
+      } else {
+        f[j] -= force;
+        t[j] += torque_j;
+      }
+    } else {
+      a.stored[st.pair_index[3 * c + 2]] = {force, torque_i, torque_j};
+    }
+    if constexpr (want_sums) add_sums(a, sums, st, c, force);
+  }
+
+  // Staged contact c's share of its owner's virial and contact counts.
+  RHEODEM_INLINE static void add_sums(const Arrays& a, ContactSums& sums, ContactStage& st, std::uint32_t c,
+                                      const Vec3& force) {
+    const std::uint32_t i = st.pair_index[3 * c], j = st.pair_index[3 * c + 1];
+    const Vec3 rij{st.field(ContactStage::rx)[c], st.field(ContactStage::ry)[c], st.field(ContactStage::rz)[c]};
+    add_outer(sums.virial[i], rij, force);
+    ++sums.contacts[i];
+    if (j >= a.n_owned) ++sums.ghost_contacts[i];
   }
 
   // Adds, for each particle, its pair forces in increasing pair order, as the direct path does.

@@ -45,13 +45,15 @@ Domain scene_domain(const SceneConfig& scene, const MpiSession& mpi) {
   return mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks, scene.balance, scene.shared_memory_halo) : Domain{};
 }
 
-std::map<std::string, std::string> build_info(int ranks) {
+// The run file's /build attributes: the program, and how this run executes it.
+std::map<std::string, std::string> build_info(int ranks, const SceneConfig& scene) {
   int threads = 1;
 #ifdef _OPENMP
   threads = omp_get_max_threads();
 #endif
   return {{"version", RHEODEM_VERSION}, {"git", RHEODEM_GIT}, {"compiler", __VERSION__},
-          {"mpi_ranks", std::to_string(ranks)}, {"omp_threads", std::to_string(threads)}};
+          {"mpi_ranks", std::to_string(ranks)}, {"omp_threads", std::to_string(threads)},
+          {"pair_kernel", pair_kernel_description(scene.contact, scene.kernel)}};
 }
 
 void print_steady(const SimpleShearResult& r) {
@@ -129,7 +131,7 @@ int run_split_bottom_command(Config& cfg, bool check_only, const std::string& re
   const RunOptions options = restart_options(scene.output_file, cfg.resolved_toml(), restart, resume, mpi);
   if (options.restart) keep_earlier_output(scene.output_file, options.restart->step, mpi);
   if (scene.common.checkpoint.on_signal) install_checkpoint_signal_handlers();
-  auto file = std::make_shared<RunFile>(scene.output_file, MPI_COMM_WORLD, cfg.resolved_toml(), build_info(mpi.size()));
+  auto file = std::make_shared<RunFile>(scene.output_file, MPI_COMM_WORLD, cfg.resolved_toml(), build_info(mpi.size(), scene.common));
   const SplitBottomResult r = run_split_bottom(scene, file, domain, options);
   if (r.interrupted) return kExitCheckpointedOnSignal;
   if (mpi.rank() == 0) {
@@ -161,7 +163,7 @@ int run_command(const std::string& config_path, const std::vector<std::string>& 
   const RunOptions options = restart_options(scene.output_file, cfg.resolved_toml(), restart, resume, mpi);
   if (options.restart) keep_earlier_output(scene.output_file, options.restart->step, mpi);
   if (scene.checkpoint.on_signal) install_checkpoint_signal_handlers();
-  auto file = std::make_shared<RunFile>(scene.output_file, MPI_COMM_WORLD, cfg.resolved_toml(), build_info(mpi.size()));
+  auto file = std::make_shared<RunFile>(scene.output_file, MPI_COMM_WORLD, cfg.resolved_toml(), build_info(mpi.size(), scene));
   const SimpleShearResult r = run_simple_shear(scene, file, domain, options);
   if (r.interrupted) return kExitCheckpointedOnSignal;
   if (mpi.rank() == 0) {
@@ -184,7 +186,7 @@ int cg_command(const std::string& run_path, const std::string& config_path, cons
   if (out == run_path) throw ConfigError("cg: the output file must differ from the run file '" + run_path + "'");
   Domain domain = scene_domain(scene, mpi);
   const cg::PostprocessResult r =
-      cg::postprocess(run_path, scene, out, cfg.resolved_toml(), build_info(mpi.size()), MPI_COMM_WORLD, domain);
+      cg::postprocess(run_path, scene, out, cfg.resolved_toml(), build_info(mpi.size(), scene), MPI_COMM_WORLD, domain);
   if (mpi.rank() == 0)
     std::printf("cg: %ld snapshots of %s, %ld samples over %zu definition(s) -> %s\n", r.snapshots_read,
                 run_path.c_str(), r.samples, scene.cg.size(), out.c_str());

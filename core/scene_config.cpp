@@ -11,6 +11,23 @@ namespace rheodem {
 
 namespace {
 
+// parallel.kernel: "auto" (the widest this processor has) or one of the supported kernels.
+KernelIsa read_kernel_isa(Config& cfg) {
+  const std::string name = cfg.get_choice("parallel.kernel", "auto", {"auto", "scalar", "sse2", "avx2", "avx512"});
+  if (name == "auto") return best_kernel_isa();
+  const KernelIsa isa = *kernel_isa_from_name(name);
+  std::string list = "\"auto\"";
+  bool supported = false;
+  for (KernelIsa s : supported_kernel_isas()) {
+    list += std::string(", \"") + kernel_isa_name(s) + "\"";
+    supported = supported || s == isa;
+  }
+  if (!supported)
+    throw ConfigError("config key 'parallel.kernel' = \"" + name + "\" is not supported by this processor or build: choose one of " + list);
+  return isa;
+}
+
+
 std::string num(double v) { return format_number(v, 6); }
 
 // Exactly one of two alternative keys; returns which one was given (0 or 1).
@@ -135,6 +152,7 @@ void read_time(Config& cfg, SceneConfig& s) {
     s.ranks[d] = static_cast<int>(cfg.get_int(std::string("parallel.ranks_") + "xyz"[d], 0, 0, 1 << 20));
   s.balance = cfg.get_bool("parallel.balance", true);
   s.shared_memory_halo = cfg.get_bool("parallel.shared_memory_halo", true);
+  s.kernel = read_kernel_isa(cfg);
   s.skin = s.particles.mean_diameter * cfg.get_double("neighbor.skin_over_diameter", 0.2, Range::left_open(0.0, 2.0));
 }
 
@@ -289,6 +307,7 @@ std::string describe(const SceneConfig& s) {
   o << "  tangential k_t = " << c.tangential.k << ", mu = " << c.tangential.mu_s
     << (c.tangential.active() ? "" : " (off)") << "; rolling " << (c.rolling.active() ? "on" : "off")
     << "; torsion " << (c.torsion.active() ? "on" : "off") << "\n";
+  o << "pair kernel: " << pair_kernel_description(c, s.kernel) << "\n";
   o << "time step dt = " << s.dt << " (dt/t_c = " << s.dt / s.derived.contact_time_mean << " mean pair, "
     << s.dt / s.derived.contact_time_min << " smallest pair)\n";
   if (s.type == "simple_shear")

@@ -9,6 +9,7 @@
 #include "analysis/cg.hpp"
 #include "boundaries/stress_control.hpp"
 #include "contact/contact_parameters.hpp"
+#include "contact/kernel_isa.hpp"
 #include "core/config.hpp"
 
 namespace rheodem {
@@ -65,6 +66,7 @@ struct SceneConfig {
   std::array<int, 3> ranks{0, 0, 0};  // MPI ranks per axis, 0 = automatic (MPI_Dims_create)
   bool balance = true;                // move the ranks' planes to equal particle counts (Domain::balance)
   bool shared_memory_halo = true;     // halo messages through shared memory on one node (SharedMailbox)
+  KernelIsa kernel = best_kernel_isa();  // the pair kernel's instruction set (parallel.kernel)
 
   // simple shear
   std::string shear_mode;     // "stress_controlled" or "constant_volume"

@@ -60,6 +60,8 @@ Simulation::Simulation(Particles particles, PeriodicCell cell, ContactParams con
                                   std::to_string(2.0 * halo_width_) + "): enlarge the box or use fewer, smaller particles");
 }
 
+std::string Simulation::kernel_description() const { return pair_kernel_description(contact_, buffer_.isa); }
+
 // The region the pair list covers: this rank's sub-box plus the halo; along open
 // (non-periodic) directions also whatever the particles reach beyond the box.
 Vec3 Simulation::domain_lo() const {

@@ -112,6 +112,11 @@ class Simulation {
   // Between runs, not from a control or observer inside one (the deferred final half kick would
   // find the other scheme's velocities): throws std::logic_error there.
   void set_velocity_predictor(bool on);
+  // The pair kernel's instruction set (default: the widest this processor has). One of
+  // supported_kernel_isas(); a law with scalar-only parts runs the scalar kernel whatever is set.
+  void set_kernel_isa(KernelIsa isa) { buffer_.isa = isa; }
+  // The kernel the steps run: "avx512 (8 lanes)", ..., or "scalar (one contact at a time ...)".
+  std::string kernel_description() const;
 
   // --- running ------------------------------------------------------------------------------
   void initialise();  // halo, pair list and forces at t = 0 (called by run if needed)

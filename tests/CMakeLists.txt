@@ -79,3 +79,7 @@ add_executable(test_wedge_parallel test_wedge_parallel.cpp mpi_test_main.cpp)
 target_link_libraries(test_wedge_parallel PRIVATE rheodem_engine GTest::gtest)
 add_test(NAME test_wedge_parallel_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_wedge_parallel>)
 set_tests_properties(test_wedge_parallel_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
+
+# Every pair-kernel instruction set against the scalar kernel on SS4096 (bench/data).
+rheodem_test(test_kernel_isa test_kernel_isa.cpp)
+target_compile_definitions(test_kernel_isa PRIVATE RHEODEM_BENCH_DATA="${CMAKE_SOURCE_DIR}/bench/data")

@@ -91,6 +91,7 @@ Simulation prepare(const SceneConfig& s, const Domain& domain, SimpleShearResult
   cell.enable_lees_edwards(0.0);
   Simulation sim(std::move(pk.particles), cell, s.contact, s.dt, s.skin, domain);
   sim.set_velocity_predictor(s.velocity_predictor);
+  sim.set_kernel_isa(s.kernel);
   auto t0 = std::chrono::steady_clock::now();
   if (s.particles.start_file.empty()) {
     result.preparation_steps = compress(sim, s);
@@ -123,6 +124,7 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
   Simulation sim = ck ? resume_simulation(*ck, s.contact, s.dt, s.skin, domain) : prepare(s, domain, result);
   if (ck) {
     sim.set_velocity_predictor(s.velocity_predictor);
+    sim.set_kernel_isa(s.kernel);
     sim.set_streaming_profile(s.shear_rate);
   }
   const long shear_start_step = ck ? static_cast<long>(ck->extras.number("scene.shear_start_step")) : sim.step_count();

@@ -298,6 +298,7 @@ std::shared_ptr<SmoothWalls> make_smooth_walls(const SplitBottomConfig& c) {
 
 void set_up_forces(Simulation& sim, const SplitBottomConfig& c, const std::shared_ptr<SmoothWalls>& walls) {
   sim.set_velocity_predictor(c.common.velocity_predictor);
+  sim.set_kernel_isa(c.common.kernel);
   sim.set_gravity({0, 0, -c.gravity});
   sim.add_force_contribution(walls);
 }

@@ -1,0 +1,147 @@
+// The pair kernel's instruction sets (contact/kernel_isa.hpp): every kernel this processor runs
+// gives the scalar kernel's forces on the same dense sheared state, and keeps the promise that
+// results are bitwise the same for any number of threads.
+//
+// The state is SS4096 (bench/data/ss4096_start.txt: 4096 polydisperse spheres in steady
+// Lees-Edwards shear, about 6.5 contacts per particle) with its LAMMPS-equivalent contact law,
+// run long enough for the tangential springs to load and some contacts to slide.
+#include <gtest/gtest.h>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "cases/packing.hpp"
+#include "contact/kernel_isa.hpp"
+#include "core/simulation.hpp"
+
+using namespace rheodem;
+
+namespace {
+
+constexpr double kShearRate = 0.316;
+constexpr long kWarmSteps = 300;
+
+ContactParams ss4096_contact() {
+  ContactParams cp;
+  cp.damping = DampingMode::mass_scaled;
+  cp.normal.k1 = cp.normal.k2max = 1e5;
+  cp.normal.gamma = 85.628514;
+  cp.tangential = {28600, 24.489755, 0.01, 0.01};
+  return cp;
+}
+
+Simulation ss4096(KernelIsa isa) {
+  Packing start = read_start_file(RHEODEM_BENCH_DATA "/ss4096_start.txt", 1.0);
+  PeriodicCell cell(start.box, {true, true, true});
+  cell.enable_lees_edwards(kShearRate);
+  Simulation sim(std::move(start.particles), cell, ss4096_contact(), 1.0190811e-4, 0.2);
+  sim.set_streaming_profile(kShearRate);
+  sim.set_kernel_isa(isa);
+  return sim;
+}
+
+// The particles sorted by global id (the pair list sorts them spatially at each rebuild).
+std::vector<std::size_t> by_id(const Particles& p) {
+  std::vector<std::size_t> order(p.n_owned);
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return p.id[a] < p.id[b]; });
+  return order;
+}
+
+double rms(const std::vector<Vec3>& v, std::size_t n) {
+  double s = 0;
+  for (std::size_t i = 0; i < n; ++i) s += norm2(v[i]);
+  return std::sqrt(s / static_cast<double>(n));
+}
+
+}  // namespace
+
+TEST(KernelIsa, ScalarAndTheWidestAreListed) {
+  const std::vector<KernelIsa> isas = supported_kernel_isas();
+  ASSERT_FALSE(isas.empty());
+  EXPECT_EQ(isas.front(), KernelIsa::scalar);
+  EXPECT_EQ(isas.back(), best_kernel_isa());
+  for (KernelIsa isa : isas) EXPECT_EQ(kernel_isa_from_name(kernel_isa_name(isa)), isa);
+  EXPECT_FALSE(kernel_isa_from_name("avx1024").has_value());
+}
+
+// One force evaluation on the same state: the same warmed-up scalar run, whose next step is
+// evaluated by each kernel. Forces and torques agree with the scalar kernel's to 1e-12 of the
+// typical (rms) force, and so do the tangential springs each kernel stored.
+TEST(KernelIsa, EveryKernelGivesTheScalarForcesOnADenseShearedState) {
+  Simulation reference = ss4096(KernelIsa::scalar);
+  reference.run(kWarmSteps);
+  reference.step();
+  const Particles& ref = reference.particles();
+  long touching = 0;
+  for (std::size_t k = 0; k < reference.neighbors().n_pairs(); ++k) touching += reference.neighbors().is_touching(k);
+  ASSERT_GT(touching, 12000);  // dense: ~6.5 contacts per particle
+  const double f_scale = rms(ref.f, ref.n_owned), t_scale = rms(ref.t, ref.n_owned);
+  ASSERT_GT(f_scale, 0);
+  ASSERT_GT(t_scale, 0);  // the springs are loaded: tangential forces exert torques
+  const std::vector<std::size_t> ref_order = by_id(ref);
+  for (KernelIsa isa : supported_kernel_isas()) {
+    Simulation sim = ss4096(KernelIsa::scalar);
+    sim.run(kWarmSteps);
+    sim.set_kernel_isa(isa);
+    sim.step();
+    const Particles& p = sim.particles();
+    ASSERT_EQ(p.n_owned, ref.n_owned);
+    const std::vector<std::size_t> order = by_id(p);
+    for (std::size_t q = 0; q < order.size(); ++q) {
+      const std::size_t a = ref_order[q], b = order[q];
+      ASSERT_EQ(ref.id[a], p.id[b]);
+      for (int d = 0; d < 3; ++d) {
+        ASSERT_TRUE(std::isfinite(p.f[b][d])) << kernel_isa_name(isa) << ", particle id " << p.id[b];
+        ASSERT_LE(std::abs(p.f[b][d] - ref.f[a][d]), 1e-12 * f_scale)
+            << kernel_isa_name(isa) << ", force of particle id " << p.id[b] << ", component " << d;
+        ASSERT_LE(std::abs(p.t[b][d] - ref.t[a][d]), 1e-12 * t_scale)
+            << kernel_isa_name(isa) << ", torque of particle id " << p.id[b] << ", component " << d;
+      }
+    }
+    // The stored springs, pair by pair (the same pair list: same state, same rebuilds).
+    const NeighborList& nl = sim.neighbors();
+    const NeighborList& nl_ref = reference.neighbors();
+    ASSERT_EQ(nl.n_pairs(), nl_ref.n_pairs());
+    double s_scale = 0;
+    for (std::size_t k = 0; k < nl_ref.n_pairs(); ++k) s_scale = std::max(s_scale, norm(nl_ref.history(k).tangential_spring));
+    ASSERT_GT(s_scale, 0);
+    for (std::size_t k = 0; k < nl.n_pairs(); ++k)
+      for (int d = 0; d < 3; ++d)
+        ASSERT_LE(std::abs(nl.history(k).tangential_spring[d] - nl_ref.history(k).tangential_spring[d]), 1e-12 * s_scale)
+            << kernel_isa_name(isa) << ", spring of pair " << k;
+  }
+}
+
+#ifdef _OPENMP
+// Each kernel on its own: 1, 2 and 3 threads (the direct and the chunked paths) give bitwise
+// the same trajectory.
+TEST(KernelIsa, EveryKernelIsBitwiseTheSameForOneTwoAndThreeThreads) {
+  const int saved = omp_get_max_threads();
+  for (KernelIsa isa : supported_kernel_isas()) {
+    auto run_with = [&](int threads) {
+      omp_set_num_threads(threads);
+      Simulation sim = ss4096(isa);
+      sim.run(kWarmSteps);
+      return sim.particles();
+    };
+    const Particles one = run_with(1);
+    for (int threads : {2, 3}) {
+      const Particles other = run_with(threads);
+      ASSERT_EQ(one.n_owned, other.n_owned);
+      for (std::size_t i = 0; i < one.n_owned; ++i)
+        for (int d = 0; d < 3; ++d) {
+          ASSERT_EQ(one.x[i][d], other.x[i][d]) << kernel_isa_name(isa) << ", " << threads << " threads, particle " << i;
+          ASSERT_EQ(one.v[i][d], other.v[i][d]) << kernel_isa_name(isa) << ", " << threads << " threads, particle " << i;
+          ASSERT_EQ(one.w[i][d], other.w[i][d]) << kernel_isa_name(isa) << ", " << threads << " threads, particle " << i;
+        }
+    }
+  }
+  omp_set_num_threads(saved);
+}
+#endif
