@@ -555,8 +555,6 @@ class ContactForceKernel {
                                             std::uint32_t n_contacts, Scratch& scratch) {
     using F = ContactStage;
     Vec3* __restrict spring = a.spring;
-    Vec3* __restrict f = a.f;
-    Vec3* __restrict t = a.t;
     const std::uint32_t* __restrict index = st.pair_index.data();
     const double* __restrict fx = st.field(F::fx), * __restrict fy = st.field(F::fy), * __restrict fz = st.field(F::fz);
     const double* __restrict tix = st.field(F::tix), * __restrict tiy = st.field(F::tiy), * __restrict tiz = st.field(F::tiz);
@@ -570,20 +568,36 @@ class ContactForceKernel {
       }
       return;
     }
-    std::uint32_t owner = index[0];
-    Vec3 f_owner = f[owner], t_owner = t[owner];
+    ForceSink<mode, want_sums> sink(a, sums, st, scratch, index[0]);
     for (std::uint32_t c = 0; c < n_contacts; ++c) {
-      const std::uint32_t i = index[3 * c], j = index[3 * c + 1];
-      if (i != owner) {
-        f[owner] = f_owner;
-        t[owner] = t_owner;
-        owner = i;
-        f_owner = f[i];
-        t_owner = t[i];
-      }
       if constexpr (Law::has_tangential) spring[index[3 * c + 2]] = {sx[c], sy[c], sz[c]};
-      const Vec3 force{fx[c], fy[c], fz[c]};
-      const Vec3 torque_i{tix[c], tiy[c], tiz[c]}, torque_j{tjx[c], tjy[c], tjz[c]};
+      sink.add(c, {fx[c], fy[c], fz[c]}, {tix[c], tiy[c], tiz[c]}, {tjx[c], tjy[c], tjz[c]});
+    }
+    sink.flush();
+  }
+
+  // Adds the contacts' forces to the particles, in pair order (direct and chunked modes). The
+  // contacts of one owner i come one after another: its force and torque are summed in
+  // registers (in the same order, so bitwise the same sums) and stored once, instead of a
+  // store-to-load round trip per contact. Nothing else writes f[i] meanwhile (j != i).
+  template <Mode mode, bool want_sums>
+  struct ForceSink {
+    const Arrays& a;
+    ContactSums& sums;
+    ContactStage& st;
+    Scratch& scratch;
+    std::uint32_t owner;
+    Vec3 f_owner, t_owner;
+    RHEODEM_INLINE ForceSink(const Arrays& arrays, ContactSums& s, ContactStage& stage, Scratch& sc, std::uint32_t first_owner)
+        : a(arrays), sums(s), st(stage), scratch(sc), owner(first_owner), f_owner(a.f[owner]), t_owner(a.t[owner]) {}
+    RHEODEM_INLINE void add(std::uint32_t c, const Vec3& force, const Vec3& torque_i, const Vec3& torque_j) {
+      const std::uint32_t i = st.pair_index[3 * c], j = st.pair_index[3 * c + 1];
+      if (i != owner) {
+        flush();
+        owner = i;
+        f_owner = a.f[i];
+        t_owner = a.t[i];
+      }
       if (mode == Mode::chunked && a.shared[i]) {
         scratch.listed[a.shared[i] - 1].push_back({i, force, torque_i});
       } else {
@@ -593,14 +607,16 @@ class ContactForceKernel {
       if (mode == Mode::chunked && a.shared[j]) {
         scratch.listed[a.shared[j] - 1].push_back({j, -force, torque_j});
       } else {
-        f[j] -= force;
-        t[j] += torque_j;
+        a.f[j] -= force;
+        a.t[j] += torque_j;
       }
       if constexpr (want_sums) add_sums(a, sums, st, c, force);
     }
-    f[owner] = f_owner;
-    t[owner] = t_owner;
-  }
+    RHEODEM_INLINE void flush() {
+      a.f[owner] = f_owner;
+      a.t[owner] = t_owner;
+    }
+  };
 
   // Adds staged contact c's force to i and j (direct; chunked, unless shared: then listed) or
   // stores it (stored), and adds its sums.
