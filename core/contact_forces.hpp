@@ -7,9 +7,9 @@
 //     branch: about a third of the listed pairs are not in contact, in no predictable order,
 //     and a mispredicted branch there used to cost more than the whole distance test.
 //  2. the contacts of that list through the contact law, W at a time where the law allows it
-//     (ContactLaw::lanes), W = the vector width of the processor (contact/kernel_isa.hpp): a
-//     gather copies each contact's partner data into a structure of arrays, the law runs on
-//     whole vectors of W contacts, and a scatter adds the forces to the particles in pair order.
+//     (ContactLaw::lanes), W = the vector width of the processor (contact/kernel_isa.hpp): the
+//     partner data of W contacts fill the law's vectors (8 lanes: through a structure of arrays
+//     that a gather fills, see kStaged), and the forces are added to the particles in pair order.
 //     The law is a long chain of dependent sqrt, division and products per contact; W lanes
 //     serve W contacts with the same chain. A contact's result does not depend on which
 //     contacts share its lanes, nor on W: every width gives the scalar law's bits.
@@ -199,6 +199,13 @@ class ContactForceKernel {
   // How pair forces reach the particles (see the top of this file).
   enum class Mode { direct, chunked, stored };
   using Prepared = typename Law::Prepared;
+  // How the contacts reach the lanes. Staged (8 lanes): a gather copies each contact's partner
+  // data into the stage's arrays, the law loads whole vectors, a scatter adds the forces.
+  // Packed (2 and 4 lanes): the law's vectors are filled from the particle arrays lane by lane
+  // and the forces added from the lanes. Measured on SS4096 (medians of 3 interleaved runs):
+  // 4 lanes 10.9 packed against 10.1 staged Mps/s, 2 lanes 9.1 against 7.7; 8 lanes staged
+  // 11.8 against about 10.3 packed (building an 8-lane vector lane by lane costs more shuffles).
+  template <int W> static constexpr bool kStaged = W >= 8;
   // Owned particles per block: the staged contacts of a block (about 100) stay in L1.
   static constexpr std::size_t kBlock = 32;
 
@@ -341,9 +348,13 @@ class ContactForceKernel {
     if constexpr (W == 1) {
       evaluate_one_by_one<mode, want_sums>(a, law, dt, sums, stage, n_contacts, scratch);
     } else {
-      gather_partners<W>(a, stage, n_contacts);
-      evaluate_lanes<W>(law, dt, stage, n_contacts);
-      scatter_forces<mode, want_sums>(a, sums, stage, n_contacts, scratch);
+      if constexpr (kStaged<W>) {
+        gather_partners<W>(a, stage, n_contacts);
+        evaluate_lanes<W>(law, dt, stage, n_contacts);
+        scatter_forces<mode, want_sums>(a, sums, stage, n_contacts, scratch);
+      } else {
+        evaluate_packed<W, mode, want_sums>(a, law, dt, sums, stage, n_contacts, scratch);
+      }
     }
   }
 
@@ -544,6 +555,79 @@ class ContactForceKernel {
         store(F::sz, c, h.tangential_spring.z);
       }
     }
+  }
+
+  // Pass 2, packed: the partner data straight into the lanes, the results straight out of them.
+  template <int W, Mode mode, bool want_sums>
+  RHEODEM_INLINE static void evaluate_packed(const Arrays& a, const Prepared& law, double dt, ContactSums& sums,
+                                             ContactStage& st, std::uint32_t n_contacts, Scratch& scratch) {
+    using R = LanesOf<W>;
+    using F = ContactStage;
+    const Vec3* __restrict v = a.v;
+    const Vec3* __restrict w = a.w;
+    const double* __restrict radius = a.radius;
+    const double* __restrict mass = a.mass;
+    Vec3* __restrict spring = a.spring;
+    const std::uint32_t* __restrict index = st.pair_index.data();
+    // The padding of the last vector repeats the last contact (its lanes' results are dropped).
+    const std::uint32_t padded = (n_contacts + W - 1) / W * W;
+    for (int f = F::rx; f <= F::d2; ++f) {
+      double* __restrict column = st.field(static_cast<F::Field>(f));
+      for (std::uint32_t c = n_contacts; c < padded; ++c) column[c] = column[n_contacts - 1];
+    }
+    ForceSink<mode == Mode::stored ? Mode::direct : mode, want_sums> sink(a, sums, st, scratch, index[0]);
+    for (std::uint32_t c = 0; c < n_contacts; c += W) {
+      auto load = [&](F::Field f) {
+        R r;
+        std::memcpy(&r, st.field(f) + c, sizeof r);
+        return r;
+      };
+      std::uint32_t I[W], J[W], K[W];
+      for (int l = 0; l < W; ++l) {
+        const std::uint32_t q = std::min(c + l, n_contacts - 1);
+        I[l] = index[3 * q];
+        J[l] = index[3 * q + 1];
+        K[l] = index[3 * q + 2];
+      }
+      ContactInputT<R> in;
+      VecOf<R> vi, vj;
+      R m_i, m_j;
+      LaneHistory<R> h;
+      for (int l = 0; l < W; ++l) {
+        in.r_i[l] = radius[I[l]];
+        in.r_j[l] = radius[J[l]];
+        m_i[l] = mass[I[l]];
+        m_j[l] = mass[J[l]];
+        vi.x[l] = v[I[l]].x; vi.y[l] = v[I[l]].y; vi.z[l] = v[I[l]].z;
+        vj.x[l] = v[J[l]].x; vj.y[l] = v[J[l]].y; vj.z[l] = v[J[l]].z;
+        in.w_i.x[l] = w[I[l]].x; in.w_i.y[l] = w[I[l]].y; in.w_i.z[l] = w[I[l]].z;
+        in.w_j.x[l] = w[J[l]].x; in.w_j.y[l] = w[J[l]].y; in.w_j.z[l] = w[J[l]].z;
+        if constexpr (Law::has_tangential) {
+          h.tangential_spring.x[l] = spring[K[l]].x;
+          h.tangential_spring.y[l] = spring[K[l]].y;
+          h.tangential_spring.z[l] = spring[K[l]].z;
+        }
+      }
+      const VecOf<R> rij{load(F::rx), load(F::ry), load(F::rz)};
+      const R d2 = load(F::d2);
+      const R dist = square_root(d2);
+      const R inv_d2 = 1.0 / d2;
+      in.n = (dist * inv_d2) * rij;
+      in.overlap = (in.r_i + in.r_j) - dist;
+      in.v_rel = vi - vj;
+      in.m_eff = m_i * m_j / (m_i + m_j);
+      in.dt = dt;
+      const PairForceT<R> pf = Law::finish(Law::start(in, h, law), h, law);
+      const std::uint32_t n_lanes = std::min<std::uint32_t>(W, n_contacts - c);
+      for (std::uint32_t l = 0; l < n_lanes; ++l) {
+        if constexpr (Law::has_tangential) spring[K[l]] = lane(h.tangential_spring, l);
+        if constexpr (mode == Mode::stored)
+          add_contact<mode, want_sums>(a, sums, scratch, st, c + l, lane(pf.force, l), lane(pf.torque_i, l), lane(pf.torque_j, l));
+        else
+          sink.add(c + l, lane(pf.force, l), lane(pf.torque_i, l), lane(pf.torque_j, l));
+      }
+    }
+    if constexpr (mode != Mode::stored) sink.flush();
   }
 
   // Pass 2c: the staged results to the particles and springs, contact by contact in pair order.
