@@ -139,9 +139,11 @@ struct KernelBuffers {
 };
 
 
-// One block's contacts in a structure of arrays: pass 1 writes the pair geometry and indices,
-// the gather the partner data, the law its results; each field is a contiguous run of
-// `capacity` doubles, so the law loads and stores whole vectors of contacts.
+// One block's contacts, in groups of 8 (an array of structures of arrays): pass 1 writes the
+// pair geometry and indices, the gather the partner data, the law its results. Within a group
+// each field holds 8 contacts side by side, so the law loads and stores whole vectors; every
+// field of a contact is at a fixed offset from its slot, so the passes that go contact by
+// contact need one pointer, not one per field.
 struct ContactStage {
   enum Field {
     rx, ry, rz, d2,        // r_ij = x_i - x_j and |r_ij|^2 (pass 1)
@@ -152,18 +154,28 @@ struct ContactStage {
     fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz,  // the law's force on i and torques
     n_fields
   };
+  static constexpr std::size_t kGroup = 8;                 // contacts per group
+  static constexpr std::size_t kGroupDoubles = n_fields * kGroup;
   std::vector<double> data;
   std::vector<std::uint32_t> pair_index;  // i, j, k of contact c at 3c, 3c+1, 3c+2
   std::size_t capacity = 0;
 
-  // Room for n contacts plus the padding of a last, partly filled vector of 8.
+  // Room for n contacts plus the padding of a last, partly filled group.
   void reserve(std::size_t n) {
-    if (n + 8 <= capacity) return;
-    capacity = (n + 8 + 63) / 64 * 64;
-    data.assign(n_fields * capacity, 0.0);
+    if (n + kGroup <= capacity) return;
+    capacity = (n + kGroup + 63) / 64 * 64;
+    data.assign(capacity / kGroup * kGroupDoubles, 0.0);
     pair_index.assign(3 * capacity, 0);
   }
-  double* field(Field f) { return data.data() + f * capacity; }
+  // Contact c's slot: its field f is at slot(c)[f * kGroup].
+  double* slot(std::uint32_t c) { return data.data() + (c / kGroup) * kGroupDoubles + c % kGroup; }
+  static constexpr std::size_t at(Field f) { return static_cast<std::size_t>(f) * kGroup; }
+  // Fields copied from contact `from` to contact `to` (padding).
+  void copy(std::uint32_t from, std::uint32_t to, Field first, Field last) {
+    const double* a = slot(from);
+    double* b = slot(to);
+    for (int f = first; f <= last; ++f) b[at(static_cast<Field>(f))] = a[at(static_cast<Field>(f))];
+  }
 };
 
 template <class Law>
@@ -373,10 +385,7 @@ class ContactForceKernel {
     Vec3* __restrict spring = a.spring;
     HistoryRest* __restrict rest = a.rest;
     PairForce* __restrict stored = a.stored;
-    double* __restrict rx = stage.field(ContactStage::rx);
-    double* __restrict ry = stage.field(ContactStage::ry);
-    double* __restrict rz = stage.field(ContactStage::rz);
-    double* __restrict d2s = stage.field(ContactStage::d2);
+    using F = ContactStage;
     std::uint32_t* __restrict index = stage.pair_index.data();
     std::uint32_t n = 0;
     for (std::size_t i = i0; i < i1; ++i) {
@@ -391,10 +400,11 @@ class ContactForceKernel {
         const std::uint32_t in_contact = !(d2 >= rsum * rsum);
         const std::uint32_t was_touching = touching[k];
         // Branch-free append: always written, kept only if in contact.
-        rx[n] = rij.x;
-        ry[n] = rij.y;
-        rz[n] = rij.z;
-        d2s[n] = d2;
+        double* __restrict e = stage.slot(n);
+        e[F::at(F::rx)] = rij.x;
+        e[F::at(F::ry)] = rij.y;
+        e[F::at(F::rz)] = rij.z;
+        e[F::at(F::d2)] = d2;
         index[3 * n] = static_cast<std::uint32_t>(i);
         index[3 * n + 1] = j;
         index[3 * n + 2] = k;
@@ -418,8 +428,10 @@ class ContactForceKernel {
   // The law's input for contact c, one contact at a time.
   RHEODEM_INLINE static ContactInput contact_input(const Arrays& a, ContactStage& st, std::uint32_t c, double dt) {
     const std::uint32_t i = st.pair_index[3 * c], j = st.pair_index[3 * c + 1];
-    const Vec3 rij{st.field(ContactStage::rx)[c], st.field(ContactStage::ry)[c], st.field(ContactStage::rz)[c]};
-    const double d2 = st.field(ContactStage::d2)[c];
+    using F = ContactStage;
+    const double* e = st.slot(c);
+    const Vec3 rij{e[F::at(F::rx)], e[F::at(F::ry)], e[F::at(F::rz)]};
+    const double d2 = e[F::at(F::d2)];
     // 1/|r| as |r| (1/|r|^2): the sqrt and the division run in parallel, not in series.
     const double dist = std::sqrt(d2);
     const double inv_d2 = 1.0 / d2;
@@ -465,40 +477,32 @@ class ContactForceKernel {
     const double* __restrict mass = a.mass;
     const Vec3* __restrict spring = a.spring;
     const std::uint32_t* __restrict index = st.pair_index.data();
-    double* __restrict vx = st.field(F::vx), * __restrict vy = st.field(F::vy), * __restrict vz = st.field(F::vz);
-    double* __restrict wix = st.field(F::wix), * __restrict wiy = st.field(F::wiy), * __restrict wiz = st.field(F::wiz);
-    double* __restrict wjx = st.field(F::wjx), * __restrict wjy = st.field(F::wjy), * __restrict wjz = st.field(F::wjz);
-    double* __restrict ri = st.field(F::ri), * __restrict rj = st.field(F::rj);
-    double* __restrict mi = st.field(F::mi), * __restrict mj = st.field(F::mj);
-    double* __restrict sx = st.field(F::sx), * __restrict sy = st.field(F::sy), * __restrict sz = st.field(F::sz);
     for (std::uint32_t c = 0; c < n_contacts; ++c) {
       const std::uint32_t i = index[3 * c], j = index[3 * c + 1];
+      double* __restrict e = st.slot(c);
       const Vec3 vij = v[i] - v[j];
-      vx[c] = vij.x;
-      vy[c] = vij.y;
-      vz[c] = vij.z;
-      wix[c] = w[i].x;
-      wiy[c] = w[i].y;
-      wiz[c] = w[i].z;
-      wjx[c] = w[j].x;
-      wjy[c] = w[j].y;
-      wjz[c] = w[j].z;
-      ri[c] = radius[i];
-      rj[c] = radius[j];
-      mi[c] = mass[i];
-      mj[c] = mass[j];
+      e[F::at(F::vx)] = vij.x;
+      e[F::at(F::vy)] = vij.y;
+      e[F::at(F::vz)] = vij.z;
+      e[F::at(F::wix)] = w[i].x;
+      e[F::at(F::wiy)] = w[i].y;
+      e[F::at(F::wiz)] = w[i].z;
+      e[F::at(F::wjx)] = w[j].x;
+      e[F::at(F::wjy)] = w[j].y;
+      e[F::at(F::wjz)] = w[j].z;
+      e[F::at(F::ri)] = radius[i];
+      e[F::at(F::rj)] = radius[j];
+      e[F::at(F::mi)] = mass[i];
+      e[F::at(F::mj)] = mass[j];
       if constexpr (Law::has_tangential) {
         const Vec3 s = spring[index[3 * c + 2]];
-        sx[c] = s.x;
-        sy[c] = s.y;
-        sz[c] = s.z;
+        e[F::at(F::sx)] = s.x;
+        e[F::at(F::sy)] = s.y;
+        e[F::at(F::sz)] = s.z;
       }
     }
     const std::uint32_t padded = (n_contacts + W - 1) / W * W;
-    for (int f = 0; f < F::fx; ++f) {
-      double* __restrict column = st.field(static_cast<F::Field>(f));
-      for (std::uint32_t c = n_contacts; c < padded; ++c) column[c] = column[n_contacts - 1];
-    }
+    for (std::uint32_t c = n_contacts; c < padded; ++c) st.copy(n_contacts - 1, c, F::rx, F::sz);
   }
 
   // The fields of ContactHistory that lane-capable parts use, for W contacts.
@@ -516,10 +520,10 @@ class ContactForceKernel {
     using F = ContactStage;
     auto load = [&](F::Field f, std::uint32_t c) {
       R r;
-      std::memcpy(&r, st.field(f) + c, sizeof r);
+      std::memcpy(&r, st.slot(c) + F::at(f), sizeof r);
       return r;
     };
-    auto store = [&](F::Field f, std::uint32_t c, R r) { std::memcpy(st.field(f) + c, &r, sizeof r); };
+    auto store = [&](F::Field f, std::uint32_t c, R r) { std::memcpy(st.slot(c) + F::at(f), &r, sizeof r); };
     for (std::uint32_t c = 0; c < n_contacts; c += W) {
       const VecOf<R> rij{load(F::rx, c), load(F::ry, c), load(F::rz, c)};
       const R d2 = load(F::d2, c);
@@ -571,15 +575,12 @@ class ContactForceKernel {
     const std::uint32_t* __restrict index = st.pair_index.data();
     // The padding of the last vector repeats the last contact (its lanes' results are dropped).
     const std::uint32_t padded = (n_contacts + W - 1) / W * W;
-    for (int f = F::rx; f <= F::d2; ++f) {
-      double* __restrict column = st.field(static_cast<F::Field>(f));
-      for (std::uint32_t c = n_contacts; c < padded; ++c) column[c] = column[n_contacts - 1];
-    }
+    for (std::uint32_t c = n_contacts; c < padded; ++c) st.copy(n_contacts - 1, c, F::rx, F::d2);
     ForceSink<mode == Mode::stored ? Mode::direct : mode, want_sums> sink(a, sums, st, scratch, index[0]);
     for (std::uint32_t c = 0; c < n_contacts; c += W) {
       auto load = [&](F::Field f) {
         R r;
-        std::memcpy(&r, st.field(f) + c, sizeof r);
+        std::memcpy(&r, st.slot(c) + F::at(f), sizeof r);
         return r;
       };
       std::uint32_t I[W], J[W], K[W];
@@ -640,24 +641,35 @@ class ContactForceKernel {
     using F = ContactStage;
     Vec3* __restrict spring = a.spring;
     const std::uint32_t* __restrict index = st.pair_index.data();
-    const double* __restrict fx = st.field(F::fx), * __restrict fy = st.field(F::fy), * __restrict fz = st.field(F::fz);
-    const double* __restrict tix = st.field(F::tix), * __restrict tiy = st.field(F::tiy), * __restrict tiz = st.field(F::tiz);
-    const double* __restrict tjx = st.field(F::tjx), * __restrict tjy = st.field(F::tjy), * __restrict tjz = st.field(F::tjz);
-    const double* __restrict sx = st.field(F::sx), * __restrict sy = st.field(F::sy), * __restrict sz = st.field(F::sz);
     if constexpr (mode == Mode::stored) {
       for (std::uint32_t c = 0; c < n_contacts; ++c) {
-        if constexpr (Law::has_tangential) spring[index[3 * c + 2]] = {sx[c], sy[c], sz[c]};
-        add_contact<mode, want_sums>(a, sums, scratch, st, c, {fx[c], fy[c], fz[c]}, {tix[c], tiy[c], tiz[c]},
-                                     {tjx[c], tjy[c], tjz[c]});
+        const double* e = st.slot(c);
+        if constexpr (Law::has_tangential) spring[index[3 * c + 2]] = {e[F::at(F::sx)], e[F::at(F::sy)], e[F::at(F::sz)]};
+        add_contact<mode, want_sums>(a, sums, scratch, st, c, force_of(e), torque_i_of(e), torque_j_of(e));
       }
       return;
     }
     ForceSink<mode, want_sums> sink(a, sums, st, scratch, index[0]);
     for (std::uint32_t c = 0; c < n_contacts; ++c) {
-      if constexpr (Law::has_tangential) spring[index[3 * c + 2]] = {sx[c], sy[c], sz[c]};
-      sink.add(c, {fx[c], fy[c], fz[c]}, {tix[c], tiy[c], tiz[c]}, {tjx[c], tjy[c], tjz[c]});
+      const double* e = st.slot(c);
+      if constexpr (Law::has_tangential) spring[index[3 * c + 2]] = {e[F::at(F::sx)], e[F::at(F::sy)], e[F::at(F::sz)]};
+      sink.add(c, force_of(e), torque_i_of(e), torque_j_of(e));
     }
     sink.flush();
+  }
+
+  // A staged contact's results.
+  static Vec3 force_of(const double* e) {
+    using F = ContactStage;
+    return {e[F::at(F::fx)], e[F::at(F::fy)], e[F::at(F::fz)]};
+  }
+  static Vec3 torque_i_of(const double* e) {
+    using F = ContactStage;
+    return {e[F::at(F::tix)], e[F::at(F::tiy)], e[F::at(F::tiz)]};
+  }
+  static Vec3 torque_j_of(const double* e) {
+    using F = ContactStage;
+    return {e[F::at(F::tjx)], e[F::at(F::tjy)], e[F::at(F::tjz)]};
   }
 
   // Adds the contacts' forces to the particles, in pair order (direct and chunked modes). The
@@ -739,7 +751,9 @@ class ContactForceKernel {
   RHEODEM_INLINE static void add_sums(const Arrays& a, ContactSums& sums, ContactStage& st, std::uint32_t c,
                                       const Vec3& force) {
     const std::uint32_t i = st.pair_index[3 * c], j = st.pair_index[3 * c + 1];
-    const Vec3 rij{st.field(ContactStage::rx)[c], st.field(ContactStage::ry)[c], st.field(ContactStage::rz)[c]};
+    using F = ContactStage;
+    const double* e = st.slot(c);
+    const Vec3 rij{e[F::at(F::rx)], e[F::at(F::ry)], e[F::at(F::rz)]};
     add_outer(sums.virial[i], rij, force);
     ++sums.contacts[i];
     if (j >= a.n_owned) ++sums.ghost_contacts[i];
