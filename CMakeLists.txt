@@ -67,6 +67,7 @@ add_library(rheodem_engine STATIC
   boundaries/stress_control.cpp
   analysis/run_file.cpp
   analysis/time_series.cpp
+  analysis/target_error.cpp
   analysis/checkpoint.cpp
   analysis/run_guard.cpp
   analysis/steady_reader.cpp

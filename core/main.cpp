@@ -4,7 +4,7 @@
 // 3 stopped by SIGTERM/SIGINT/SIGUSR1 after writing a checkpoint (resume with --resume),
 // 4 invariant violated (NaN, exploding velocity, lost particle; last good step checkpointed).
 //   rheodem check CONFIG [--set ...]      validate and print the resolved config
-//   rheodem sweep plan|status|collect SWEEP   a sweep of runs (analysis/sweep.hpp, cluster/)
+//   rheodem sweep plan|status|collect|record SWEEP   a sweep of runs (analysis/sweep.hpp, cluster/)
 //   rheodem cg RUN.h5 CONFIG [--set ...] [-o OUT.h5]   coarse-grain stored snapshots
 //   rheodem --help | --version
 #include <mpi.h>
@@ -64,6 +64,7 @@ void print_steady(const SimpleShearResult& r) {
               s.phi.mean, s.phi.error, s.C.mean, s.C.error, s.C_no_rattlers.mean, s.C_no_rattlers.error,
               s.rattler_fraction.mean);
   std::printf("  steady from strain %.3g on (first window of the same length that passes)\n", s.onset_strain);
+  std::printf("  stopped by: %s\n", r.stopped_by.c_str());
   std::printf("cost: preparation %ld steps %.1f s, shear %ld steps %.1f s\n", r.preparation_steps,
               r.preparation_seconds, r.shear_steps, r.shear_seconds);
 }

@@ -138,6 +138,20 @@ void read_time(Config& cfg, SceneConfig& s) {
   s.skin = s.particles.mean_diameter * cfg.get_double("neighbor.skin_over_diameter", 0.2, Range::left_open(0.0, 2.0));
 }
 
+// steady.target_error = {mu = 0.01, phi = 0.001, C = 0.005}: any non-empty subset of the three,
+// each a relative standard error in (0, 1).
+void read_target_error(Config& cfg, SceneConfig& s) {
+  if (!cfg.has("steady.target_error")) return;
+  const Range relative = Range::open(0.0, 1.0);
+  TargetError& t = s.steady_target;
+  t.mu = cfg.optional_double("steady.target_error.mu", relative).value_or(0);
+  t.phi = cfg.optional_double("steady.target_error.phi", relative).value_or(0);
+  t.C = cfg.optional_double("steady.target_error.C", relative).value_or(0);
+  if (!t.any())
+    throw ConfigError("config key 'steady.target_error' must be a table of relative errors with at least one of mu, phi, C, "
+                      "each in (0, 1), e.g. {mu = 0.01, phi = 0.001, C = 0.005}");
+}
+
 void read_simple_shear(Config& cfg, SceneConfig& s) {
   const double d = s.particles.mean_diameter, rho = s.particles.density, k = s.contact.normal.k1;
   s.shear_mode = cfg.get_choice("shear.mode", "stress_controlled", {"stress_controlled", "constant_volume"});
@@ -181,6 +195,7 @@ void read_simple_shear(Config& cfg, SceneConfig& s) {
   s.steady_min_strain = cfg.get_double("steady.min_strain", 1.0, Range::non_negative());
   s.steady_window_strain = cfg.get_double("steady.window_strain", 2.0, Range::positive());
   s.steady_tolerance = cfg.get_double("steady.tolerance", 0.02, Range::positive());
+  read_target_error(cfg, s);
   // (with a round-off margin: 0.1 + 0.2 must fit in a run of 0.3)
   if (s.steady_min_strain + s.steady_window_strain > s.strain * (1 + 1e-9))
     throw ConfigError("config: 'steady.min_strain' + 'steady.window_strain' = " +

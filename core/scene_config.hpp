@@ -53,6 +53,13 @@ struct CheckpointInputs {
   std::int64_t invariant_interval = 100;   // steps between NaN/velocity/particle-set checks
 };
 
+// steady.target_error: relative standard errors of mu, phi, C at which a run may stop before
+// run.strain (analysis/target_error.hpp); 0 means "no target for this quantity".
+struct TargetError {
+  double mu = 0, phi = 0, C = 0;
+  bool any() const { return mu > 0 || phi > 0 || C > 0; }
+};
+
 struct SceneConfig {
   std::string type;
   std::uint64_t seed = 1;
@@ -80,6 +87,7 @@ struct SceneConfig {
   // steady state
   double steady_min_strain = 0, steady_window_strain = 0;
   double steady_tolerance = 0; // allowed relative drift of p, mu, phi over the window
+  TargetError steady_target;   // empty: run the fixed run.strain
 
   // output
   std::string output_file;

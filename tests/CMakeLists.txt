@@ -79,3 +79,7 @@ add_executable(test_wedge_parallel test_wedge_parallel.cpp mpi_test_main.cpp)
 target_link_libraries(test_wedge_parallel PRIVATE rheodem_engine GTest::gtest)
 add_test(NAME test_wedge_parallel_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_wedge_parallel>)
 set_tests_properties(test_wedge_parallel_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
+# The target-error stop (steady.target_error): early stop on loose targets, the cap on impossible
+# ones, the same decision after a restart (tests/test_target_error.sh, ~15 s).
+add_test(NAME test_target_error COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_target_error.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_target_error PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1" TIMEOUT 120)

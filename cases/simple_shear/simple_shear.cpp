@@ -12,6 +12,7 @@
 #include "analysis/checkpoint.hpp"
 #include "analysis/run_guard.hpp"
 #include "analysis/snapshots.hpp"
+#include "analysis/target_error.hpp"
 #include "boundaries/stress_control.hpp"
 #include "cases/packing.hpp"
 #include "core/progress.hpp"
@@ -148,8 +149,13 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
     if (ck) cgs.back()->load(ck->extras);
     sim.add_observer(cgs.back());
   }
+  const SteadyWindow window{s.steady_min_strain, s.steady_window_strain, s.steady_tolerance, s.steady_target.any()};
+  auto target = std::make_shared<TargetErrorStop>(s.steady_target, window, s.particles.mean_diameter,
+                                                  s.particles.density, s.contact.normal.k1, s.shear_rate);
+  if (ck) target->load(ck->extras);
   const long steps = std::lround(s.strain / (s.shear_rate * s.dt));  // run.steps round-trips exactly
-  const long remaining = std::max(0L, steps - (sim.step_count() - shear_start_step));
+  // A run restarted from the checkpoint of a run that stopped on its targets stops at once.
+  const long remaining = target->met() ? 0L : std::max(0L, steps - (sim.step_count() - shear_start_step));
   sim.add_observer(std::make_shared<ProgressObserver>("shear", remaining, s.quiet || domain.rank() != 0));
   std::shared_ptr<RunGuard> guard;
   if (guarded) {
@@ -159,7 +165,7 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
     g.config_toml = options.config_toml;
     g.diameter = s.particles.mean_diameter;
     g.dt_over_tc = s.dt / s.derived.contact_time_mean;
-    guard = std::make_shared<RunGuard>(g, options.comm, [&, series, control, cgs](CheckpointExtras& x) {
+    guard = std::make_shared<RunGuard>(g, options.comm, [&, series, control, cgs, target](CheckpointExtras& x) {
       x.strings["scene.phase"] = "shear";
       x.numbers["scene.shear_start_step"] = static_cast<double>(shear_start_step);
       x.numbers["scene.preparation_steps"] = static_cast<double>(result.preparation_steps);
@@ -169,12 +175,14 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
       x.numbers["stress_control.last_error"] = control ? control->last_error() : 0.0;
       x.numbers["output.snapshots_written"] = file ? static_cast<double>(file->snapshot_count()) : 0.0;
       series->save(x);
+      target->save(x);
       for (const auto& o : cgs) o->save(x);
     });
     sim.add_observer(guard);
   }
   auto t0 = std::chrono::steady_clock::now();
-  sim.run(remaining, [&] { return guard && guard->stop_requested(); });
+  // Every rank holds the same samples (global sums), so all decide the same step.
+  sim.run(remaining, [&] { return (guard && guard->stop_requested()) || target->met(series->samples()); });
   result.shear_steps = sim.step_count() - shear_start_step;
   result.shear_seconds = seconds_since(t0);
   if (guard) {
@@ -197,10 +205,13 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
                   o->evaluations(), secs, 100 * secs / result.shear_seconds);
   }
 
-  result.steady = detect_steady_state(series->samples(), s.steady_min_strain, s.steady_window_strain,
+  const double end_strain = series->samples().empty() ? 0.0 : series->samples().back().strain;
+  result.steady = detect_steady_state(series->samples(), s.steady_min_strain, window.length(end_strain),
                                       s.steady_tolerance, s.particles.mean_diameter, s.particles.density,
                                       s.contact.normal.k1, s.shear_rate);
   const SteadyState& st = result.steady;
+  const RelativeErrors rel = relative_errors(st);
+  result.stopped_by = stop_reason(s.steady_target, target->met());
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
   const double memory = domain.sum(ru.ru_maxrss * 1024.0);  // peak resident memory, all ranks
@@ -219,8 +230,11 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
          {"preparation_steps", static_cast<double>(result.preparation_steps)},
          {"shear_steps", static_cast<double>(result.shear_steps)},
          {"preparation_seconds", result.preparation_seconds}, {"shear_seconds", result.shear_seconds},
-         {"peak_memory_bytes_all_ranks", memory}},
-        {{"reason", st.reason}});
+         {"peak_memory_bytes_all_ranks", memory},
+         {"target_error_met", target->met() ? 1.0 : 0.0}, {"target_mu", s.steady_target.mu},
+         {"target_phi", s.steady_target.phi}, {"target_C", s.steady_target.C}, {"mu_rel_err", rel.mu},
+         {"phi_rel_err", rel.phi}, {"C_rel_err", rel.C}, {"strain_cap", s.strain}},
+        {{"reason", st.reason}, {"stopped_by", result.stopped_by}});
     file->flush();
   }
   return result;

@@ -22,6 +22,7 @@ struct SimpleShearResult {
   long resumed_from_step = -1;   // step of the checkpoint the run continued from (-1: fresh)
   long preparation_steps = 0, shear_steps = 0;
   double preparation_seconds = 0, shear_seconds = 0;
+  std::string stopped_by;        // "target_error", "strain_cap" or "strain" (analysis/target_error.hpp)
 };
 
 // Checkpoints cover the shear phase (the preparation is repeated from the seed if a run stops
