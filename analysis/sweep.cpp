@@ -8,6 +8,7 @@
 #include <toml++/toml.h>
 
 #include "analysis/steady_reader.hpp"
+#include "analysis/sweep_table.hpp"
 #include "core/config.hpp"
 #include "core/scene_config.hpp"
 
@@ -145,11 +146,24 @@ void resolve(SweepPoint& p) {
   p.inertial_number = s.inertial_number;
   p.strain = s.strain;
   p.steps = s.strain / (s.shear_rate * s.dt);
+  p.min_strain = s.steady_min_strain;
+  p.window_strain = s.steady_window_strain;
+  p.target_mu = s.steady_target.mu;
+  p.target_phi = s.steady_target.phi;
+  p.target_C = s.steady_target.C;
+}
+
+// Marks the points whose row the sweep's table holds (a table that does not exist yet holds none).
+void mark_tabled_points(Sweep& sw) {
+  if (sw.table.empty() || !std::filesystem::exists(sw.table)) return;
+  const SweepTable t = read_table(sw.table);
+  const std::set<std::string> names(t.point.begin(), t.point.end());
+  for (SweepPoint& p : sw.points) p.in_table = names.count(p.name) > 0;
 }
 
 }  // namespace
 
-Sweep read_sweep(const std::string& path, const std::string& output_dir) {
+Sweep read_sweep(const std::string& path, const std::string& output_dir, const std::string& table) {
   toml::table root;
   try {
     root = toml::parse_file(path);
@@ -165,13 +179,16 @@ Sweep read_sweep(const std::string& path, const std::string& output_dir) {
   const toml::table* head = root["sweep"].as_table();
   if (!head) throw ConfigError("sweep file '" + path + "' needs a [sweep] table with name and output_dir");
   for (const auto& [k, v] : *head)
-    if (k.str() != "name" && k.str() != "output_dir" && k.str() != "set")
-      throw ConfigError("unknown sweep key 'sweep." + std::string(k.str()) + "' (allowed: name, output_dir, set)");
+    if (k.str() != "name" && k.str() != "output_dir" && k.str() != "set" && k.str() != "table")
+      throw ConfigError("unknown sweep key 'sweep." + std::string(k.str()) + "' (allowed: name, output_dir, set, table)");
   Sweep sw;
   sw.source = path;
   sw.name = required_string(*head, "name", "sweep");
   sw.output_dir = output_dir.empty() ? required_string(*head, "output_dir", "sweep") : output_dir;
   const std::vector<std::string> common = read_sets(*head, "sweep.set");
+  sw.table = table.empty() && head->get("table") ? required_string(*head, "table", "sweep") : table;
+  if (!sw.table.empty() && !sw.table.ends_with(".csv"))
+    throw ConfigError("sweep key 'sweep.table' = \"" + sw.table + "\": allowed a CSV file (ending in .csv), the committed table");
 
   const toml::array* variants = root["variant"].as_array();
   if (!variants || variants->empty()) throw ConfigError("sweep file '" + path + "' needs at least one [[variant]]");
@@ -200,6 +217,7 @@ Sweep read_sweep(const std::string& path, const std::string& output_dir) {
       sw.points.push_back(std::move(p));
     }
   }
+  mark_tabled_points(sw);
   return sw;
 }
 
@@ -208,15 +226,23 @@ double estimated_core_seconds(const SweepPoint& p, double seconds_per_particle_s
   return seconds_per_particle_step * static_cast<double>(p.particles) * (p.steps + preparation_steps);
 }
 
+double estimated_core_seconds(const SweepPoint& p, double seconds_per_particle_step, double strain) {
+  SweepPoint shorter = p;
+  shorter.steps = p.strain > 0 ? p.steps * strain / p.strain : p.steps;
+  return estimated_core_seconds(shorter, seconds_per_particle_step);
+}
+
 std::string run_command_line(const SweepPoint& p, const std::string& exe) {
   std::string line = exe + " run " + p.config;
   for (const std::string& s : p.sets) line += " --set " + (s.find('"') == std::string::npos ? s : "'" + s + "'");
-  return line + " -o " + p.run_file;
+  // --resume: an interrupted point continues from its newest checkpoint, if one is here.
+  return line + " -o " + p.run_file + " --resume";
 }
 
 const char* to_string(PointState s) {
   switch (s) {
     case PointState::finished: return "finished";
+    case PointState::in_table: return "in_table";
     case PointState::failed: return "failed";
     case PointState::missing: return "missing";
   }
@@ -229,6 +255,7 @@ std::string failure_marker(const SweepPoint& p) {
 
 PointState point_state(const SweepPoint& p) {
   if (read_steady_attributes(p.run_file)) return PointState::finished;
+  if (p.in_table) return PointState::in_table;
   std::error_code ec;
   return std::filesystem::exists(failure_marker(p), ec) ? PointState::failed : PointState::missing;
 }

@@ -1,6 +1,13 @@
 #include "analysis/sweep_commands.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <optional>
 #include <stdexcept>
 
 #include "analysis/rheology_fit.hpp"
@@ -12,6 +19,56 @@ namespace rheodem {
 
 namespace {
 
+// The strain a point is expected to run. Without targets: run.strain. With targets: relative
+// standard errors of block averages fall as 1/sqrt(S N) over a window of S strain and N
+// particles, so the nearest row of the reference table (same variant if it has one, nearest in
+// log I and log p*) gives the window that meets every target, capped at run.strain.
+struct StrainEstimate {
+  double strain = 0;
+  std::string basis;
+};
+
+StrainEstimate expected_strain(const SweepPoint& p, const SweepTable* ref) {
+  if (!p.has_targets()) return {p.strain, "fixed strain"};
+  if (!ref || ref->rows() == 0) return {p.strain, "cap (no reference table)"};
+  bool same_variant = false;
+  for (const auto& v : ref->variant) same_variant |= v == p.variant;
+  const auto& I = ref->column("I");
+  const auto& ps = ref->column("p_star");
+  std::size_t best = ref->rows();
+  double best_d = INFINITY;
+  for (std::size_t r = 0; r < ref->rows(); ++r) {
+    if (same_variant && ref->variant[r] != p.variant) continue;
+    const double d = std::hypot(std::log10(I[r] / p.inertial_number), std::log10(ps[r] / p.p_star));
+    if (d < best_d) best_d = d, best = r;
+  }
+  const double S_ref = ref->column("strain_averaged")[best], N_ref = ref->column("N")[best];
+  double window = p.window_strain;
+  for (auto [q, target] : {std::pair{"mu", p.target_mu}, {"phi", p.target_phi}, {"C", p.target_C}}) {
+    if (target <= 0) continue;
+    const double rel = ref->column(std::string(q) + "_err")[best] / std::abs(ref->column(q)[best]);
+    window = std::max(window, S_ref * N_ref / static_cast<double>(p.particles) * (rel / target) * (rel / target));
+  }
+  const double strain = std::min(p.strain, p.min_strain + window);
+  return {strain, (strain < p.strain ? "targets, errors of " : "cap, errors of ") + ref->point[best]};
+}
+
+bool done(PointState s) { return s == PointState::finished || s == PointState::in_table; }
+
+// An exclusive lock on a file beside the table, held while the table is read, merged and replaced.
+class TableLock {
+ public:
+  explicit TableLock(const std::string& path) : fd_(::open(path.c_str(), O_CREAT | O_RDWR, 0644)) {
+    if (fd_ < 0 || ::flock(fd_, LOCK_EX) != 0) throw std::runtime_error("cannot lock '" + path + "'");
+  }
+  ~TableLock() { ::close(fd_); }
+  TableLock(const TableLock&) = delete;
+  TableLock& operator=(const TableLock&) = delete;
+
+ private:
+  int fd_;
+};
+
 void print_tsv(std::size_t index, const SweepPoint& p, const std::string& exe) {
   std::printf("%zu\t%s\t%s\t%s\t%s\n", index, p.name.c_str(), p.run_file.c_str(), failure_marker(p).c_str(),
               run_command_line(p, exe).c_str());
@@ -20,7 +77,7 @@ void print_tsv(std::size_t index, const SweepPoint& p, const std::string& exe) {
 }  // namespace
 
 int sweep_plan(const std::string& sweep_file, const SweepPlanOptions& o) {
-  const Sweep sw = read_sweep(sweep_file, o.output_dir);
+  const Sweep sw = read_sweep(sweep_file, o.output_dir, o.table);
   if (o.count) {
     std::printf("%zu\n", sw.points.size());
     return 0;
@@ -29,47 +86,62 @@ int sweep_plan(const std::string& sweep_file, const SweepPlanOptions& o) {
     if (o.point >= static_cast<long>(sw.points.size()))
       throw ConfigError("--point " + std::to_string(o.point) + " is out of range: the sweep has points 0.." +
                         std::to_string(sw.points.size() - 1));
-    if (o.pending_only && point_state(sw.points[o.point]) == PointState::finished) return 0;
+    if (o.pending_only && done(point_state(sw.points[o.point]))) return 0;
     if (o.tsv) print_tsv(o.point, sw.points[o.point], o.exe);
     else std::printf("%s\n", run_command_line(sw.points[o.point], o.exe).c_str());
     return 0;
   }
   if (o.tsv) {
     for (std::size_t i = 0; i < sw.points.size(); ++i)
-      if (!o.pending_only || point_state(sw.points[i]) != PointState::finished) print_tsv(i, sw.points[i], o.exe);
+      if (!o.pending_only || !done(point_state(sw.points[i]))) print_tsv(i, sw.points[i], o.exe);
     return 0;
   }
-  double total = 0;
-  for (const SweepPoint& p : sw.points) total += estimated_core_seconds(p, o.seconds_per_particle_step);
-  std::printf("# sweep %s (%s): %zu points, run files in %s\n", sw.name.c_str(), sw.source.c_str(), sw.points.size(),
-              sw.output_dir.c_str());
-  std::printf("# estimated cost %.3g core-hours at %.3g s per particle-step (one core per run)\n", total / 3600,
-              o.seconds_per_particle_step);
+  std::optional<SweepTable> reference;
+  if (!sw.table.empty() && std::filesystem::exists(sw.table)) reference = read_table(sw.table);
+  double cap = 0, expected = 0, pending = 0;
+  std::vector<StrainEstimate> est;
   for (const SweepPoint& p : sw.points) {
+    est.push_back(expected_strain(p, reference ? &*reference : nullptr));
+    cap += estimated_core_seconds(p, o.seconds_per_particle_step);
+    const double e = estimated_core_seconds(p, o.seconds_per_particle_step, est.back().strain);
+    expected += e;
+    if (!done(point_state(p))) pending += e;
+  }
+  std::printf("# sweep %s (%s): %zu points, run files in %s%s%s\n", sw.name.c_str(), sw.source.c_str(), sw.points.size(),
+              sw.output_dir.c_str(), sw.table.empty() ? "" : ", table ", sw.table.c_str());
+  std::printf("# estimated cost %.3g core-hours at %.3g s per particle-step (one core per run)\n", expected / 3600,
+              o.seconds_per_particle_step);
+  std::printf("# at the strain cap %.3g core-hours; points not yet finished or in the table %.3g core-hours\n", cap / 3600,
+              pending / 3600);
+  for (std::size_t i = 0; i < sw.points.size(); ++i) {
+    const SweepPoint& p = sw.points[i];
     const PointState state = point_state(p);
-    if (o.pending_only && state == PointState::finished) continue;
-    std::printf("# %s: %s, N %lld, gammadot %.4g, %.3g shear steps, ~%.0f core-s\n", p.name.c_str(), to_string(state),
-                p.particles, p.shear_rate, p.steps, estimated_core_seconds(p, o.seconds_per_particle_step));
+    if (o.pending_only && done(state)) continue;
+    std::printf("# %s: %s, N %lld, gammadot %.4g, I %.3g, strain %.3g (%s; cap %.3g), %.3g shear steps, ~%.0f core-s\n",
+                p.name.c_str(), to_string(state), p.particles, p.shear_rate, p.inertial_number, est[i].strain,
+                est[i].basis.c_str(), p.strain, p.steps * est[i].strain / p.strain,
+                estimated_core_seconds(p, o.seconds_per_particle_step, est[i].strain));
     std::printf("%s\n", run_command_line(p, o.exe).c_str());
   }
   return 0;
 }
 
-int sweep_status(const std::string& sweep_file, const std::string& output_dir) {
-  const Sweep sw = read_sweep(sweep_file, output_dir);
-  int counts[3] = {0, 0, 0};
+int sweep_status(const std::string& sweep_file, const std::string& output_dir, const std::string& table) {
+  const Sweep sw = read_sweep(sweep_file, output_dir, table);
+  int counts[4] = {0, 0, 0, 0};
   for (const SweepPoint& p : sw.points) {
     const PointState s = point_state(p);
     ++counts[static_cast<int>(s)];
     std::printf("%-28s %s\n", p.name.c_str(), to_string(s));
   }
-  std::printf("%zu points: %d finished, %d failed, %d missing\n", sw.points.size(), counts[0], counts[1], counts[2]);
+  std::printf("%zu points: %d finished, %d in table, %d failed, %d missing\n", sw.points.size(), counts[0], counts[1],
+              counts[2], counts[3]);
   return 0;
 }
 
 int sweep_collect(const std::string& sweep_file, const std::string& output_dir, const std::string& h5,
-                  const std::string& csv, bool require_complete) {
-  const Sweep sw = read_sweep(sweep_file, output_dir);
+                  const std::string& csv, bool require_complete, const std::string& table) {
+  const Sweep sw = read_sweep(sweep_file, output_dir, table);
   const SweepTable t = collect_sweep(sw);
   write_table_hdf5(t, h5, sw.name);
   if (!csv.empty()) write_table_csv(t, csv);
@@ -84,6 +156,34 @@ int sweep_collect(const std::string& sweep_file, const std::string& output_dir, 
   }();
   if (unreached) std::printf("warning: %zu point(s) did not pass the steady-state test (column reached = 0)\n", unreached);
   return require_complete && (t.failed.size() + t.missing.size()) > 0 ? 3 : 0;
+}
+
+int sweep_record(const std::string& sweep_file, const std::string& output_dir, const std::string& table, long point) {
+  const Sweep sw = read_sweep(sweep_file, output_dir, table);
+  if (sw.table.empty()) {  // runners call record after every point, with or without a table
+    std::printf("the sweep has no table (sweep.table or --table): nothing recorded\n");
+    return 0;
+  }
+  if (point >= static_cast<long>(sw.points.size()))
+    throw ConfigError("--point " + std::to_string(point) + " is out of range: the sweep has points 0.." +
+                      std::to_string(sw.points.size() - 1));
+  Sweep finished = sw;
+  finished.points.clear();
+  for (std::size_t i = 0; i < sw.points.size(); ++i)
+    if ((point < 0 || static_cast<long>(i) == point) && point_state(sw.points[i]) == PointState::finished) {
+      finished.points.push_back(sw.points[i]);
+      finished.points.back().in_table = false;  // the run file's row replaces the table's
+    }
+  const SweepTable rows = collect_sweep(finished);
+  const TableLock lock(sw.table + ".lock");
+  // Read again under the lock: another runner may have recorded a row since read_sweep.
+  const bool exists = std::filesystem::exists(sw.table);
+  const SweepTable merged = exists ? merge_tables(read_table(sw.table), rows) : rows;
+  const std::string tmp = sw.table + ".tmp." + std::to_string(::getpid());
+  write_table_csv(merged, tmp);
+  std::filesystem::rename(tmp, sw.table);
+  std::printf("recorded %zu row(s) in %s (%zu rows)\n", rows.rows(), sw.table.c_str(), merged.rows());
+  return 0;
 }
 
 int fit_command(const std::string& table, const std::string& h5, const std::string& json, double I_max,

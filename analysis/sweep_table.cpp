@@ -182,12 +182,60 @@ SweepTable read_table_hdf5(const std::string& path) {
 
 }  // namespace
 
+namespace {
+
+void append_row(SweepTable& to, const SweepTable& from, std::size_t r) {
+  to.variant.push_back(from.variant[r]);
+  to.point.push_back(from.point[r]);
+  for (std::size_t c = 0; c < to.columns.size(); ++c) to.columns[c].push_back(from.columns[c][r]);
+}
+
+void check_same_columns(const SweepTable& a, const SweepTable& b, const std::string& what) {
+  if (a.names != b.names)
+    throw std::runtime_error(what + ": its columns (" + join(b.names) + ") differ from the table's (" + join(a.names) +
+                             "); regenerate it with rheodem sweep collect");
+}
+
+std::size_t row_of(const SweepTable& t, const std::string& name) {
+  for (std::size_t r = 0; r < t.rows(); ++r)
+    if (t.point[r] == name) return r;
+  return t.rows();
+}
+
+}  // namespace
+
+SweepTable merge_tables(const SweepTable& base, const SweepTable& update) {
+  check_same_columns(base, update, "the rows to merge");
+  SweepTable out = base;
+  for (std::size_t r = 0; r < update.rows(); ++r) {
+    const std::size_t at = row_of(out, update.point[r]);
+    if (at == out.rows()) {
+      append_row(out, update, r);
+      continue;
+    }
+    out.variant[at] = update.variant[r];
+    for (std::size_t c = 0; c < out.columns.size(); ++c) out.columns[c][at] = update.columns[c][r];
+  }
+  return out;
+}
+
 SweepTable collect_sweep(const Sweep& sweep) {
   SweepTable t;
   for (const ColumnDef& c : kColumns) t.names.push_back(c.name);
   t.columns.resize(t.names.size());
+  SweepTable kept;  // the committed table's rows, for the points that finished elsewhere
+  bool any_tabled = false;
+  for (const SweepPoint& p : sweep.points) any_tabled |= p.in_table;
+  if (any_tabled) {
+    kept = read_table(sweep.table);
+    check_same_columns(t, kept, "table '" + sweep.table + "'");
+  }
   for (const SweepPoint& p : sweep.points) {
     const auto steady = read_steady_attributes(p.run_file);
+    if (!steady && p.in_table) {
+      append_row(t, kept, row_of(kept, p.name));
+      continue;
+    }
     if (!steady) {
       (point_state(p) == PointState::failed ? t.failed : t.missing).push_back(p.name);
       continue;

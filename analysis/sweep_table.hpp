@@ -21,8 +21,14 @@ struct SweepTable {
   const std::vector<double>& column(const std::string& name) const { return columns[index(name)]; }
 };
 
-// Gathers every finished point of `sweep` (see point_state); lists the others in missing/failed.
+// Gathers every finished point of `sweep` (see point_state); a point without a finished run file
+// here whose row the sweep's table holds (in_table) gets that row. Lists the others in
+// missing/failed.
 SweepTable collect_sweep(const Sweep& sweep);
+
+// `base` with the rows of `update` in place of base's rows of the same point name, and update's
+// other rows appended. Throws std::runtime_error if the columns differ.
+SweepTable merge_tables(const SweepTable& base, const SweepTable& update);
 
 void write_table_csv(const SweepTable& t, const std::string& path);
 void write_table_hdf5(const SweepTable& t, const std::string& path, const std::string& sweep_name);

@@ -1,14 +1,19 @@
 #!/usr/bin/env bash
 # Local sweep runner: runs the points of a sweep that are not finished yet, one after another
 # (or JOBS at a time), so an interrupted sweep resumes where it stopped.
-#   bash cluster/sweep_local.sh SWEEP.toml [-j JOBS] [--max K] [--out-dir DIR]
+#   bash cluster/sweep_local.sh SWEEP.toml [-j JOBS] [--max K] [--out-dir DIR] [--table T.csv]
 #     -j JOBS      runs at a time (default 1); each run uses OMP_NUM_THREADS threads (default 1)
 #     --max K      run at most K of the pending points (e.g. to split a sweep over sessions)
 #     --out-dir    directory of the run files (default: the sweep's output_dir)
+#     --table      the table of finished rows (default: the sweep's sweep.table, if any)
+# A point whose row the table holds is skipped (it finished on another machine); a point that
+# finishes here has its row recorded in the table (rheodem sweep record), so committing the
+# small table carries the sweep across machines. An interrupted point resumes from its newest
+# checkpoint beside its run file (the commands carry --resume).
 # Environment: RHEODEM (default build/rheodem). A finished point has /steady in its run file
 # (rheodem sweep status); a failed run leaves NAME.failed (its exit code) and NAME.log.
 set -euo pipefail
-usage() { echo "usage: $0 SWEEP.toml [-j JOBS] [--max K] [--out-dir DIR]" >&2; exit 2; }
+usage() { echo "usage: $0 SWEEP.toml [-j JOBS] [--max K] [--out-dir DIR] [--table T.csv]" >&2; exit 2; }
 [ $# -ge 1 ] || usage
 sweep=$1; shift
 jobs=1; max=0; outdir=()
@@ -16,7 +21,8 @@ while [ $# -gt 0 ]; do
   case "$1" in
     -j) jobs=${2:?}; shift 2 ;;
     --max) max=${2:?}; shift 2 ;;
-    --out-dir) outdir=(--out-dir "${2:?}"); shift 2 ;;
+    --out-dir) outdir+=(--out-dir "${2:?}"); shift 2 ;;
+    --table) outdir+=(--table "${2:?}"); shift 2 ;;
     *) usage ;;
   esac
 done
@@ -42,9 +48,12 @@ run_point() {
   rm -f "$marker"
   local log=${file%.h5}.log start=$SECONDS rc=0
   eval "$cmd" > "$log" 2>&1 || rc=$?
-  if [ $rc -ne 0 ]; then echo $rc > "$marker"; echo "FAILED $name (exit $rc, see $log)";
-  else echo "done $name ($((SECONDS - start)) s)"; fi
+  if [ $rc -ne 0 ]; then echo $rc > "$marker"; echo "FAILED $name (exit $rc, see $log)"; return; fi
+  local opts=(); read -ra opts <<< "$SWEEP_OPTIONS"   # --out-dir/--table (paths without spaces)
+  "$RHEODEM" sweep record "$SWEEP" "${opts[@]}" --point "$index" > /dev/null
+  echo "done $name ($((SECONDS - start)) s)"
 }
+export SWEEP=$sweep SWEEP_OPTIONS="${outdir[*]:-}"
 export -f run_point
 status=0
 xargs -d '\n' -r -P "$jobs" -n 1 bash -c 'run_point "$1"' _ < "$list" || status=$?

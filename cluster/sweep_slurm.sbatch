@@ -2,8 +2,9 @@
 # One point of a sweep per SLURM array task. Submit with cluster/sweep_submit.sh, or directly:
 #   sbatch --array=0-$((N-1)) [options] cluster/sweep_slurm.sbatch SWEEP.toml [--out-dir DIR]
 # Each task runs point $SLURM_ARRAY_TASK_ID (rheodem sweep plan --point) on --ntasks MPI ranks
-# with --cpus-per-task OpenMP threads each; a point that is already finished is skipped, so a
-# resubmitted array resumes. Override any default on the sbatch command line, e.g.
+# with --cpus-per-task OpenMP threads each; a point that is already finished (or whose row the
+# sweep's table holds) is skipped, so a resubmitted array resumes; an interrupted point continues
+# from its newest checkpoint (--resume), and a finished one records its row in the table. Override any default on the sbatch command line, e.g.
 #   sbatch --ntasks=4 --cpus-per-task=8 --time=48:00:00 --partition=long ...
 # Environment: RHEODEM (default build/rheodem, relative to the submit directory), LAUNCHER
 # (default "mpirun -np $SLURM_NTASKS --map-by slot:PE=$OMP_NUM_THREADS --bind-to core"; where the
@@ -37,4 +38,6 @@ echo "$cmd"
 rc=0
 eval "$cmd" > "${file%.h5}.log" 2>&1 || rc=$?
 if [ $rc -ne 0 ]; then echo $rc > "$marker"; echo "FAILED $name (exit $rc, see ${file%.h5}.log)"; exit $rc; fi
+# The finished point's row goes into the sweep's table (if it has one), under a lock.
+"$rheodem" sweep record "$sweep" "$@" --point "$SLURM_ARRAY_TASK_ID"
 tail -n 8 "${file%.h5}.log"

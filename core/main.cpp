@@ -225,6 +225,7 @@ int main(int argc, char** argv) {
   auto add_sweep_file = [&](CLI::App* sub) {
     sub->add_option("SWEEP", sweep_file, "sweep file (TOML)")->required()->check(CLI::ExistingFile);
     sub->add_option("--out-dir", plan_options.output_dir, "directory of the run files (overrides sweep.output_dir)");
+    sub->add_option("--table", plan_options.table, "the table of finished rows, CSV (overrides sweep.table)");
   };
   CLI::App* plan = sweep->add_subcommand("plan", "print the run command of every point (and the cost estimate)");
   add_sweep_file(plan);
@@ -243,6 +244,10 @@ int main(int argc, char** argv) {
   collect->add_option("-o,--output", table_h5, "table file (HDF5)")->required();
   collect->add_option("--csv", table_csv, "also write the table as CSV");
   collect->add_flag("--require-complete", require_complete, "exit with 3 if any point is missing or failed");
+  CLI::App* record = sweep->add_subcommand("record", "write the finished points' rows into the sweep's table");
+  add_sweep_file(record);
+  long record_point = -1;
+  record->add_option("--point", record_point, "only point K (0-based)")->check(CLI::NonNegativeNumber);
 
   CLI::App* fit = app.add_subcommand("fit", "fit mu(I,p*), phi(I,p*), C(I,p*) to a sweep table (CSV or HDF5)");
   std::string fit_table, fit_h5, fit_json;
@@ -269,8 +274,9 @@ int main(int argc, char** argv) {
     if (sweep->parsed()) {
       if (mpi.rank() != 0) return 0;
       if (plan->parsed()) return sweep_plan(sweep_file, plan_options);
-      if (status->parsed()) return sweep_status(sweep_file, plan_options.output_dir);
-      return sweep_collect(sweep_file, plan_options.output_dir, table_h5, table_csv, require_complete);
+      if (status->parsed()) return sweep_status(sweep_file, plan_options.output_dir, plan_options.table);
+      if (record->parsed()) return sweep_record(sweep_file, plan_options.output_dir, plan_options.table, record_point);
+      return sweep_collect(sweep_file, plan_options.output_dir, table_h5, table_csv, require_complete, plan_options.table);
     }
     if (cg->parsed()) return cg_command(run_path, config_path, sets, out, mpi);
     return run_command(config_path, sets, out, check->parsed(), restart, resume, mpi);

@@ -83,3 +83,7 @@ set_tests_properties(test_wedge_parallel_2ranks PROPERTIES ENVIRONMENT "OMPI_ALL
 # ones, the same decision after a restart (tests/test_target_error.sh, ~15 s).
 add_test(NAME test_target_error COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_target_error.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_target_error PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1" TIMEOUT 120)
+# A sweep that spans machines: points whose row the sweep's table holds are skipped, the others
+# run and record their rows, an interrupted point resumes from its checkpoint (tests/test_sweep_table.sh).
+add_test(NAME test_sweep_table COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_sweep_table.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_sweep_table PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1" TIMEOUT 300)
