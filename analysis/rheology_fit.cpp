@@ -60,6 +60,19 @@ std::vector<RheologyModel> make_models() {
   const auto additive = [](double I, double ps, const VectorXd& p) {
     return p[0] * (1 + std::pow(ps / p[2], p[3]) - std::pow(I / p[1], p[4]));
   };
+  // C_jamming: a jammed packing's coordination number rises above its jamming value C_J as the
+  // square root of the overlap (Z - Z_J ~ (phi - phi_J)^1/2 near jamming, and phi - phi_J ~ p* for
+  // linear contacts), and shear at inertial number I breaks contacts, less so the softer the
+  // grains (contacts last longer): C = C_J + A p*^1/2 - B I^beta p*^gamma. Every constant is an
+  // amplitude or exponent the data fix directly, unlike C_additive's C0 and p*_C, which trade
+  // off against each other when alpha is small. C_jamming4 fixes gamma = 0, for data with too
+  // few p* values to fix it.
+  const auto jamming = [](double I, double ps, const VectorXd& p) {
+    return p[0] + p[1] * std::sqrt(ps) - p[2] * std::pow(I, p[3]) * std::pow(ps, p[4]);
+  };
+  const auto jamming4 = [](double I, double ps, const VectorXd& p) {
+    return p[0] + p[1] * std::sqrt(ps) - p[2] * std::pow(I, p[3]);
+  };
   const std::vector<std::string> p4{"C0", "I_C", "p_star_C", "alpha"}, p5{"C0", "I_C", "p_star_C", "alpha", "beta"};
   for (const std::string q : {"C", "C_no_rattlers"}) {
     const std::string pre = q == "C" ? "C_" : "C_no_rattlers_";
@@ -68,6 +81,10 @@ std::vector<RheologyModel> make_models() {
     m.push_back({pre + "sqrt", q, "C0 (1 - (I/I_C)^0.5) (1 + (p*/p*_C)^alpha)", p4, sqrt_form, vec({4, 1.5, 0.05, 0.33})});
     m.push_back({pre + "exp", q, "C0 exp(-(I/I_C)^beta) (1 + (p*/p*_C)^alpha)", p5, exp_form, vec({4, 0.5, 0.05, 0.33, 0.7})});
     m.push_back({pre + "additive", q, "C0 (1 + (p*/p*_C)^alpha - (I/I_C)^beta)", p5, additive, vec({4, 0.4, 0.05, 0.33, 0.7})});
+    m.push_back({pre + "jamming", q, "C_J + A p*^0.5 - B I^beta p*^gamma", {"C_J", "A", "B", "beta", "gamma"}, jamming,
+                 vec({5.5, 14, 5, 0.35, -0.05})});
+    m.push_back({pre + "jamming4", q, "C_J + A p*^0.5 - B I^beta", {"C_J", "A", "B", "beta"}, jamming4,
+                 vec({5.5, 17, 6.5, 0.4})});
   }
   return m;
 }

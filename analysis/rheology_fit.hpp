@@ -31,8 +31,9 @@ struct RheologyModel {
 const std::vector<RheologyModel>& rheology_models();
 const RheologyModel& rheology_model(const std::string& name);  // throws std::invalid_argument
 
-// The coordination-number model used by default (best of the proposals on the default sweep).
-inline constexpr const char* kDefaultCModel = "C_additive";
+// The coordination-number model used by default: of the proposals on the default sweep, the one
+// whose constants are all determined (to better than 30 % at w = 2) with residuals within +-5 %.
+inline constexpr const char* kDefaultCModel = "C_jamming";
 
 // Fits of C_no_rattlers use only points with fewer rattlers than this (a rigid network exists).
 inline constexpr double kMaxRattlerFraction = 0.5;

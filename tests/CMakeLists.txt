@@ -87,3 +87,5 @@ set_tests_properties(test_target_error PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS
 # run and record their rows, an interrupted point resumes from its checkpoint (tests/test_sweep_table.sh).
 add_test(NAME test_sweep_table COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_sweep_table.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_sweep_table PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1" TIMEOUT 300)
+# The C_jamming coordination model recovers the constants of synthetic data written independently.
+rheodem_test(test_c_model_fit test_c_model_fit.cpp)
