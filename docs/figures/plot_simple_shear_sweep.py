@@ -32,6 +32,8 @@ MODELS = {
     "sqrt": lambda I, ps, p: p["C0"] * (1 - np.sqrt(I / p["I_C"])) * soft(ps, p["p_star_C"], p["alpha"]),
     "exp": lambda I, ps, p: p["C0"] * np.exp(-(I / p["I_C"]) ** p["beta"]) * soft(ps, p["p_star_C"], p["alpha"]),
     "additive": lambda I, ps, p: p["C0"] * (1 + (ps / p["p_star_C"]) ** p["alpha"] - (I / p["I_C"]) ** p["beta"]),
+    "jamming": lambda I, ps, p: p["C_J"] + p["A"] * np.sqrt(ps) - p["B"] * I ** p["beta"] * ps ** p["gamma"],
+    "jamming4": lambda I, ps, p: p["C_J"] + p["A"] * np.sqrt(ps) - p["B"] * I ** p["beta"],
 }
 
 
