@@ -308,7 +308,12 @@ std::string describe(const SceneConfig& s) {
     << s.dt / s.derived.contact_time_min << " smallest pair)\n";
   if (s.type == "simple_shear")
     o << "shear: " << s.shear_mode << ", gamma_dot = " << s.shear_rate << ", I = " << s.inertial_number
-      << ", p = " << s.pressure << ", p* = " << s.p_star << ", strain " << s.strain << "\n";
+      << ", p = " << s.pressure << ", p* = " << s.p_star << ", strain " << s.strain
+      << (s.steady_target.any() ? " (at most: stops once the target errors are met)" : "") << "\n";
+  if (s.type == "simple_shear" && s.steady_target.any())
+    o << "steady: average from strain " << s.steady_min_strain << " (window at least " << s.steady_window_strain
+      << "), relative error targets mu " << s.steady_target.mu << ", phi " << s.steady_target.phi << ", C "
+      << s.steady_target.C << " (0: none)\n";
   for (const auto& w : s.warnings) o << "WARNING: " << w << "\n";
   return o.str();
 }

@@ -89,3 +89,6 @@ add_test(NAME test_sweep_table COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_sweep
 set_tests_properties(test_sweep_table PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1" TIMEOUT 300)
 # The C_jamming coordination model recovers the constants of synthetic data written independently.
 rheodem_test(test_c_model_fit test_c_model_fit.cpp)
+# The split-bottom band table (cases/split_bottom/study/bands_table.py) on a short coarse run.
+add_test(NAME test_split_bottom_bands COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_split_bottom_bands.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_split_bottom_bands PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1" TIMEOUT 300)

@@ -95,7 +95,7 @@ def main():
     for path in args.runs:
         rows += rows_of(path)
     with open(args.output, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w = csv.DictWriter(f, fieldnames=COLUMNS, lineterminator="\n")
         w.writeheader()
         for r in rows:
             w.writerow({k: f"{v:.6g}" for k, v in r.items()})
