@@ -7,7 +7,9 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <optional>
+#include <set>
 #include <stdexcept>
 
 #include "analysis/rheology_fit.hpp"
@@ -68,6 +70,28 @@ class TableLock {
  private:
   int fd_;
 };
+
+// The table's rows of other sweeps first, as they were, then this sweep's in point order: two
+// machines that record different points then change different lines of the committed table,
+// which git merges line by line.
+SweepTable in_sweep_order(const SweepTable& t, const Sweep& sw) {
+  std::vector<std::size_t> order;
+  std::map<std::string, std::size_t> row_of_point;
+  for (std::size_t r = 0; r < t.rows(); ++r) row_of_point[t.point[r]] = r;
+  std::set<std::string> in_sweep;
+  for (const SweepPoint& p : sw.points) in_sweep.insert(p.name);
+  for (std::size_t r = 0; r < t.rows(); ++r)
+    if (!in_sweep.count(t.point[r])) order.push_back(r);
+  for (const SweepPoint& p : sw.points)
+    if (auto it = row_of_point.find(p.name); it != row_of_point.end()) order.push_back(it->second);
+  SweepTable out = t;
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    out.variant[k] = t.variant[order[k]];
+    out.point[k] = t.point[order[k]];
+    for (std::size_t c = 0; c < t.columns.size(); ++c) out.columns[c][k] = t.columns[c][order[k]];
+  }
+  return out;
+}
 
 void print_tsv(std::size_t index, const SweepPoint& p, const std::string& exe) {
   std::printf("%zu\t%s\t%s\t%s\t%s\n", index, p.name.c_str(), p.run_file.c_str(), failure_marker(p).c_str(),
@@ -178,7 +202,7 @@ int sweep_record(const std::string& sweep_file, const std::string& output_dir, c
   const TableLock lock(sw.table + ".lock");
   // Read again under the lock: another runner may have recorded a row since read_sweep.
   const bool exists = std::filesystem::exists(sw.table);
-  const SweepTable merged = exists ? merge_tables(read_table(sw.table), rows) : rows;
+  const SweepTable merged = in_sweep_order(exists ? merge_tables(read_table(sw.table), rows) : rows, sw);
   const std::string tmp = sw.table + ".tmp." + std::to_string(::getpid());
   write_table_csv(merged, tmp);
   std::filesystem::rename(tmp, sw.table);

@@ -24,7 +24,8 @@ int sweep_status(const std::string& sweep_file, const std::string& output_dir, c
 int sweep_collect(const std::string& sweep_file, const std::string& output_dir, const std::string& h5,
                   const std::string& csv, bool require_complete, const std::string& table = "");
 // `rheodem sweep record`: writes the rows of the finished points (only point `point` if >= 0)
-// into the sweep's table, replacing their earlier rows and keeping every other row; the table is
+// into the sweep's table, replacing their earlier rows and keeping every other row (other sweeps'
+// rows first, then this sweep's in point order); the table is
 // locked (TABLE.lock) and replaced atomically, so parallel runners can record at once.
 int sweep_record(const std::string& sweep_file, const std::string& output_dir, const std::string& table, long point);
 

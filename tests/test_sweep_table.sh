@@ -3,7 +3,8 @@
 #   tests/test_sweep_table.sh RHEODEM SOURCE_DIR
 # 1. Runs 2 of the 4 points of tests/sweep_tiny.toml with a table: the table gets their 2 rows.
 # 2. Deletes every run file (another machine, only the committed table travels): status lists the
-#    2 points as in_table; the runner runs only the 2 others, leaves the 2 rows as they were and
+#    2 points as in_table; the runner runs only the 2 others, leaves the 2 rows as they were, keeps
+#    the rows in the sweep's point order and
 #    ends with 4 rows; collect gathers all 4 (2 of them from the table).
 # 3. A point interrupted here (its run file truncated, a checkpoint from the middle of its run
 #    left beside it) resumes from that checkpoint and ends with the same averages as a run that
@@ -34,6 +35,8 @@ ran=$(awk '$1 == "done" {print $2}' "$out/second.txt" | sort)
 for n in $first; do
   grep -qxF "$(grep "^w2,$n," "$out/rows_first")" "$out/table.csv" || fail "the row of $n changed"
 done
+order=$(tail -n +2 "$out/table.csv" | cut -d, -f2 | paste -sd' ')
+[ "$order" = "w2_I0.1_ps0.01 w2_I0.1_ps0.05 w2_I0.3_ps0.01 w2_I0.3_ps0.05" ] || fail "rows not in the sweep's point order: $order"
 "$rheodem" sweep collect "$sweep" -o "$out/collected.h5" --csv "$out/collected.csv" --require-complete > /dev/null
 [ "$(tail -n +2 "$out/collected.csv" | sort)" = "$(rows)" ] || fail "collect differs from the recorded table"
 [ -z "$("$rheodem" sweep plan "$sweep" --pending --tsv)" ] || fail "plan --pending lists points although all are recorded"
