@@ -4,7 +4,7 @@
 // 3 stopped by SIGTERM/SIGINT/SIGUSR1 after writing a checkpoint (resume with --resume),
 // 4 invariant violated (NaN, exploding velocity, lost particle; last good step checkpointed).
 //   rheodem check CONFIG [--set ...]      validate and print the resolved config
-//   rheodem sweep plan|status|collect SWEEP   a sweep of runs (analysis/sweep.hpp, cluster/)
+//   rheodem sweep plan|status|collect|record SWEEP   a sweep of runs (analysis/sweep.hpp, cluster/)
 //   rheodem cg RUN.h5 CONFIG [--set ...] [-o OUT.h5]   coarse-grain stored snapshots
 //   rheodem --help | --version
 #include <mpi.h>
@@ -66,6 +66,7 @@ void print_steady(const SimpleShearResult& r) {
               s.phi.mean, s.phi.error, s.C.mean, s.C.error, s.C_no_rattlers.mean, s.C_no_rattlers.error,
               s.rattler_fraction.mean);
   std::printf("  steady from strain %.3g on (first window of the same length that passes)\n", s.onset_strain);
+  std::printf("  stopped by: %s\n", r.stopped_by.c_str());
   std::printf("cost: preparation %ld steps %.1f s, shear %ld steps %.1f s\n", r.preparation_steps,
               r.preparation_seconds, r.shear_steps, r.shear_seconds);
 }
@@ -226,6 +227,7 @@ int main(int argc, char** argv) {
   auto add_sweep_file = [&](CLI::App* sub) {
     sub->add_option("SWEEP", sweep_file, "sweep file (TOML)")->required()->check(CLI::ExistingFile);
     sub->add_option("--out-dir", plan_options.output_dir, "directory of the run files (overrides sweep.output_dir)");
+    sub->add_option("--table", plan_options.table, "the table of finished rows, CSV (overrides sweep.table)");
   };
   CLI::App* plan = sweep->add_subcommand("plan", "print the run command of every point (and the cost estimate)");
   add_sweep_file(plan);
@@ -244,6 +246,10 @@ int main(int argc, char** argv) {
   collect->add_option("-o,--output", table_h5, "table file (HDF5)")->required();
   collect->add_option("--csv", table_csv, "also write the table as CSV");
   collect->add_flag("--require-complete", require_complete, "exit with 3 if any point is missing or failed");
+  CLI::App* record = sweep->add_subcommand("record", "write the finished points' rows into the sweep's table");
+  add_sweep_file(record);
+  long record_point = -1;
+  record->add_option("--point", record_point, "only point K (0-based)")->check(CLI::NonNegativeNumber);
 
   CLI::App* fit = app.add_subcommand("fit", "fit mu(I,p*), phi(I,p*), C(I,p*) to a sweep table (CSV or HDF5)");
   std::string fit_table, fit_h5, fit_json;
@@ -270,8 +276,9 @@ int main(int argc, char** argv) {
     if (sweep->parsed()) {
       if (mpi.rank() != 0) return 0;
       if (plan->parsed()) return sweep_plan(sweep_file, plan_options);
-      if (status->parsed()) return sweep_status(sweep_file, plan_options.output_dir);
-      return sweep_collect(sweep_file, plan_options.output_dir, table_h5, table_csv, require_complete);
+      if (status->parsed()) return sweep_status(sweep_file, plan_options.output_dir, plan_options.table);
+      if (record->parsed()) return sweep_record(sweep_file, plan_options.output_dir, plan_options.table, record_point);
+      return sweep_collect(sweep_file, plan_options.output_dir, table_h5, table_csv, require_complete, plan_options.table);
     }
     if (cg->parsed()) return cg_command(run_path, config_path, sets, out, mpi);
     return run_command(config_path, sets, out, check->parsed(), restart, resume, mpi);

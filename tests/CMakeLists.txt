@@ -83,3 +83,16 @@ set_tests_properties(test_wedge_parallel_2ranks PROPERTIES ENVIRONMENT "OMPI_ALL
 # Every pair-kernel instruction set against the scalar kernel on SS4096 (bench/data).
 rheodem_test(test_kernel_isa test_kernel_isa.cpp)
 target_compile_definitions(test_kernel_isa PRIVATE RHEODEM_BENCH_DATA="${CMAKE_SOURCE_DIR}/bench/data")
+# The target-error stop (steady.target_error): early stop on loose targets, the cap on impossible
+# ones, the same decision after a restart (tests/test_target_error.sh, ~15 s).
+add_test(NAME test_target_error COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_target_error.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_target_error PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1" TIMEOUT 120)
+# A sweep that spans machines: points whose row the sweep's table holds are skipped, the others
+# run and record their rows, an interrupted point resumes from its checkpoint (tests/test_sweep_table.sh).
+add_test(NAME test_sweep_table COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_sweep_table.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_sweep_table PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1" TIMEOUT 300)
+# The C_jamming coordination model recovers the constants of synthetic data written independently.
+rheodem_test(test_c_model_fit test_c_model_fit.cpp)
+# The split-bottom band table (cases/split_bottom/study/bands_table.py) on a short coarse run.
+add_test(NAME test_split_bottom_bands COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_split_bottom_bands.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_split_bottom_bands PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1" TIMEOUT 300)
