@@ -1,9 +1,15 @@
 find_package(GTest REQUIRED)
 
+# Skips are reported as skips: every test program exits 77 when a test skipped and none failed
+# (tests/test_exit_code.hpp: test_main.cpp, mpi_test_main.cpp and the programs with their own
+# main), the shell tests exit 77 when a precondition is missing (tests/slurm_local.sh), and
+# ctest counts 77 as "skipped", not "passed". .ci/run prints the count; CI has none.
+set(RHEODEM_SKIP_CODE 77)
+
 # One executable per area; MPI-aware tests provide their own main (MPI_Init).
 function(rheodem_test name)
-  add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE rheodem_engine GTest::gtest GTest::gtest_main)
+  add_executable(${name} ${ARGN} test_main.cpp)
+  target_link_libraries(${name} PRIVATE rheodem_engine GTest::gtest)
   add_test(NAME ${name} COMMAND ${name})
 endfunction()
 
@@ -15,7 +21,7 @@ rheodem_test(test_lammps_crosscheck test_lammps_crosscheck.cpp)
 rheodem_test(test_simple_shear test_simple_shear.cpp)
 rheodem_test(test_hard_cases test_hard_cases.cpp)
 rheodem_test(test_energy_balance test_energy_balance.cpp)
-target_compile_definitions(test_lammps_crosscheck PRIVATE RHEODEM_SHARED_BENCH="${CMAKE_SOURCE_DIR}/bench/data")
+target_compile_definitions(test_lammps_crosscheck PRIVATE RHEODEM_BENCH_DATA="${CMAKE_SOURCE_DIR}/bench/data")
 set_tests_properties(test_config PROPERTIES ENVIRONMENT "RHEODEM_EXE=$<TARGET_FILE:rheodem>;RHEODEM_SOURCE=${CMAKE_SOURCE_DIR}")
 
 add_executable(test_run_file test_run_file.cpp)
@@ -35,19 +41,20 @@ set_tests_properties(test_parallel_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN
 # corrupted and foreign files, kill -9 during a write (through the program).
 add_executable(test_checkpoint test_checkpoint.cpp)
 target_link_libraries(test_checkpoint PRIVATE rheodem_engine GTest::gtest)
-add_test(NAME test_checkpoint COMMAND test_checkpoint)
+# Each rank count runs the tests written for it (the others skip by design when run by hand).
+add_test(NAME test_checkpoint COMMAND test_checkpoint --gtest_filter=-*OnAnotherRankCount*)
 target_compile_definitions(test_checkpoint PRIVATE RHEODEM_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 set_tests_properties(test_checkpoint PROPERTIES ENVIRONMENT "RHEODEM_EXE=$<TARGET_FILE:rheodem>;OMP_NUM_THREADS=1")
-add_test(NAME test_checkpoint_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_checkpoint>)
+add_test(NAME test_checkpoint_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_checkpoint> --gtest_filter=-*KillDuringWrite*)
 set_tests_properties(test_checkpoint_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
 # CG time averages across a restart (1 and 2 ranks), and the split-bottom scene's checkpoints
 # (filling and rotation, walls, smooth-wall histories, (r, z) CG; 1 and 2 ranks, another count).
 foreach(_t test_checkpoint_cg test_split_bottom_checkpoint)
   add_executable(${_t} ${_t}.cpp mpi_test_main.cpp)
   target_link_libraries(${_t} PRIVATE rheodem_engine GTest::gtest)
-  add_test(NAME ${_t} COMMAND ${_t})
+  add_test(NAME ${_t} COMMAND ${_t} --gtest_filter=-*OnAnotherRankCount*)
   target_compile_definitions(${_t} PRIVATE RHEODEM_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
-  add_test(NAME ${_t}_2ranks COMMAND ${_mpirun} $<TARGET_FILE:${_t}>)
+  add_test(NAME ${_t}_2ranks COMMAND ${_mpirun} $<TARGET_FILE:${_t}> --gtest_filter=-*SigtermCheckpoints*)
   set_tests_properties(${_t} ${_t}_2ranks PROPERTIES ENVIRONMENT
     "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1;RHEODEM_EXE=$<TARGET_FILE:rheodem>")
 endforeach()
@@ -65,7 +72,6 @@ add_test(NAME test_sweep_slurm COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_sweep
 add_test(NAME test_checkpointed_job_slurm COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_checkpointed_job_slurm.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_sweep_resume test_sweep_slurm test_checkpointed_job_slurm PROPERTIES
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1" TIMEOUT 300)
-set_tests_properties(test_sweep_slurm test_checkpointed_job_slurm PROPERTIES SKIP_RETURN_CODE 77)
 # Coarse graining: serial physics tests, and 2 ranks vs serial plus the parallel HDF5 output.
 rheodem_test(test_cg test_cg.cpp)
 add_executable(test_cg_parallel test_cg_parallel.cpp mpi_test_main.cpp)
@@ -79,3 +85,7 @@ add_executable(test_wedge_parallel test_wedge_parallel.cpp mpi_test_main.cpp)
 target_link_libraries(test_wedge_parallel PRIVATE rheodem_engine GTest::gtest)
 add_test(NAME test_wedge_parallel_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_wedge_parallel>)
 set_tests_properties(test_wedge_parallel_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
+
+# Every test: exit 77 means skipped.
+get_property(_all_tests DIRECTORY PROPERTY TESTS)
+set_tests_properties(${_all_tests} PROPERTIES SKIP_RETURN_CODE ${RHEODEM_SKIP_CODE})

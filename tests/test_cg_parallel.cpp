@@ -7,15 +7,19 @@
 
 #include <cmath>
 #include <cstdio>
+#include <functional>
 
 #include "analysis/cg_post.hpp"
 #include "analysis/run_file.hpp"
 #include "tests/cg_scene.hpp"
+#include "tests/expect_agree.hpp"
 
 using namespace rheodem;
 using namespace rheodem::cg_test;
 using cg::Coordinates;
 using cg::KernelShape;
+using rheodem::test::Difference;
+using rheodem::test::values_agree;
 
 namespace {
 
@@ -33,6 +37,49 @@ std::vector<cg::Definition> all_definitions() {
   d.back().hi = {3.5, 0, 8};
   d.back().axis_x = d.back().axis_y = 4;
   return d;
+}
+
+// Per-node blocks of snapshot values: field f's component c of node n at n * per + offset(f) + c.
+struct ValueLayout {
+  std::vector<int> field_of;   // per component slot
+  std::vector<int> component;  // within its field
+};
+ValueLayout value_layout() {
+  ValueLayout l;
+  const auto& fields = cg::snapshot_fields();
+  for (std::size_t f = 0; f < fields.size(); ++f)
+    for (int c = 0; c < fields[f].components; ++c) {
+      l.field_of.push_back(static_cast<int>(f));
+      l.component.push_back(c);
+    }
+  return l;
+}
+
+// Allowed |parallel - serial| for every value: 1e-12 of the largest |value| of the same field
+// component over the nodes, or, where that component is zero at every node, 1e-12 of the
+// largest |value| of the whole field (a stray non-zero there is compared absolutely).
+std::vector<double> allowed_differences(const std::vector<double>& ref, std::size_t nodes) {
+  const ValueLayout l = value_layout();
+  const std::size_t per = l.field_of.size();
+  EXPECT_EQ(ref.size(), nodes * per);
+  std::vector<double> component_scale(per, 0.0), field_scale(cg::snapshot_fields().size(), 0.0);
+  for (std::size_t n = 0; n < nodes; ++n)
+    for (std::size_t c = 0; c < per; ++c) component_scale[c] = std::max(component_scale[c], std::abs(ref[n * per + c]));
+  for (std::size_t c = 0; c < per; ++c) field_scale[l.field_of[c]] = std::max(field_scale[l.field_of[c]], component_scale[c]);
+  std::vector<double> allowed(ref.size());
+  for (std::size_t k = 0; k < ref.size(); ++k) {
+    const std::size_t c = k % per;
+    allowed[k] = 1e-12 * (component_scale[c] > 0 ? component_scale[c] : field_scale[l.field_of[c]]);
+  }
+  return allowed;
+}
+
+std::function<std::string(std::size_t)> value_names(std::size_t nodes) {
+  return [l = value_layout(), nodes](std::size_t k) {
+    const std::size_t per = l.field_of.size(), c = k % per;
+    return std::string(cg::snapshot_fields()[l.field_of[c]].name) + "[" + std::to_string(l.component[c]) +
+           "] at node " + std::to_string(k / per) + " of " + std::to_string(nodes);
+  };
 }
 
 void compare(std::array<int, 3> dims) {
@@ -55,21 +102,13 @@ void compare(std::array<int, 3> dims) {
       const std::vector<double> a = rs->cgs[k].snapshot_values(rs->raws[k][s]);
       const std::vector<double> b = rp->cgs[k].snapshot_values(rp->raws[k][s]);
       ASSERT_EQ(a.size(), b.size());
-      // Relative to the largest value of the same field component over the nodes.
-      const std::size_t per = a.size() / rs->cgs[k].nodes();
-      double worst = 0;
-      for (std::size_t c = 0; c < per; ++c) {
-        double scale = 0, diff = 0;
-        for (std::size_t node = 0; node < rs->cgs[k].nodes(); ++node) {
-          scale = std::max(scale, std::abs(a[node * per + c]));
-          diff = std::max(diff, std::abs(a[node * per + c] - b[node * per + c]));
-        }
-        if (scale > 0) worst = std::max(worst, diff / scale);
-      }
+      const std::vector<double> allowed = allowed_differences(a, rs->cgs[k].nodes());
+      Difference d;
+      EXPECT_TRUE(values_agree(std::string(cg::name_of(defs[k].coordinates)) + " evaluation " + std::to_string(s), a, b,
+                               [&](std::size_t i) { return allowed[i]; }, value_names(rs->cgs[k].nodes()), &d));
       if (world_rank() == 0)
-        std::printf("ranks %dx%dx%d, %s, evaluation %zu: max relative difference %.2e\n", dims[0], dims[1], dims[2],
-                    cg::name_of(defs[k].coordinates), s, worst);
-      EXPECT_LT(worst, 1e-12) << cg::name_of(defs[k].coordinates) << " evaluation " << s;
+        std::printf("ranks %dx%dx%d, %s, evaluation %zu: max relative difference %.2e (of the component's scale)\n",
+                    dims[0], dims[1], dims[2], cg::name_of(defs[k].coordinates), s, 1e-12 * d.largest_of_allowed);
     }
 }
 

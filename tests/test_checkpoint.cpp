@@ -28,7 +28,9 @@
 #include "core/config.hpp"
 #include "core/scene_config.hpp"
 #include "tests/checkpoint_test_support.hpp"
+#include "tests/expect_agree.hpp"
 #include "tests/gather_state.hpp"
+#include "tests/test_exit_code.hpp"
 
 using namespace rheodem;
 namespace fs = std::filesystem;
@@ -118,7 +120,7 @@ TEST(Checkpoint, SigtermAtRandomStepThenRestartIsBitwiseEqualToUninterrupted) {
   clear_received_signal();
   std::random_device seed;
   std::mt19937 rng(seed());
-  const double delay = std::uniform_real_distribution<double>(0.05, 0.7)(rng) * seconds;
+  const double delay = std::uniform_real_distribution<double>(0.05, 0.6)(rng) * seconds;
   std::thread killer;
   if (world_rank() == 0)
     killer = std::thread([delay] {
@@ -128,7 +130,9 @@ TEST(Checkpoint, SigtermAtRandomStepThenRestartIsBitwiseEqualToUninterrupted) {
   const SimpleShearResult b1 = run(dir() + "/B.h5", strain, 1000000000, c0);
   if (killer.joinable()) killer.join();
   clear_received_signal();
-  if (!b1.interrupted) GTEST_SKIP() << "the run ended before the signal arrived (" << delay << " s)";
+  // The signal comes at most 0.6 of the uninterrupted run's time after the start: a run that
+  // ends regardless did not act on it.
+  ASSERT_TRUE(b1.interrupted) << "the run ignored SIGTERM sent after " << delay << " s of a " << seconds << " s run";
   EXPECT_EQ(b1.signal, SIGTERM);
   const CheckpointData mid = read_checkpoint(b1.checkpoint, MPI_COMM_WORLD);
   if (world_rank() == 0)
@@ -155,7 +159,7 @@ TEST(Checkpoint, RestartOnAnotherRankCountKeepsParticlesAndHistories) {
     sim.set_streaming_profile(l.scene.shear_rate);
     return sim;
   };
-  std::map<std::int64_t, std::array<double, 6>> serial_state;
+  test::ParticleStates serial_state;
   double box_x = 0;
   if (world_rank() == 0) {
     Simulation serial = continue_on(MPI_COMM_SELF, Domain{});
@@ -195,16 +199,10 @@ TEST(Checkpoint, RestartOnAnotherRankCountKeepsParticlesAndHistories) {
   // The parallel state, gathered by global id, against the serial one.
   const auto parallel_state = test::gather_state(parallel);
   if (world_rank() != 0) return;
-  ASSERT_EQ(parallel_state.size(), serial_state.size());
-  double worst = 0;
-  for (const auto& [id, state] : parallel_state) {
-    const auto it = serial_state.find(id);
-    ASSERT_NE(it, serial_state.end());
-    for (int d = 0; d < 3; ++d) worst = std::max(worst, std::abs(state[d] - it->second[d]));
-  }
-  std::printf("1-rank vs 2-rank continuation of a 2-rank checkpoint: max |dx| after 200 steps %.2e (box %.3g)\n", worst,
-              box_x);
-  EXPECT_LT(worst, 1e-10 * box_x);
+  test::Difference dx;
+  EXPECT_TRUE(test::states_agree(serial_state, parallel_state, 1e-10 * box_x, 3, &dx)) << "positions";
+  std::printf("1-rank vs 2-rank continuation of a 2-rank checkpoint: max |dx| after 200 steps %.2e (box %.3g)\n",
+              dx.largest, box_x);
 }
 
 namespace {
@@ -316,7 +314,7 @@ int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);
   ::testing::InitGoogleTest(&argc, argv);
   if (world_rank() != 0) ::testing::GTEST_FLAG(output) = "";
-  const int rc = RUN_ALL_TESTS();
+  const int rc = test::mpi_exit_code(RUN_ALL_TESTS());
   MPI_Finalize();
   return rc;
 }

@@ -12,10 +12,6 @@
 
 using namespace rheodem;
 
-#ifndef RHEODEM_SHARED_BENCH
-#define RHEODEM_SHARED_BENCH "bench/data"
-#endif
-
 namespace {
 
 ContactParams ss4096_contact() {
@@ -30,8 +26,9 @@ ContactParams ss4096_contact() {
 }  // namespace
 
 TEST(LammpsCrossCheck, StepZeroVirialPressureAndContacts) {
-  const std::string path = std::string(RHEODEM_SHARED_BENCH) + "/ss4096_start.txt";
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not found";
+  // The project carries the state (bench/data): missing, it is a broken checkout, not a skip.
+  const std::string path = std::string(RHEODEM_BENCH_DATA) + "/ss4096_start.txt";
+  ASSERT_TRUE(std::filesystem::exists(path)) << path << " not found";
   Packing pk = read_start_file(path, 1.0);
   ASSERT_EQ(pk.particles.n_owned, 4096u);
   PeriodicCell cell(pk.box, {true, true, true});

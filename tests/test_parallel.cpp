@@ -15,6 +15,7 @@
 #include "analysis/checkpoint.hpp"
 #include "core/simulation.hpp"
 #include "parallel/shared_mailbox.hpp"
+#include "tests/expect_agree.hpp"
 #include "tests/gather_state.hpp"
 
 using namespace rheodem;
@@ -47,17 +48,7 @@ Packing dense_scene(std::uint64_t seed) {
 }
 
 using rheodem::test::gather_state;
-
-double max_position_difference(const std::map<std::int64_t, std::array<double, 6>>& a,
-                               const std::map<std::int64_t, std::array<double, 6>>& b) {
-  double worst = 0;
-  for (const auto& [id, s] : a) {
-    auto it = b.find(id);
-    if (it == b.end()) return INFINITY;
-    for (int d = 0; d < 6; ++d) worst = std::max(worst, std::abs(s[d] - it->second[d]));
-  }
-  return worst;
-}
+using rheodem::test::states_agree;
 
 void compare_with_serial(std::array<int, 3> dims) {
   const double rate = 1.0, tc = std::numbers::pi * std::sqrt(0.5 * sphere_mass(0.5, 1.0) / 1e5);
@@ -79,12 +70,12 @@ void compare_with_serial(std::array<int, 3> dims) {
     ASSERT_EQ(parallel.global_count(), n) << "step " << s;
   }
   EXPECT_GT(serial.neighbors().n_rebuilds(), 3u);
-  const double dx = max_position_difference(gather_state(serial), gather_state(parallel));
+  test::Difference dx;
+  EXPECT_TRUE(states_agree(gather_state(serial), gather_state(parallel), 1e-10 * serial.cell().length().x, 6, &dx));
   const Measurement ms = serial.measure(), mp = parallel.measure();
   if (world_rank() == 0)
     std::printf("dims %d x %d x %d: max |state difference| after 200 steps %.2e, pressure %.12g vs %.12g\n",
-                dims[0], dims[1], dims[2], dx, ms.pressure, mp.pressure);
-  EXPECT_LT(dx, 1e-10 * serial.cell().length().x);
+                dims[0], dims[1], dims[2], dx.largest, ms.pressure, mp.pressure);
   EXPECT_NEAR(mp.pressure / ms.pressure, 1.0, 1e-10);
   EXPECT_NEAR(mp.tau / ms.tau, 1.0, 1e-10);
   EXPECT_EQ(mp.contacts, ms.contacts);
@@ -127,13 +118,13 @@ TEST(Parallel, ContactHistoriesMigrateWithTheirParticles) {
   for (std::int64_t id : before) moved += after.count(id) == 0;
   MPI_Allreduce(MPI_IN_PLACE, &moved, 1, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
   const Measurement ms = serial.measure();
-  const double diff = max_position_difference(gather_state(serial), gather_state(parallel));
+  test::Difference diff;
+  EXPECT_TRUE(states_agree(gather_state(serial), gather_state(parallel), 1e-10, 6, &diff));
   if (world_rank() == 0)
     std::printf("jammed drifting packing: %ld rank changes, %ld contacts, elastic energy %.4g, max |difference| %.2e\n",
-                moved, ms.contacts, ms.elastic_energy, diff);
+                moved, ms.contacts, ms.elastic_energy, diff.largest);
   EXPECT_GT(moved, 50);
   EXPECT_GT(ms.contacts, 1000);  // persistent contacts carry springs through the migrations
-  EXPECT_LT(diff, 1e-10);
 }
 
 TEST(Parallel, ParticleCrossingShearedFaceAndRankBoundaryArrivesOnce) {
@@ -166,7 +157,7 @@ TEST(Parallel, ParticleCrossingShearedFaceAndRankBoundaryArrivesOnce) {
     EXPECT_LT(q[0], L.x);
     EXPECT_GT(q[0], 4.0) << "x shifted by the offset (-6.5) at the crossing, from 2.0 into [4, 6]";
     EXPECT_LT(q[0], 6.0);
-    EXPECT_LT(max_position_difference(a, b), 1e-12);
+    EXPECT_TRUE(states_agree(a, b, 1e-12));
   }
 }
 
@@ -196,11 +187,11 @@ TEST(Parallel, RankWithEmptySubDomainFollowsSerialTrajectory) {
     parallel.step();
     ASSERT_EQ(parallel.global_count(), n) << "step " << s;
   }
-  const double diff = max_position_difference(gather_state(serial), gather_state(parallel));
+  test::Difference diff;
+  EXPECT_TRUE(states_agree(gather_state(serial), gather_state(parallel), 1e-10, 6, &diff));
   const Measurement ms = serial.measure(), mp = parallel.measure();
   if (world_rank() == 0)
-    std::printf("empty rank: max |state difference| after 200 steps %.2e, %ld contacts\n", diff, ms.contacts);
-  EXPECT_LT(diff, 1e-10);
+    std::printf("empty rank: max |state difference| after 200 steps %.2e, %ld contacts\n", diff.largest, ms.contacts);
   EXPECT_EQ(mp.contacts, ms.contacts);
   EXPECT_NEAR(mp.elastic_energy / ms.elastic_energy, 1.0, 1e-10);
 }
@@ -224,14 +215,14 @@ TEST(Parallel, BalancedPlaneSplitsAnUnevenClusterInHalvesAndSurvivesACheckpoint)
     parallel.step();
     ASSERT_EQ(parallel.global_count(), n) << "step " << s;
   }
-  EXPECT_LT(max_position_difference(gather_state(serial), gather_state(parallel)), 1e-10);
+  EXPECT_TRUE(states_agree(gather_state(serial), gather_state(parallel), 1e-10));
 
   CheckpointData d = capture_checkpoint(parallel);
   // A fresh Domain, as a restarted program makes it: equal slabs until the first rebuild.
   Simulation resumed = resume_simulation(d, frictional(), parallel.dt(), 0.1, Domain(MPI_COMM_WORLD, {2, 1, 1}));
   EXPECT_EQ(resumed.global_count(), n);
   EXPECT_EQ(static_cast<long>(resumed.particles().n_owned), static_cast<long>(parallel.particles().n_owned));
-  EXPECT_EQ(max_position_difference(gather_state(parallel), gather_state(resumed)), 0.0);
+  EXPECT_TRUE(states_agree(gather_state(parallel), gather_state(resumed), 0.0)) << "bitwise";
 }
 
 // The halo's shared-memory mailbox delivers every message intact, round after round, with the

@@ -15,6 +15,7 @@
 #include <stdexcept>
 
 #include "analysis/run_file.hpp"
+#include "tests/test_exit_code.hpp"
 
 namespace rheodem {
 namespace {
@@ -446,9 +447,8 @@ int main(int argc, char** argv) {
   }
   g_dir = make_shared_temp_dir();
 
-  int failed = RUN_ALL_TESTS();
-  MPI_Allreduce(MPI_IN_PLACE, &failed, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+  const int rc = test::mpi_exit_code(RUN_ALL_TESTS());
   if (g_rank == 0) std::filesystem::remove_all(g_dir);
   MPI_Finalize();
-  return failed;
+  return rc;
 }

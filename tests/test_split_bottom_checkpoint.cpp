@@ -27,6 +27,7 @@
 #include "cases/split_bottom/split_bottom_checkpoint.hpp"
 #include "core/config.hpp"
 #include "tests/checkpoint_test_support.hpp"
+#include "tests/expect_agree.hpp"
 #include "tests/gather_state.hpp"
 
 using namespace rheodem;
@@ -217,7 +218,7 @@ TEST(SplitBottomCheckpoint, RestartOnAnotherRankCountKeepsParticlesAndHistories)
     start_rotation(s, l.c.omega);
     return s;
   };
-  std::map<std::int64_t, Vec3> serial_x;
+  test::ParticleStates serial_state;
   if (world_rank() == 0) {
     SplitBottomSetup serial = continue_on(MPI_COMM_SELF, Domain{});
     const CheckpointData written = read_checkpoint_serial(path), now = capture_checkpoint(serial.sim);
@@ -239,22 +240,18 @@ TEST(SplitBottomCheckpoint, RestartOnAnotherRankCountKeepsParticlesAndHistories)
     }
     serial.sim.run(200);
     const Particles& p = serial.sim.particles();
-    for (std::size_t i = 0; i < p.n_owned; ++i) serial_x[p.id[i]] = p.x[i];
+    for (std::size_t i = 0; i < p.n_owned; ++i) serial_state[p.id[i]] = {p.x[i].x, p.x[i].y, p.x[i].z, 0, 0, 0};
   }
   SplitBottomSetup parallel = continue_on(MPI_COMM_WORLD, world_domain());
   parallel.sim.run(200);
   const auto parallel_state = test::gather_state(parallel.sim);
   if (world_rank() != 0) return;
-  ASSERT_EQ(parallel_state.size(), serial_x.size());
-  double worst = 0;
-  for (const auto& [id, state] : parallel_state) {
-    const auto it = serial_x.find(id);
-    ASSERT_NE(it, serial_x.end());
-    worst = std::max(worst, norm(Vec3{state[0], state[1], state[2]} - it->second));
-  }
+  test::Difference dx;
+  // Each component within 1e-10 R_o / sqrt(3): the displacement's length within 1e-10 R_o.
+  EXPECT_TRUE(test::states_agree(serial_state, parallel_state, 1e-10 * l.c.outer_radius / std::sqrt(3.0), 3, &dx))
+      << "positions";
   std::printf("1-rank vs 2-rank continuation of a 2-rank split-bottom checkpoint: max |dx| after 200 steps %.2e m\n",
-              worst);
-  EXPECT_LT(worst, 1e-10 * l.c.outer_radius);
+              dx.largest);
 }
 
 // Through the program: SIGTERM once the rotation has begun gives exit code 3 and a checkpoint;
@@ -293,7 +290,12 @@ TEST(SplitBottomCheckpoint, SigtermCheckpointsAndResumeFinishesBitwiseEqual) {
   if (!signalled) kill(pid, SIGKILL);
   waitpid(pid, &status, 0);
   ASSERT_TRUE(signalled) << "the filling never ended";
-  if (WEXITSTATUS(status) == 0) GTEST_SKIP() << "the run ended before the signal was served";
+  // The rotation runs thousands of steps after "filled:", and the run loop looks at the signal
+  // every step: a run killed by the signal (no handler) or finished regardless (a loop that
+  // ignores it) is a failure, not bad luck.
+  ASSERT_FALSE(WIFSIGNALED(status)) << "killed by signal " << WTERMSIG(status) << ": SIGTERM was not handled";
+  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_NE(WEXITSTATUS(status), 0) << "the run finished after SIGTERM: the signal was not served";
   EXPECT_EQ(WEXITSTATUS(status), 3) << "exit code after SIGTERM";
   EXPECT_TRUE(log_has("SIGTERM received: checkpoint"));
   const auto written = CheckpointFiles(out, 1000).existing();

@@ -9,6 +9,7 @@
 #include <random>
 
 #include "cases/split_bottom/split_bottom.hpp"
+#include "tests/expect_agree.hpp"
 #include "tests/gather_state.hpp"
 #include "contact/parameter_helpers.hpp"
 
@@ -69,10 +70,6 @@ TEST(WedgeParallel, TwoRanksAlongXFollowTheSerialRun) {
     ASSERT_EQ(parallel.sim.global_count(), n) << "step " << s;
   }
   const auto a = rheodem::test::gather_state(serial.sim), b = rheodem::test::gather_state(parallel.sim);
-  ASSERT_EQ(a.size(), b.size());
-  double worst = 0;
-  for (const auto& [id, s] : a)
-    for (int d = 0; d < 6; ++d) worst = std::max(worst, std::abs(s[d] - b.at(id)[d]));
-  EXPECT_LT(worst, 1e-10);
+  EXPECT_TRUE(rheodem::test::states_agree(a, b, 1e-10));
   EXPECT_GT(serial.sim.neighbors().n_rebuilds(), 3u);
 }
