@@ -109,7 +109,7 @@ void expect_bitwise_equal(const CheckpointData& a, const CheckpointData& b) {
 TEST(Checkpoint, SigtermAtRandomStepThenRestartIsBitwiseEqualToUninterrupted) {
   const std::string c0 = prepared();
   ASSERT_FALSE(c0.empty());
-  const double strain = 0.25;
+  const double strain = 2.0;  // ~0.2 s: room for the signal to land well inside the run
   const auto t0 = std::chrono::steady_clock::now();
   const SimpleShearResult a = run(dir() + "/A.h5", strain, 1000000000, c0);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
