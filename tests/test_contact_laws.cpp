@@ -67,6 +67,7 @@ struct Collision {
   Particles before, after;        // states before the first step and after the contact ended
   double t_start = 0, t_end = 0;  // interpolated times at which the overlap crosses zero
   bool ended = false;
+  std::vector<double> energy;     // kinetic + rotational + elastic after each step in contact
   double duration() const { return t_end - t_start; }
 };
 
@@ -94,6 +95,10 @@ Collision collide(Particles p, const ContactParams& cp, double dt, long max_step
       out.t_end = crossing;
       out.ended = true;
       break;
+    }
+    if (in_contact) {
+      const Measurement m = sim.measure();
+      out.energy.push_back(m.kinetic_energy + m.rotational_energy + m.elastic_energy);
     }
     prev = now;
   }
@@ -813,5 +818,13 @@ TEST(NormalCollision, NearlyOverdampedContactAtTheSceneTimeStep) {
     // Measured: 4e-4 (e = 0.01, dt = t_c/50), 2.6e-4 (e = 0.001, dt = t_c/69 set by the dashpot limit).
     EXPECT_NEAR(e_meas, e_exact, 5e-4);
     EXPECT_GE(e_meas, 0.0);
+    // The energy falls at every step of the contact (an explicit dashpot beyond its stability
+    // limit would pump energy in and out).
+    ASSERT_GT(c.energy.size(), 10u);
+    const double e0 = 0.5 * (2 * kMass) * 5e-3 * 5e-3;  // two spheres at 5e-3 each
+    for (std::size_t k = 1; k < c.energy.size(); ++k)
+      ASSERT_LE(c.energy[k], c.energy[k - 1]) << "e = " << e << ": the energy rose at step " << k << " of the contact";
+    EXPECT_LT(c.energy.front(), e0);
+    EXPECT_LT(c.energy.back(), 1e-3 * e0);  // e^2 ~ 1e-4 of it leaves as kinetic energy
   }
 }

@@ -141,7 +141,11 @@ TEST(EnergyBalance, ElasticFrictionlessShearWorkEqualsEnergyGain) {
     rel.push_back(b.relative());
     EXPECT_LT(b.mismatch, 1e-12);
     EXPECT_GT(b.parts.shear_work, 10 * b.e0);  // the energy grows tens of times: a balance of the work
-    EXPECT_EQ(b.parts.dissipation() + b.parts.spring_update, 0.0);
+    // Nothing dissipates: the energy gained is the shear work alone, measured from the energy
+    // itself and not through the budget's dissipation terms (which vanish with gamma = mu = 0
+    // by construction, so asserting their sum is zero could not fail).
+    const double gain = EnergyBudget::total_energy(sim) - b.e0;
+    EXPECT_NEAR(gain / b.parts.shear_work, 1.0, 0.3 * f * f) << "dt = t_c/" << 1 / f;
     // Second order (velocity Verlet): measured 0.15, 0.13, 0.075 (dt/t_c)^2 of the work.
     EXPECT_LT(b.relative(), 0.3 * f * f) << "dt = t_c/" << 1 / f;
   }

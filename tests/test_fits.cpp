@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <random>
+#include <stdexcept>
+#include <string>
 
 #include "analysis/least_squares.hpp"
 #include "analysis/rheology_fit.hpp"
@@ -44,6 +46,33 @@ TEST(LeastSquares, TooFewDataIsAnError) {
 // True parameters of the synthetic data: realistic dense-flow values, away from the start values.
 Eigen::VectorXd true_params(const RheologyModel& m) { return 1.15 * m.start; }
 
+// The models as docs/science.md and docs/sweeps.md write them, typed here again apart from
+// analysis/rheology_fit.cpp (rearranged, by parameter name) so that the synthetic data do not
+// come from the fitter's own value(): a wrong formula there fits these data badly.
+double independent_value(const std::string& model, double I, double ps, const Eigen::VectorXd& p) {
+  if (model == "mu_classical") {  // mu0 + (mu_inf - mu0) / (1 + I0/I)
+    const double mu0 = p[0], mu_inf = p[1], I0 = p[2];
+    return (mu0 * I0 + mu_inf * I) / (I0 + I);
+  }
+  if (model == "mu_soft") {  // mu0 (1 + (mu_inf/mu0 - 1) / (1 + I_mu/I)) (1 - (p*/p*_mu)^0.5)
+    const double mu0 = p[0], mu_inf = p[1], I_mu = p[2], ps_mu = p[3];
+    return (mu0 + (mu_inf - mu0) * I / (I + I_mu)) * (1 - std::sqrt(ps) / std::sqrt(ps_mu));
+  }
+  if (model == "phi_soft") {  // phi0 (1 - I/I_phi) (1 + p*/p*_phi)
+    const double phi0 = p[0], I_phi = p[1], ps_phi = p[2];
+    return phi0 * (I_phi - I) / I_phi * (ps_phi + ps) / ps_phi;
+  }
+  const double C0 = p[0], I_C = p[1], ps_C = p[2], alpha = p[3];
+  const double softness = 1 + std::exp(alpha * std::log(ps / ps_C));  // 1 + (p*/p*_C)^alpha
+  if (model == "C_published") return C0 * (1 - I / I_C) * softness;
+  if (model == "C_sqrt") return C0 * (1 - std::sqrt(I) / std::sqrt(I_C)) * softness;
+  const double beta = p[4], drop = std::exp(beta * std::log(I / I_C));  // (I/I_C)^beta
+  if (model == "C_power") return C0 * (1 - drop) * softness;
+  if (model == "C_exp") return C0 * softness / std::exp(drop);
+  if (model == "C_additive") return C0 * (softness - drop);
+  throw std::invalid_argument("no independent formula for " + model);
+}
+
 // A synthetic sweep table: I x p* grid, every quantity drawn from its model with relative noise.
 SweepTable synthetic_table(const RheologyModel& m, double rel_noise, std::mt19937& rng) {
   std::normal_distribution<double> noise(0.0, rel_noise);
@@ -57,12 +86,23 @@ SweepTable synthetic_table(const RheologyModel& m, double rel_noise, std::mt1993
       t.point.push_back("p");
       t.columns[0].push_back(I);
       t.columns[1].push_back(ps);
-      t.columns[2].push_back(I > 0.5 ? 123.0 : m.value(I, ps, p) * (1 + noise(rng)));
+      t.columns[2].push_back(I > 0.5 ? 123.0 : independent_value(m.name, I, ps, p) * (1 + noise(rng)));
     }
   return t;
 }
 
 class ModelRecovery : public ::testing::TestWithParam<std::string> {};
+
+// The fitter's formula is the documented one, point by point, over the fitted range.
+TEST_P(ModelRecovery, ModelValueIsTheDocumentedFormula) {
+  const RheologyModel& m = rheology_model(GetParam());
+  const Eigen::VectorXd p = true_params(m);
+  for (double I : {0.003, 0.03, 0.3})
+    for (double ps : {0.0025, 0.025, 0.1}) {
+      const double want = independent_value(m.name, I, ps, p);
+      EXPECT_NEAR(m.value(I, ps, p), want, 1e-12 * std::abs(want)) << m.name << " at I = " << I << ", p* = " << ps;
+    }
+}
 
 TEST_P(ModelRecovery, WithinReportedErrorsAndErrorsMatchScatter) {
   const RheologyModel& m = rheology_model(GetParam());

@@ -44,6 +44,12 @@ PeriodicCell wedge(double opening = kOpening, double reach = 0.12) {
 
 Vec3 polar(double r, double phi, double z) { return {r * std::cos(phi), r * std::sin(phi), z}; }
 
+void expect_vec_near(const Vec3& got, const Vec3& want, double tol, const char* what) {
+  EXPECT_NEAR(got.x, want.x, tol) << what << ": x";
+  EXPECT_NEAR(got.y, want.y, tol) << what << ": y";
+  EXPECT_NEAR(got.z, want.z, tol) << what << ": z";
+}
+
 // A vector in the local (radial, azimuthal, z) basis at position x: invariant under rotations about z.
 Vec3 local(const Vec3& v, const Vec3& x) {
   const double phi = std::atan2(x.y, x.x), c = std::cos(phi), s = std::sin(phi);
@@ -72,11 +78,17 @@ TEST(Wedge, ImagesRotatePositionVelocitySpinAndForcesBack) {
   const Vec3 x = polar(0.05, 0.01, 0.02), v{1, 2, 3}, w{-1, 0.5, 2};
   const Image up{0, 0, 0, 1};
   EXPECT_NEAR(cell.volume(), 0.5 * kOpening * 0.12 * 0.12 * 0.05, 1e-15);  // the sector, not its bounding box
-  EXPECT_NEAR(std::atan2(cell.image_position(x, up).y, cell.image_position(x, up).x), 0.01 + kOpening, 1e-14);
-  EXPECT_NEAR(norm(cell.image_velocity(v, up)), norm(v), 1e-14);
-  EXPECT_NEAR(cell.image_spin(w, up).z, w.z, 1e-15);
-  const Vec3 back = cell.original_frame_vector(cell.image_velocity(v, up), up);
-  EXPECT_NEAR(norm(back - v), 0, 1e-14);
+  // The image through the face phi = opening is the original turned by +30 degrees about z:
+  // (x, y, z) -> (c x - s y, s x + c y, z) with c = sqrt(3)/2, s = 1/2, worked out by hand
+  // here, every component checked (an identity or a turn the wrong way fails).
+  const double r3 = std::sqrt(3.0);
+  expect_vec_near(cell.image_position(x, up), {0.05 * std::cos(0.01 + kPi / 6), 0.05 * std::sin(0.01 + kPi / 6), 0.02},
+                  1e-15, "image position");
+  expect_vec_near(cell.image_velocity(v, up), {r3 / 2 - 1, 0.5 + r3, 3}, 1e-14, "image velocity of (1, 2, 3)");
+  expect_vec_near(cell.image_spin(w, up), {-r3 / 2 - 0.25, -0.5 + r3 / 4, 2}, 1e-14, "image spin of (-1, 0.5, 2)");
+  // A vector of the image's frame (e.g. a force on the image) turned back by -30 degrees.
+  expect_vec_near(cell.original_frame_vector({r3 / 2 - 1, 0.5 + r3, 3}, up), v, 1e-14, "back to the original frame");
+  expect_vec_near(cell.original_frame_vector(Vec3{1, 0, 0}, up), {r3 / 2, -0.5, 0}, 1e-15, "e_x back");
   // Only the face the particle is near gives an image.
   int n = 0;
   cell.for_each_image(x, 0.003, [&](Image im) { EXPECT_EQ(im.rot, 1); ++n; });
@@ -104,7 +116,8 @@ TEST(Wedge, WrapRotatesSpinAndStoredHistories) {
   EXPECT_NEAR(norm(p.w[0] - Vec3{-std::sin(-kOpening), std::cos(-kOpening), 0}), 0, 1e-14);
   const ContactHistory& r = p.history_store[0].history;
   EXPECT_NEAR(norm(r.tangential_spring - 1e-5 * expect_v), 0, 1e-19);
-  EXPECT_NEAR(r.rolling_spring.x, 2e-5 * std::sin(kOpening), 1e-19);
+  // (0, a, 0) turned by -30 degrees: (a sin 30, a cos 30, 0), every component.
+  expect_vec_near(r.rolling_spring, {2e-5 * 0.5, 2e-5 * std::sqrt(3.0) / 2, 0}, 1e-19, "rolling spring");
   EXPECT_EQ(r.torsion_spring, 3e-6);
 }
 
