@@ -86,6 +86,13 @@ target_link_libraries(test_wedge_parallel PRIVATE rheodem_engine GTest::gtest)
 add_test(NAME test_wedge_parallel_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_wedge_parallel>)
 set_tests_properties(test_wedge_parallel_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
 
+# Against LAMMPS over 6000 steps of SS4096 at constant volume (tests/data/README.md).
+add_executable(test_lammps_dynamics test_lammps_dynamics.cpp mpi_test_main.cpp)
+target_link_libraries(test_lammps_dynamics PRIVATE rheodem_engine GTest::gtest)
+target_compile_definitions(test_lammps_dynamics PRIVATE RHEODEM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_test(NAME test_lammps_dynamics COMMAND test_lammps_dynamics)
+set_tests_properties(test_lammps_dynamics PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
+
 # Every test: exit 77 means skipped.
 get_property(_all_tests DIRECTORY PROPERTY TESTS)
 set_tests_properties(${_all_tests} PROPERTIES SKIP_RETURN_CODE ${RHEODEM_SKIP_CODE})
