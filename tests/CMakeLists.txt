@@ -93,6 +93,21 @@ target_compile_definitions(test_lammps_dynamics PRIVATE RHEODEM_SOURCE_DIR="${CM
 add_test(NAME test_lammps_dynamics COMMAND test_lammps_dynamics)
 set_tests_properties(test_lammps_dynamics PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
 
+# The fuzz corpora replayed through the fuzz targets' entry points in this (gcc) build.
+foreach(_target config checkpoint)
+  add_executable(test_fuzz_replay_${_target} fuzz/replay.cpp fuzz/fuzz_${_target}.cpp)
+  target_link_libraries(test_fuzz_replay_${_target} PRIVATE rheodem_engine)
+  add_test(NAME test_fuzz_replay_${_target}
+           COMMAND test_fuzz_replay_${_target} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus_${_target})
+endforeach()
+
+# A short split-bottom run: the shear band forms between the inner wall and the split.
+add_executable(test_split_bottom_band test_split_bottom_band.cpp mpi_test_main.cpp)
+target_link_libraries(test_split_bottom_band PRIVATE rheodem_engine GTest::gtest)
+target_compile_definitions(test_split_bottom_band PRIVATE RHEODEM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_test(NAME test_split_bottom_band COMMAND test_split_bottom_band)
+set_tests_properties(test_split_bottom_band PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
+
 # Every test: exit 77 means skipped.
 get_property(_all_tests DIRECTORY PROPERTY TESTS)
 set_tests_properties(${_all_tests} PROPERTIES SKIP_RETURN_CODE ${RHEODEM_SKIP_CODE})

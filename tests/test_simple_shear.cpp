@@ -208,14 +208,23 @@ TEST(SimpleShear, PredictorSwitchesOnlyBetweenRuns) {
 // ------------------------------------------------------------------------------------------
 // 1. Stress control: sigma_yy held at P in steady shear, then a step of the target to 2P.
 // ------------------------------------------------------------------------------------------
-TEST(SimpleShear, StressControlStepResponse) {
+namespace {
+
+// The response of sigma_yy to a step of the target from P to 2P after strain 0.4 of shear at P.
+struct StepResponse {
+  double pre_mean = 0, pre_band = 0;  // mean over strain 0.15-0.4 and max |running mean - P|
+  std::size_t settle = 0;             // steps until the running mean reaches 95 % of the step
+  double settle_strain = 0, overshoot = 0, worst_after_settle = 0;  // the last two of the step
+  double post_mean = 0;               // mean over the last strain 0.2
+  double integral = 0;                // the controller's integral of the error at the end
+  double seconds = 0;
+};
+
+StepResponse stress_step_response(const StressControlParams& params) {
   const double t_start = wall_seconds();
   const Units& u = units();
   auto sim = sheared_simulation();
-  // gain 0.4: near the top of the configurable range (0, 0.5]; no rate clamp, so the step
-  // response is the proportional law's own (with max_rate = 0.1 gamma_dot, the scene's default,
-  // the response is a slew-limited ramp over a strain ~0.3 instead).
-  auto control = std::make_unique<StressControl>(control_params(kP, 0.4, 0.0), StressControl::Mode::yy);
+  auto control = std::make_unique<StressControl>(params, StressControl::Mode::yy);
   StressControl* handle = control.get();
   sim->add_control(std::move(control));
 
@@ -238,45 +247,71 @@ TEST(SimpleShear, StressControlStepResponse) {
   const std::size_t w = 300;
   const std::vector<double> rm = running_mean(syy, w);
   const double step = kP;  // 2P - P
+  StepResponse r;
   const std::size_t pre_from = n_pre * 3 / 8;  // strain 0.15-0.4
-  const double pre_mean = mean_of(syy, pre_from, n_pre);
-  double pre_band = 0;
-  for (std::size_t i = pre_from; i < n_pre; ++i) pre_band = std::max(pre_band, std::abs(rm[i] - kP));
+  r.pre_mean = mean_of(syy, pre_from, n_pre);
+  for (std::size_t i = pre_from; i < n_pre; ++i) r.pre_band = std::max(r.pre_band, std::abs(rm[i] - kP));
   // Settling: the first time the running mean (of post-step samples only) reaches 95% of the step.
-  std::size_t settle = n_all;
+  r.settle = n_all;
   for (std::size_t i = n_pre + w - 1; i < n_all; ++i)
-    if (rm[i] >= kP + 0.95 * step) { settle = i + 1 - n_pre; break; }
-  double overshoot = -INFINITY, worst_after_settle = 0;
+    if (rm[i] >= kP + 0.95 * step) { r.settle = i + 1 - n_pre; break; }
+  r.overshoot = -INFINITY;
   for (std::size_t i = n_pre + w - 1; i < n_all; ++i) {
-    overshoot = std::max(overshoot, (rm[i] - 2 * kP) / step);
-    if (i + 1 - n_pre >= settle) worst_after_settle = std::max(worst_after_settle, std::abs(rm[i] - 2 * kP) / step);
+    r.overshoot = std::max(r.overshoot, (rm[i] - 2 * kP) / step);
+    if (i + 1 - n_pre >= r.settle) r.worst_after_settle = std::max(r.worst_after_settle, std::abs(rm[i] - 2 * kP) / step);
   }
-  const std::size_t last_from = n_pre + (n_all - n_pre) / 2;  // last strain 0.2
-  const double post_mean = mean_of(syy, last_from, n_all);
-  const double settle_strain = static_cast<double>(settle) / u.steps_per_strain;
-
-  std::printf("stress control step P -> 2P (N = 400, gain_p = 0.4, I = %.3g, p* = %.3g):\n", kI, kPStar);
+  r.post_mean = mean_of(syy, n_pre + (n_all - n_pre) / 2, n_all);  // last strain 0.2
+  r.settle_strain = static_cast<double>(r.settle) / u.steps_per_strain;
+  r.integral = handle->integral();
+  r.seconds = wall_seconds() - t_start;
+  std::printf("stress control step P -> 2P (N = 400, gain_p = %g, gain_i = %g, I = %.3g, p* = %.3g):\n", params.gain_p,
+              params.gain_i, kI, kPStar);
   std::printf("  before: <sigma_yy>/P = %.4f (strain 0.15-0.4), running-mean band |rm/P - 1| <= %.3f\n",
-              pre_mean / kP, pre_band / kP);
+              r.pre_mean / kP, r.pre_band / kP);
   std::printf("  after:  settling (95%% of step) %zu steps = strain %.3f = %.0f t_c; overshoot of the %zu-step running "
               "mean %.3f of the step; max |rm - 2P| after settling %.3f of the step\n",
-              settle, settle_strain, settle * u.dt / u.tc, w, overshoot, worst_after_settle);
-  std::printf("  after:  <sigma_yy>/(2P) = %.4f over the last strain 0.2; L_y = %.4f (prepared %.4f); %.1f s\n",
-              post_mean / (2 * kP), sim->cell().length().y, prepared().box.y, wall_seconds() - t_start);
+              r.settle, r.settle_strain, r.settle * u.dt / u.tc, w, r.overshoot, r.worst_after_settle);
+  std::printf("  after:  <sigma_yy>/(2P) = %.4f over the last strain 0.2; L_y = %.4f (prepared %.4f); integral %.4g; "
+              "%.1f s\n", r.post_mean / (2 * kP), sim->cell().length().y, prepared().box.y, r.integral, r.seconds);
+  return r;
+}
 
+}  // namespace
+
+TEST(SimpleShear, StressControlStepResponse) {
+  // gain 0.4: near the top of the configurable range (0, 0.5]; no rate clamp, so the step
+  // response is the proportional law's own (with max_rate = 0.1 gamma_dot, the scene's default,
+  // the response is a slew-limited ramp over a strain ~0.3 instead).
+  const StepResponse r = stress_step_response(control_params(kP, 0.4, 0.0));
   // P-control of an integrating plant (the box length) has no steady-state error: the mean
   // must sit at the target up to the noise of a 400-sphere system. Over five packings the
   // mean over strain 0.15-0.2 deviated by up to 2.4% at P and 0.7% at 2P.
-  EXPECT_NEAR(pre_mean / kP, 1.0, 0.04);
-  EXPECT_NEAR(post_mean / (2 * kP), 1.0, 0.03);
+  EXPECT_NEAR(r.pre_mean / kP, 1.0, 0.04);
+  EXPECT_NEAR(r.post_mean / (2 * kP), 1.0, 0.03);
   // Measured 0.03-0.07 strain (20-45 t_c) over five packings; the scene's defaults (gain 0.02,
   // max_rate 0.1 gamma_dot) take ~0.5 and a clamp-limited ramp ~0.3.
-  EXPECT_LT(settle_strain, 0.15);
+  EXPECT_LT(r.settle_strain, 0.15);
   // Measured overshoot 0.02-0.05 of the step; after settling the running mean wanders by up to
   // 0.10 of the step (5% of 2P: contact-scale and structural noise of 400 spheres). An
   // underdamped controller rings above 20% (adding gain_i = 0.05 gives an overshoot of 0.23).
-  EXPECT_LT(overshoot, 0.2);
-  EXPECT_LT(worst_after_settle, 0.2);
+  EXPECT_LT(r.overshoot, 0.2);
+  EXPECT_LT(r.worst_after_settle, 0.2);
+}
+
+// The integral term (stress_control.integral_gain, configurable up to 0.1) with the same
+// proportional gain: the PI controller still settles on the target, and the integral acts,
+// which the proportional law alone cannot show: the error area it carries past the step makes
+// the response overshoot (0.23 of the step at gain_i = 0.05, against 0.02-0.05 without).
+TEST(SimpleShear, StressControlWithIntegralGainSettlesOnTheTarget) {
+  StressControlParams params = control_params(kP, 0.4, 0.0);
+  params.gain_i = 0.05;
+  const StepResponse r = stress_step_response(params);
+  EXPECT_NEAR(r.pre_mean / kP, 1.0, 0.04);
+  EXPECT_NEAR(r.post_mean / (2 * kP), 1.0, 0.03);
+  EXPECT_LT(r.settle_strain, 0.15);
+  EXPECT_GT(r.overshoot, 0.1) << "the integral term did not act";
+  EXPECT_LT(r.overshoot, 0.4);
+  EXPECT_LT(r.worst_after_settle, 0.4) << "after settling the running mean must stay near 2P";
 }
 
 // ------------------------------------------------------------------------------------------
