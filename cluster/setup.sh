@@ -2,7 +2,8 @@
 # One-step set-up on a fresh Debian machine: installs what is missing, builds rheodem, then
 #   bash cluster/setup.sh run    runs the default scene (cases/simple_shear/default.toml)
 #   bash cluster/setup.sh test   runs the test suite (ctest, including 2-rank MPI tests)
-# Environment: BUILD_DIR (default build), JOBS (default: all cores), OUT (default scene output).
+# Environment: BUILD_DIR (default build), JOBS (default: all cores), OUT (default scene output),
+# RHEODEM_NO_SKIPS=1 (test: a skipped test fails the run, as in CI).
 set -euo pipefail
 mode=${1:-run}
 case "$mode" in run|test) ;; *) echo "usage: $0 run|test" >&2; exit 2 ;; esac
@@ -33,7 +34,19 @@ if [ "$mode" = test ]; then
   cd "$build"
   # One thread per test process: the thread-count test sets its own 2 threads, and idle OpenMP
   # teams on a loaded 2-core machine make tiny systems crawl.
-  OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} ctest --output-on-failure -j 1
+  log=$(mktemp); trap 'rm -f "$log"' EXIT
+  status=0
+  OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} ctest --output-on-failure -j 1 | tee "$log" || status=$?
+  # A test whose precondition is missing (e.g. SLURM without root) exits 77: ctest says
+  # "***Skipped" and counts it as neither passed nor failed. Say how many, and which.
+  skipped=$(grep -cE '\*\*\*(Skipped|Not Run)' "$log" || true)
+  echo "skipped tests: $skipped"
+  grep -E '\*\*\*(Skipped|Not Run)' "$log" | sed 's/^/  /' || true
+  if [ "${RHEODEM_NO_SKIPS:-0}" = 1 ] && [ "$skipped" -gt 0 ]; then
+    echo "error: $skipped tests skipped; every test must run here (RHEODEM_NO_SKIPS=1)" >&2
+    status=1
+  fi
+  exit $status
 else
   "$build"/rheodem run cases/simple_shear/default.toml -o "${OUT:-simple_shear.h5}"
 fi
