@@ -11,19 +11,13 @@
 #include "cases/packing.hpp"
 #include "contact/parameter_helpers.hpp"
 #include "core/simulation.hpp"
+#include "tests/contact_setups.hpp"
 
 namespace rheodem::cg_test {
 
-inline ContactParams frictional() {
-  ContactParams cp;
-  cp.normal.k1 = cp.normal.k2max = 1e5;
-  const double meff = 0.5 * sphere_mass(0.5, 1.0);
-  cp.normal.gamma = dashpot_for_restitution(1e5, 0.8, meff);
-  cp.tangential = {0.286e5, 0.286 * cp.normal.gamma, 0.3, 0.3};
-  return cp;
-}
+inline ContactParams frictional() { return test::linear_contact(1e5, 0.8, test::pair_mass(0.5, 1.0), 0.3); }
 
-inline double contact_time() { return std::numbers::pi * std::sqrt(0.5 * sphere_mass(0.5, 1.0) / 1e5); }
+inline double contact_time() { return test::undamped_contact_time(1e5, test::pair_mass(0.5, 1.0)); }
 
 // Dense (phi ~ 0.62), agitated, overlapping polydisperse packing of n spheres, the same on
 // every rank; velocities: `rate` (y - L_y/2) along x plus Gaussian noise of size `noise`.

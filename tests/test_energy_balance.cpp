@@ -15,6 +15,7 @@
 #include "cases/packing.hpp"
 #include "contact/parameter_helpers.hpp"
 #include "core/simulation.hpp"
+#include "tests/contact_setups.hpp"
 #include "tests/energy_budget.hpp"
 
 using namespace rheodem;
@@ -23,8 +24,8 @@ namespace {
 
 constexpr double kStiffness = 1e5, kDensity = 1.0;
 
-double mean_pair_mass() { return 0.5 * sphere_mass(0.5, kDensity); }
-double mean_pair_contact_time() { return std::numbers::pi * std::sqrt(mean_pair_mass() / kStiffness); }
+double mean_pair_mass() { return test::pair_mass(0.5, kDensity); }
+double mean_pair_contact_time() { return test::undamped_contact_time(kStiffness, mean_pair_mass()); }
 
 ContactParams elastic_frictionless() {
   ContactParams cp;
@@ -181,14 +182,8 @@ TEST(EnergyBalance, GasUnderShearAndStressControlClosesWithBoxWork) {
   for (double f : {1.0 / 25, 1.0 / 50, 1.0 / 100}) {
     const double dt = f * tc;
     Simulation sim = sheared_packing(400, 0.5, 1.5, 0.30, 0.30, 1.0, rate, dissipative(0.5), dt, 11);
-    StressControlParams sc;
-    sc.target = P;
-    sc.shear_rate = rate;
-    sc.max_rate = rate;
-    sc.stiffness = kStiffness;
-    sc.diameter = 1;
-    sc.contact_time = tc;
-    sim.add_control(std::make_unique<StressControl>(sc, StressControl::Mode::yy));
+    sim.add_control(std::make_unique<StressControl>(test::shear_stress_control(P, rate, kStiffness, 1, tc),
+                                                    StressControl::Mode::yy));
     const double phi0 = sim.measure_stress().volume_fraction;
     const long steps = std::lround(4.0 / (rate * dt));  // strain 4
     const Balance b = run_balance(sim, steps, steps / 20);

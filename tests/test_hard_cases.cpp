@@ -18,6 +18,7 @@
 #include "core/config.hpp"
 #include "core/scene_config.hpp"
 #include "core/simulation.hpp"
+#include "tests/contact_setups.hpp"
 
 using namespace rheodem;
 
@@ -124,11 +125,8 @@ TEST(HardCases, QuasiStaticFlowNearJamming) {
 
 TEST(HardCases, LooseGasUnderShearThenTenfoldStressSteps) {
   // Dimensionless units d = 1, rho = 1, k = 1e5, e = 0.804, mu = 0.01; P = p* k / d, p* = 0.01.
-  const double k = 1e5, P = 1000, meff = 0.5 * sphere_mass(0.5, 1.0);
-  ContactParams cp;
-  cp.normal.k1 = cp.normal.k2max = k;
-  cp.normal.gamma = dashpot_for_restitution(k, 0.804, meff);
-  cp.tangential = {0.286 * k, 0.286 * cp.normal.gamma, 0.01, 0.01};
+  const double k = 1e5, P = 1000, meff = test::pair_mass(0.5, 1.0);
+  const ContactParams cp = test::linear_contact(k, 0.804, meff, 0.01);
   const double tc = contact_duration(k, cp.normal.gamma, meff), dt = tc / 50;
   const double rate = 0.05 * std::sqrt(P);  // I = 0.05 at P
   const long steps_per_strain = std::lround(1.0 / (rate * dt));
@@ -140,14 +138,7 @@ TEST(HardCases, LooseGasUnderShearThenTenfoldStressSteps) {
   const double y0 = 0.5 * gas.box.y;
   for (std::size_t i = 0; i < sim.particles().n_owned; ++i) sim.particles().v[i].x = rate * (sim.particles().x[i].y - y0);
   sim.set_streaming_profile(rate);
-  StressControlParams sc;
-  sc.target = P;
-  sc.shear_rate = rate;
-  sc.max_rate = rate;
-  sc.stiffness = k;
-  sc.diameter = 1;
-  sc.contact_time = tc;
-  auto control = std::make_unique<StressControl>(sc, StressControl::Mode::yy);
+  auto control = std::make_unique<StressControl>(test::shear_stress_control(P, rate, k, 1, tc), StressControl::Mode::yy);
   StressControl* ctl = control.get();
   sim.add_control(std::move(control));
 

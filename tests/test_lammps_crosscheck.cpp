@@ -8,19 +8,20 @@
 #include <filesystem>
 
 #include "cases/packing.hpp"
+#include "core/config.hpp"
+#include "core/scene_config.hpp"
 #include "core/simulation.hpp"
 
 using namespace rheodem;
 
 namespace {
 
-ContactParams ss4096_contact() {
-  ContactParams cp;
-  cp.damping = DampingMode::mass_scaled;
-  cp.normal.k1 = cp.normal.k2max = 1e5;
-  cp.normal.gamma = 85.628514;
-  cp.tangential = {28600, 24.489755, 0.01, 0.01};
-  return cp;
+// The SS4096 parameters as bench/ss4096.toml gives them to the benchmark and to
+// test_lammps_dynamics (k_n = 1e5, gamma_n = 85.628514 mass-scaled, k_t = 28600,
+// gamma_t = 24.489755, mu = 0.01, dt = 1.0190811e-4, skin 0.2).
+SceneConfig ss4096_scene() {
+  Config cfg = Config::from_file(std::string(RHEODEM_SOURCE_DIR) + "/bench/ss4096.toml");
+  return read_scene_config(cfg);
 }
 
 }  // namespace
@@ -33,7 +34,12 @@ TEST(LammpsCrossCheck, StepZeroVirialPressureAndContacts) {
   ASSERT_EQ(pk.particles.n_owned, 4096u);
   PeriodicCell cell(pk.box, {true, true, true});
   cell.enable_lees_edwards(0.316, 0.0);
-  Simulation sim(std::move(pk.particles), cell, ss4096_contact(), 1.0190811e-4, 0.2);
+  const SceneConfig s = ss4096_scene();
+  EXPECT_EQ(s.contact.damping, DampingMode::mass_scaled);
+  EXPECT_EQ(s.contact.normal.gamma, 85.628514);
+  EXPECT_DOUBLE_EQ(s.contact.tangential.k, 28600);  // 0.286 k_n
+  EXPECT_EQ(s.skin, 0.2) << "bench/ss4096.toml's skin (skin_over_diameter 0.2, d = 1)";
+  Simulation sim(std::move(pk.particles), cell, s.contact, s.dt, s.skin);
   sim.set_streaming_profile(0.316);
   sim.initialise();
   const Measurement m = sim.measure();

@@ -15,6 +15,7 @@
 #include "analysis/checkpoint.hpp"
 #include "core/simulation.hpp"
 #include "parallel/shared_mailbox.hpp"
+#include "tests/contact_setups.hpp"
 #include "tests/expect_agree.hpp"
 #include "tests/gather_state.hpp"
 
@@ -24,14 +25,8 @@ namespace {
 
 int world_rank() { int r; MPI_Comm_rank(MPI_COMM_WORLD, &r); return r; }
 
-ContactParams frictional() {
-  ContactParams cp;
-  cp.normal.k1 = cp.normal.k2max = 1e5;
-  const double meff = 0.5 * sphere_mass(0.5, 1.0);
-  cp.normal.gamma = dashpot_for_restitution(1e5, 0.8, meff);
-  cp.tangential = {0.286e5, 0.286 * cp.normal.gamma, 0.3, 0.3};
-  return cp;
-}
+ContactParams frictional() { return test::linear_contact(1e5, 0.8, test::pair_mass(0.5, 1.0), 0.3); }
+double contact_time() { return test::undamped_contact_time(1e5, test::pair_mass(0.5, 1.0)); }
 
 // Dense, agitated, overlapping polydisperse packing (the same on every rank).
 Packing dense_scene(std::uint64_t seed) {
@@ -51,7 +46,7 @@ using rheodem::test::gather_state;
 using rheodem::test::states_agree;
 
 void compare_with_serial(std::array<int, 3> dims) {
-  const double rate = 1.0, tc = std::numbers::pi * std::sqrt(0.5 * sphere_mass(0.5, 1.0) / 1e5);
+  const double rate = 1.0, tc = contact_time();
   auto make = [&](Domain dom) {
     Packing pk = dense_scene(21);
     PeriodicCell cell(pk.box, {true, true, true});
@@ -92,7 +87,7 @@ TEST(Parallel, ContactHistoriesMigrateWithTheirParticles) {
   // its persistent contacts; it then drifts along +x through the rank boundaries. If a spring
   // were lost or duplicated when its particle changes rank, the forces, and within a few
   // steps the trajectory, would differ from the serial run by far more than round-off.
-  const double tc = std::numbers::pi * std::sqrt(0.5 * sphere_mass(0.5, 1.0) / 1e5);
+  const double tc = contact_time();
   auto make = [&](Domain dom) {
     Packing gas = random_packing(500, 2.0 / 3.0, 4.0 / 3.0, 1.0, 0.34, 5);
     Particles p;
@@ -163,7 +158,7 @@ TEST(Parallel, ParticleCrossingShearedFaceAndRankBoundaryArrivesOnce) {
 
 // A dense frictional cluster filling x in [0, L/3) of a box open along x.
 Simulation cluster_in_wide_box(Domain dom) {
-  const double tc = std::numbers::pi * std::sqrt(0.5 * sphere_mass(0.5, 1.0) / 1e5);
+  const double tc = contact_time();
   Packing pk = dense_scene(9);
   Particles p;
   for (std::size_t i = 0; i < pk.particles.n_owned; ++i)

@@ -21,6 +21,7 @@
 #include "core/config.hpp"
 #include "core/scene_config.hpp"
 #include "core/simulation.hpp"
+#include "tests/contact_setups.hpp"
 
 using namespace rheodem;
 
@@ -53,15 +54,7 @@ const Units& units() {
   return u;
 }
 
-ContactParams contact_params() {
-  const double meff = 0.5 * sphere_mass(0.5 * kD, kRho);
-  const double gamma = dashpot_for_restitution(kK, 0.804, meff);
-  ContactParams cp;
-  cp.normal.k1 = cp.normal.k2max = kK;
-  cp.normal.gamma = gamma;
-  cp.tangential = {0.286 * kK, 0.286 * gamma, 0.01, 0.01};
-  return cp;
-}
+ContactParams contact_params() { return test::linear_contact(kK, 0.804, test::pair_mass(0.5 * kD, kRho), 0.01); }
 
 StressControlParams control_params(double target, double gain, double max_rate) {
   StressControlParams c;

@@ -16,6 +16,7 @@
 #include "contact/parameter_helpers.hpp"
 #include "core/config.hpp"
 #include "core/simulation.hpp"
+#include "tests/contact_setups.hpp"
 
 using namespace rheodem;
 
@@ -26,15 +27,10 @@ constexpr double kOpening = kPi / 6;  // 30 degrees
 constexpr double kRadius = 1.1e-3, kDensity = 2000, kK = 100;
 
 ContactParams split_bottom_contact(double friction = 0.01) {
-  ContactParams cp;
-  cp.normal.k1 = cp.normal.k2max = kK;
-  const double meff = 0.5 * sphere_mass(kRadius, kDensity);
-  cp.normal.gamma = dashpot_for_restitution(kK, 0.469, meff);
-  cp.tangential = {0.286 * kK, 0.286 * cp.normal.gamma, friction, friction};
-  return cp;
+  return test::linear_contact(kK, 0.469, test::pair_mass(kRadius, kDensity), friction);
 }
 
-double contact_time() { return kPi * std::sqrt(0.5 * sphere_mass(kRadius, kDensity) / kK); }
+double contact_time() { return test::undamped_contact_time(kK, test::pair_mass(kRadius, kDensity)); }
 
 PeriodicCell wedge(double opening = kOpening, double reach = 0.12) {
   PeriodicCell cell({reach, reach * std::sin(opening), 0.05}, {false, false, false});

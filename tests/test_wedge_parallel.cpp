@@ -9,6 +9,7 @@
 #include <random>
 
 #include "cases/split_bottom/split_bottom.hpp"
+#include "tests/contact_setups.hpp"
 #include "tests/expect_agree.hpp"
 #include "tests/gather_state.hpp"
 #include "contact/parameter_helpers.hpp"
@@ -23,12 +24,9 @@ SplitBottomConfig small_cell() {
   p.mean_diameter = 2.2e-3;
   p.polydispersity = 2;
   p.density = 2000;
-  ContactParams& cp = c.common.contact;
-  cp.normal.k1 = cp.normal.k2max = 100;
-  const double meff = 0.5 * sphere_mass(1.1e-3, 2000);
-  cp.normal.gamma = dashpot_for_restitution(100, 0.469, meff);
-  cp.tangential = {28.6, 0.286 * cp.normal.gamma, 0.3, 0.3};  // strong friction: springs matter
-  c.common.dt = std::numbers::pi * std::sqrt(meff / 100) / 50;
+  const double meff = test::pair_mass(1.1e-3, 2000);
+  c.common.contact = test::linear_contact(100, 0.469, meff, 0.3);  // strong friction: springs matter
+  c.common.dt = test::undamped_contact_time(100, meff) / 50;
   c.common.skin = 2.2e-4;
   c.common.seed = 4;
   c.inner_radius = 0.02;
