@@ -170,6 +170,66 @@ TEST(Wedge, PairAcrossTheFacesFeelsTheSameForcesAsAwayFromThem) {
   }
 }
 
+// Two grains side by side in phi, one on each side of the face phi = opening (so that they
+// touch only through a rotated image: the halo's ghost with its position, velocity and spin
+// turned by the opening), approaching azimuthally with a sliding velocity along z and spins
+// that load the tangential spring; against the same pair in the middle of the wedge. In the
+// local polar frame both runs agree to round-off. (The pair above crosses the face together,
+// so at most briefly through an image: it passed with ghost velocities and spins not turned.)
+Particles pair_in_phi(double phi_a, double phi_b) {
+  const double r = 0.05;
+  auto global = [](const Vec3& l, double phi) {  // local (radial, azimuthal, z) -> global at phi
+    return Vec3{std::cos(phi) * l.x - std::sin(phi) * l.y, std::sin(phi) * l.x + std::cos(phi) * l.y, l.z};
+  };
+  Particles p;
+  p.add(0, kRadius, kDensity, polar(r, phi_a, 0.01), global({0.01, 0.03, 0.01}, phi_a), global({0, 0, 3}, phi_a));
+  p.add(1, kRadius, kDensity, polar(r, phi_b, 0.01), global({-0.01, -0.03, -0.01}, phi_b), global({1, 0, 0}, phi_b));
+  return p;
+}
+
+TEST(Wedge, PairTouchingThroughTheFaceFeelsTheSameForcesAsAwayFromIt) {
+  const double dt = contact_time() / 50, r = 0.05;
+  // Centres 2 R - 1 um apart along the chord: the grains touch from the first step.
+  const double gap = 2 * std::asin((2 * kRadius - 1e-6) / (2 * r));
+  struct State { Vec3 polar_x, v, w, f, t; };
+  auto run = [&](double phi_a, int steps) {
+    Simulation sim(pair_in_phi(phi_a, phi_a + gap), wedge(), split_bottom_contact(0.3), dt, 2e-4);
+    for (int s = 0; s < steps; ++s) sim.step();
+    std::vector<State> out(2);
+    const Particles& p = sim.particles();
+    for (std::size_t i = 0; i < p.n_owned; ++i) {
+      const Vec3& x = p.x[i];
+      out[p.id[i]] = {{std::hypot(x.x, x.y), std::atan2(x.y, x.x), x.z}, local(p.v[i], x), local(p.w[i], x),
+                      local(p.f[i], x), local(p.t[i], x)};
+    }
+    return out;
+  };
+  for (int steps : {20, 300}) {  // in contact (it lasts about 50 steps), and after it
+    const auto mid = run(kOpening / 2 - gap / 2, steps);
+    const auto across = run(kOpening - gap / 2, steps);  // grain 1 starts at phi = gap/2 after wrapping
+    EXPECT_GT(across[0].polar_x.y, 0.5 * kOpening) << "grain 0 stays beside the face";
+    EXPECT_LT(across[1].polar_x.y, 0.5 * kOpening) << "grain 1 lies across it";
+    for (int g = 0; g < 2; ++g) {
+      EXPECT_NEAR(std::remainder(across[g].polar_x.y - mid[g].polar_x.y - 0.5 * kOpening, kOpening), 0, 1e-11);
+      EXPECT_NEAR(mid[g].polar_x.x, across[g].polar_x.x, 1e-13);
+      EXPECT_NEAR(mid[g].polar_x.z, across[g].polar_x.z, 1e-13);
+      auto same = [&](const Vec3& a, const Vec3& b, const char* what) {
+        EXPECT_LT(norm(a - b), 1e-9 * norm(a) + 1e-300) << what << " of grain " << g << " after " << steps << " steps";
+      };
+      same(mid[g].v, across[g].v, "velocity");
+      same(mid[g].w, across[g].w, "spin");
+      if (steps == 20) {
+        same(mid[g].f, across[g].f, "force");
+        same(mid[g].t, across[g].t, "torque");
+      }
+    }
+    if (steps == 20) {
+      EXPECT_GT(norm(mid[0].f), 1e-4) << "in contact";
+      EXPECT_GT(norm(mid[0].t), 1e-3 * norm(mid[0].f) * kRadius) << "with a loaded tangential spring";
+    }
+  }
+}
+
 TEST(Wedge, AngularMomentumAboutTheAxisIsConserved) {
   // An agitated frictional gas-to-cluster in the wedge, no walls, no gravity: torques about z
   // balance pair by pair, also through rotated images; in a 30 and a 90 degree wedge.
