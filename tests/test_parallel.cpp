@@ -15,6 +15,8 @@
 #include "analysis/checkpoint.hpp"
 #include "core/simulation.hpp"
 #include "parallel/shared_mailbox.hpp"
+#include "tests/contact_setups.hpp"
+#include "tests/expect_agree.hpp"
 #include "tests/gather_state.hpp"
 
 using namespace rheodem;
@@ -23,14 +25,8 @@ namespace {
 
 int world_rank() { int r; MPI_Comm_rank(MPI_COMM_WORLD, &r); return r; }
 
-ContactParams frictional() {
-  ContactParams cp;
-  cp.normal.k1 = cp.normal.k2max = 1e5;
-  const double meff = 0.5 * sphere_mass(0.5, 1.0);
-  cp.normal.gamma = dashpot_for_restitution(1e5, 0.8, meff);
-  cp.tangential = {0.286e5, 0.286 * cp.normal.gamma, 0.3, 0.3};
-  return cp;
-}
+ContactParams frictional() { return test::linear_contact(1e5, 0.8, test::pair_mass(0.5, 1.0), 0.3); }
+double contact_time() { return test::undamped_contact_time(1e5, test::pair_mass(0.5, 1.0)); }
 
 // Dense, agitated, overlapping polydisperse packing (the same on every rank).
 Packing dense_scene(std::uint64_t seed) {
@@ -47,20 +43,10 @@ Packing dense_scene(std::uint64_t seed) {
 }
 
 using rheodem::test::gather_state;
-
-double max_position_difference(const std::map<std::int64_t, std::array<double, 6>>& a,
-                               const std::map<std::int64_t, std::array<double, 6>>& b) {
-  double worst = 0;
-  for (const auto& [id, s] : a) {
-    auto it = b.find(id);
-    if (it == b.end()) return INFINITY;
-    for (int d = 0; d < 6; ++d) worst = std::max(worst, std::abs(s[d] - it->second[d]));
-  }
-  return worst;
-}
+using rheodem::test::states_agree;
 
 void compare_with_serial(std::array<int, 3> dims) {
-  const double rate = 1.0, tc = std::numbers::pi * std::sqrt(0.5 * sphere_mass(0.5, 1.0) / 1e5);
+  const double rate = 1.0, tc = contact_time();
   auto make = [&](Domain dom) {
     Packing pk = dense_scene(21);
     PeriodicCell cell(pk.box, {true, true, true});
@@ -79,12 +65,12 @@ void compare_with_serial(std::array<int, 3> dims) {
     ASSERT_EQ(parallel.global_count(), n) << "step " << s;
   }
   EXPECT_GT(serial.neighbors().n_rebuilds(), 3u);
-  const double dx = max_position_difference(gather_state(serial), gather_state(parallel));
+  test::Difference dx;
+  EXPECT_TRUE(states_agree(gather_state(serial), gather_state(parallel), 1e-10 * serial.cell().length().x, 6, &dx));
   const Measurement ms = serial.measure(), mp = parallel.measure();
   if (world_rank() == 0)
     std::printf("dims %d x %d x %d: max |state difference| after 200 steps %.2e, pressure %.12g vs %.12g\n",
-                dims[0], dims[1], dims[2], dx, ms.pressure, mp.pressure);
-  EXPECT_LT(dx, 1e-10 * serial.cell().length().x);
+                dims[0], dims[1], dims[2], dx.largest, ms.pressure, mp.pressure);
   EXPECT_NEAR(mp.pressure / ms.pressure, 1.0, 1e-10);
   EXPECT_NEAR(mp.tau / ms.tau, 1.0, 1e-10);
   EXPECT_EQ(mp.contacts, ms.contacts);
@@ -101,7 +87,7 @@ TEST(Parallel, ContactHistoriesMigrateWithTheirParticles) {
   // its persistent contacts; it then drifts along +x through the rank boundaries. If a spring
   // were lost or duplicated when its particle changes rank, the forces, and within a few
   // steps the trajectory, would differ from the serial run by far more than round-off.
-  const double tc = std::numbers::pi * std::sqrt(0.5 * sphere_mass(0.5, 1.0) / 1e5);
+  const double tc = contact_time();
   auto make = [&](Domain dom) {
     Packing gas = random_packing(500, 2.0 / 3.0, 4.0 / 3.0, 1.0, 0.34, 5);
     Particles p;
@@ -127,13 +113,13 @@ TEST(Parallel, ContactHistoriesMigrateWithTheirParticles) {
   for (std::int64_t id : before) moved += after.count(id) == 0;
   MPI_Allreduce(MPI_IN_PLACE, &moved, 1, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
   const Measurement ms = serial.measure();
-  const double diff = max_position_difference(gather_state(serial), gather_state(parallel));
+  test::Difference diff;
+  EXPECT_TRUE(states_agree(gather_state(serial), gather_state(parallel), 1e-10, 6, &diff));
   if (world_rank() == 0)
     std::printf("jammed drifting packing: %ld rank changes, %ld contacts, elastic energy %.4g, max |difference| %.2e\n",
-                moved, ms.contacts, ms.elastic_energy, diff);
+                moved, ms.contacts, ms.elastic_energy, diff.largest);
   EXPECT_GT(moved, 50);
   EXPECT_GT(ms.contacts, 1000);  // persistent contacts carry springs through the migrations
-  EXPECT_LT(diff, 1e-10);
 }
 
 TEST(Parallel, ParticleCrossingShearedFaceAndRankBoundaryArrivesOnce) {
@@ -166,13 +152,13 @@ TEST(Parallel, ParticleCrossingShearedFaceAndRankBoundaryArrivesOnce) {
     EXPECT_LT(q[0], L.x);
     EXPECT_GT(q[0], 4.0) << "x shifted by the offset (-6.5) at the crossing, from 2.0 into [4, 6]";
     EXPECT_LT(q[0], 6.0);
-    EXPECT_LT(max_position_difference(a, b), 1e-12);
+    EXPECT_TRUE(states_agree(a, b, 1e-12));
   }
 }
 
 // A dense frictional cluster filling x in [0, L/3) of a box open along x.
 Simulation cluster_in_wide_box(Domain dom) {
-  const double tc = std::numbers::pi * std::sqrt(0.5 * sphere_mass(0.5, 1.0) / 1e5);
+  const double tc = contact_time();
   Packing pk = dense_scene(9);
   Particles p;
   for (std::size_t i = 0; i < pk.particles.n_owned; ++i)
@@ -196,11 +182,11 @@ TEST(Parallel, RankWithEmptySubDomainFollowsSerialTrajectory) {
     parallel.step();
     ASSERT_EQ(parallel.global_count(), n) << "step " << s;
   }
-  const double diff = max_position_difference(gather_state(serial), gather_state(parallel));
+  test::Difference diff;
+  EXPECT_TRUE(states_agree(gather_state(serial), gather_state(parallel), 1e-10, 6, &diff));
   const Measurement ms = serial.measure(), mp = parallel.measure();
   if (world_rank() == 0)
-    std::printf("empty rank: max |state difference| after 200 steps %.2e, %ld contacts\n", diff, ms.contacts);
-  EXPECT_LT(diff, 1e-10);
+    std::printf("empty rank: max |state difference| after 200 steps %.2e, %ld contacts\n", diff.largest, ms.contacts);
   EXPECT_EQ(mp.contacts, ms.contacts);
   EXPECT_NEAR(mp.elastic_energy / ms.elastic_energy, 1.0, 1e-10);
 }
@@ -224,14 +210,14 @@ TEST(Parallel, BalancedPlaneSplitsAnUnevenClusterInHalvesAndSurvivesACheckpoint)
     parallel.step();
     ASSERT_EQ(parallel.global_count(), n) << "step " << s;
   }
-  EXPECT_LT(max_position_difference(gather_state(serial), gather_state(parallel)), 1e-10);
+  EXPECT_TRUE(states_agree(gather_state(serial), gather_state(parallel), 1e-10));
 
   CheckpointData d = capture_checkpoint(parallel);
   // A fresh Domain, as a restarted program makes it: equal slabs until the first rebuild.
   Simulation resumed = resume_simulation(d, frictional(), parallel.dt(), 0.1, Domain(MPI_COMM_WORLD, {2, 1, 1}));
   EXPECT_EQ(resumed.global_count(), n);
   EXPECT_EQ(static_cast<long>(resumed.particles().n_owned), static_cast<long>(parallel.particles().n_owned));
-  EXPECT_EQ(max_position_difference(gather_state(parallel), gather_state(resumed)), 0.0);
+  EXPECT_TRUE(states_agree(gather_state(parallel), gather_state(resumed), 0.0)) << "bitwise";
 }
 
 // The halo's shared-memory mailbox delivers every message intact, round after round, with the

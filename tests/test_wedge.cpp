@@ -16,6 +16,7 @@
 #include "contact/parameter_helpers.hpp"
 #include "core/config.hpp"
 #include "core/simulation.hpp"
+#include "tests/contact_setups.hpp"
 
 using namespace rheodem;
 
@@ -26,15 +27,10 @@ constexpr double kOpening = kPi / 6;  // 30 degrees
 constexpr double kRadius = 1.1e-3, kDensity = 2000, kK = 100;
 
 ContactParams split_bottom_contact(double friction = 0.01) {
-  ContactParams cp;
-  cp.normal.k1 = cp.normal.k2max = kK;
-  const double meff = 0.5 * sphere_mass(kRadius, kDensity);
-  cp.normal.gamma = dashpot_for_restitution(kK, 0.469, meff);
-  cp.tangential = {0.286 * kK, 0.286 * cp.normal.gamma, friction, friction};
-  return cp;
+  return test::linear_contact(kK, 0.469, test::pair_mass(kRadius, kDensity), friction);
 }
 
-double contact_time() { return kPi * std::sqrt(0.5 * sphere_mass(kRadius, kDensity) / kK); }
+double contact_time() { return test::undamped_contact_time(kK, test::pair_mass(kRadius, kDensity)); }
 
 PeriodicCell wedge(double opening = kOpening, double reach = 0.12) {
   PeriodicCell cell({reach, reach * std::sin(opening), 0.05}, {false, false, false});
@@ -43,6 +39,12 @@ PeriodicCell wedge(double opening = kOpening, double reach = 0.12) {
 }
 
 Vec3 polar(double r, double phi, double z) { return {r * std::cos(phi), r * std::sin(phi), z}; }
+
+void expect_vec_near(const Vec3& got, const Vec3& want, double tol, const char* what) {
+  EXPECT_NEAR(got.x, want.x, tol) << what << ": x";
+  EXPECT_NEAR(got.y, want.y, tol) << what << ": y";
+  EXPECT_NEAR(got.z, want.z, tol) << what << ": z";
+}
 
 // A vector in the local (radial, azimuthal, z) basis at position x: invariant under rotations about z.
 Vec3 local(const Vec3& v, const Vec3& x) {
@@ -72,11 +74,17 @@ TEST(Wedge, ImagesRotatePositionVelocitySpinAndForcesBack) {
   const Vec3 x = polar(0.05, 0.01, 0.02), v{1, 2, 3}, w{-1, 0.5, 2};
   const Image up{0, 0, 0, 1};
   EXPECT_NEAR(cell.volume(), 0.5 * kOpening * 0.12 * 0.12 * 0.05, 1e-15);  // the sector, not its bounding box
-  EXPECT_NEAR(std::atan2(cell.image_position(x, up).y, cell.image_position(x, up).x), 0.01 + kOpening, 1e-14);
-  EXPECT_NEAR(norm(cell.image_velocity(v, up)), norm(v), 1e-14);
-  EXPECT_NEAR(cell.image_spin(w, up).z, w.z, 1e-15);
-  const Vec3 back = cell.original_frame_vector(cell.image_velocity(v, up), up);
-  EXPECT_NEAR(norm(back - v), 0, 1e-14);
+  // The image through the face phi = opening is the original turned by +30 degrees about z:
+  // (x, y, z) -> (c x - s y, s x + c y, z) with c = sqrt(3)/2, s = 1/2, worked out by hand
+  // here, every component checked (an identity or a turn the wrong way fails).
+  const double r3 = std::sqrt(3.0);
+  expect_vec_near(cell.image_position(x, up), {0.05 * std::cos(0.01 + kPi / 6), 0.05 * std::sin(0.01 + kPi / 6), 0.02},
+                  1e-15, "image position");
+  expect_vec_near(cell.image_velocity(v, up), {r3 / 2 - 1, 0.5 + r3, 3}, 1e-14, "image velocity of (1, 2, 3)");
+  expect_vec_near(cell.image_spin(w, up), {-r3 / 2 - 0.25, -0.5 + r3 / 4, 2}, 1e-14, "image spin of (-1, 0.5, 2)");
+  // A vector of the image's frame (e.g. a force on the image) turned back by -30 degrees.
+  expect_vec_near(cell.original_frame_vector({r3 / 2 - 1, 0.5 + r3, 3}, up), v, 1e-14, "back to the original frame");
+  expect_vec_near(cell.original_frame_vector(Vec3{1, 0, 0}, up), {r3 / 2, -0.5, 0}, 1e-15, "e_x back");
   // Only the face the particle is near gives an image.
   int n = 0;
   cell.for_each_image(x, 0.003, [&](Image im) { EXPECT_EQ(im.rot, 1); ++n; });
@@ -104,7 +112,8 @@ TEST(Wedge, WrapRotatesSpinAndStoredHistories) {
   EXPECT_NEAR(norm(p.w[0] - Vec3{-std::sin(-kOpening), std::cos(-kOpening), 0}), 0, 1e-14);
   const ContactHistory& r = p.history_store[0].history;
   EXPECT_NEAR(norm(r.tangential_spring - 1e-5 * expect_v), 0, 1e-19);
-  EXPECT_NEAR(r.rolling_spring.x, 2e-5 * std::sin(kOpening), 1e-19);
+  // (0, a, 0) turned by -30 degrees: (a sin 30, a cos 30, 0), every component.
+  expect_vec_near(r.rolling_spring, {2e-5 * 0.5, 2e-5 * std::sqrt(3.0) / 2, 0}, 1e-19, "rolling spring");
   EXPECT_EQ(r.torsion_spring, 3e-6);
 }
 
@@ -157,6 +166,66 @@ TEST(Wedge, PairAcrossTheFacesFeelsTheSameForcesAsAwayFromThem) {
         EXPECT_GT(norm(mid[0].f), 1e-4);
         EXPECT_GT(norm(mid[0].t), 1e-3 * norm(mid[0].f) * kRadius);
       }
+    }
+  }
+}
+
+// Two grains side by side in phi, one on each side of the face phi = opening (so that they
+// touch only through a rotated image: the halo's ghost with its position, velocity and spin
+// turned by the opening), approaching azimuthally with a sliding velocity along z and spins
+// that load the tangential spring; against the same pair in the middle of the wedge. In the
+// local polar frame both runs agree to round-off. (The pair above crosses the face together,
+// so at most briefly through an image: it passed with ghost velocities and spins not turned.)
+Particles pair_in_phi(double phi_a, double phi_b) {
+  const double r = 0.05;
+  auto global = [](const Vec3& l, double phi) {  // local (radial, azimuthal, z) -> global at phi
+    return Vec3{std::cos(phi) * l.x - std::sin(phi) * l.y, std::sin(phi) * l.x + std::cos(phi) * l.y, l.z};
+  };
+  Particles p;
+  p.add(0, kRadius, kDensity, polar(r, phi_a, 0.01), global({0.01, 0.03, 0.01}, phi_a), global({0, 0, 3}, phi_a));
+  p.add(1, kRadius, kDensity, polar(r, phi_b, 0.01), global({-0.01, -0.03, -0.01}, phi_b), global({1, 0, 0}, phi_b));
+  return p;
+}
+
+TEST(Wedge, PairTouchingThroughTheFaceFeelsTheSameForcesAsAwayFromIt) {
+  const double dt = contact_time() / 50, r = 0.05;
+  // Centres 2 R - 1 um apart along the chord: the grains touch from the first step.
+  const double gap = 2 * std::asin((2 * kRadius - 1e-6) / (2 * r));
+  struct State { Vec3 polar_x, v, w, f, t; };
+  auto run = [&](double phi_a, int steps) {
+    Simulation sim(pair_in_phi(phi_a, phi_a + gap), wedge(), split_bottom_contact(0.3), dt, 2e-4);
+    for (int s = 0; s < steps; ++s) sim.step();
+    std::vector<State> out(2);
+    const Particles& p = sim.particles();
+    for (std::size_t i = 0; i < p.n_owned; ++i) {
+      const Vec3& x = p.x[i];
+      out[p.id[i]] = {{std::hypot(x.x, x.y), std::atan2(x.y, x.x), x.z}, local(p.v[i], x), local(p.w[i], x),
+                      local(p.f[i], x), local(p.t[i], x)};
+    }
+    return out;
+  };
+  for (int steps : {20, 300}) {  // in contact (it lasts about 50 steps), and after it
+    const auto mid = run(kOpening / 2 - gap / 2, steps);
+    const auto across = run(kOpening - gap / 2, steps);  // grain 1 starts at phi = gap/2 after wrapping
+    EXPECT_GT(across[0].polar_x.y, 0.5 * kOpening) << "grain 0 stays beside the face";
+    EXPECT_LT(across[1].polar_x.y, 0.5 * kOpening) << "grain 1 lies across it";
+    for (int g = 0; g < 2; ++g) {
+      EXPECT_NEAR(std::remainder(across[g].polar_x.y - mid[g].polar_x.y - 0.5 * kOpening, kOpening), 0, 1e-11);
+      EXPECT_NEAR(mid[g].polar_x.x, across[g].polar_x.x, 1e-13);
+      EXPECT_NEAR(mid[g].polar_x.z, across[g].polar_x.z, 1e-13);
+      auto same = [&](const Vec3& a, const Vec3& b, const char* what) {
+        EXPECT_LT(norm(a - b), 1e-9 * norm(a) + 1e-300) << what << " of grain " << g << " after " << steps << " steps";
+      };
+      same(mid[g].v, across[g].v, "velocity");
+      same(mid[g].w, across[g].w, "spin");
+      if (steps == 20) {
+        same(mid[g].f, across[g].f, "force");
+        same(mid[g].t, across[g].t, "torque");
+      }
+    }
+    if (steps == 20) {
+      EXPECT_GT(norm(mid[0].f), 1e-4) << "in contact";
+      EXPECT_GT(norm(mid[0].t), 1e-3 * norm(mid[0].f) * kRadius) << "with a loaded tangential spring";
     }
   }
 }
