@@ -60,6 +60,7 @@ add_library(rheodem_engine STATIC
   core/neighbor_list.cpp
   core/simulation.cpp
   core/config.cpp
+  core/config_keys.cpp
   core/scene_config.cpp
   core/progress.cpp
   boundaries/periodic_cell.cpp
@@ -125,6 +126,7 @@ endif()
 if(RHEODEM_TESTS)
   enable_testing()
   add_subdirectory(tests)
+  include(cmake/project_checks.cmake)
 endif()
 if(RHEODEM_FUZZ)
   add_subdirectory(tests/fuzz)

@@ -79,6 +79,7 @@ namespace rheodem {
 class RunFile;
 class Config;
 struct CheckpointExtras;
+struct KeyTable;
 }
 
 namespace rheodem::cg {
@@ -278,5 +279,8 @@ class Observer : public rheodem::Observer {
 std::vector<Definition> read_definitions(Config& cfg, double mean_diameter, double particle_density,
                                          double stiffness, const std::string& unit = "",
                                          double steps_per_unit = 0);
+// The [cg.NAME] keys with their defaults and ranges (core/config_keys.hpp; `rheodem keys`).
+// The table lists interval_strain and start_strain, the unit the simple-shear scene passes.
+const KeyTable& cg_keys();
 
 }  // namespace rheodem::cg

@@ -227,12 +227,12 @@ std::string Config::get_string(const std::string& key, const std::string& fallba
 }
 
 std::string Config::get_choice(const std::string& key, const std::string& fallback,
-                               std::initializer_list<const char*> allowed) {
+                               const std::vector<std::string>& allowed) {
   const std::string v = get_string(key, fallback);
-  for (const char* a : allowed)
+  for (const std::string& a : allowed)
     if (v == a) return v;
   std::string list;
-  for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + "\"" + a + "\"";
+  for (const std::string& a : allowed) list += std::string(list.empty() ? "" : ", ") + "\"" + a + "\"";
   throw ConfigError("config key '" + key + "' = \"" + v + "\" is not allowed: choose one of " + list);
 }
 

@@ -5,7 +5,6 @@
 // not, goes into the resolved config that the run stores in its output. After the scene has
 // read what it needs, any key left unread is an error, so a typo never passes silently.
 #include <cstdint>
-#include <initializer_list>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -57,7 +56,7 @@ class Config {
   bool get_bool(const std::string& key, bool fallback);
   std::string get_string(const std::string& key, const std::string& fallback);
   std::string get_choice(const std::string& key, const std::string& fallback,
-                         std::initializer_list<const char*> allowed);
+                         const std::vector<std::string>& allowed);
 
   // Names of the sub-tables of table `key` ([key.NAME] in TOML), sorted; empty if `key`
   // is absent. ConfigError if `key` or one of its entries is not a table.

@@ -6,6 +6,7 @@
 //   rheodem check CONFIG [--set ...]      validate and print the resolved config
 //   rheodem sweep plan|status|collect|record SWEEP   a sweep of runs (analysis/sweep.hpp, cluster/)
 //   rheodem cg RUN.h5 CONFIG [--set ...] [-o OUT.h5]   coarse-grain stored snapshots
+//   rheodem keys                          every config key as Markdown (docs/config.md)
 //   rheodem --help | --version
 #include <mpi.h>
 #ifdef _OPENMP
@@ -27,6 +28,7 @@
 #include "cases/simple_shear/simple_shear.hpp"
 #include "cases/split_bottom/split_bottom.hpp"
 #include "core/config.hpp"
+#include "core/config_keys.hpp"
 #include "core/scene_config.hpp"
 
 namespace {
@@ -148,7 +150,7 @@ int run_command(const std::string& config_path, const std::vector<std::string>& 
   if (!out.empty()) overrides.push_back("output.file=\"" + out + "\"");
   Config cfg = Config::from_file(config_path, overrides);
   // scene.type picks the scene's reader and driver.
-  if (cfg.get_choice("scene.type", "simple_shear", {"simple_shear", "split_bottom"}) == "split_bottom")
+  if (KeyReader(cfg, scene_keys()).choice("scene.type") == "split_bottom")
     return run_split_bottom_command(cfg, check_only, restart, resume, mpi);
   const SceneConfig scene = read_scene_config(cfg);
   if (mpi.rank() == 0) std::cout << describe(scene) << std::flush;
@@ -265,6 +267,8 @@ int main(int argc, char** argv) {
   add_common(cg);
   cg->add_option("-o,--output", out, "output file (default: RUN with _cg.h5)");
 
+  CLI::App* keys = app.add_subcommand("keys", "print every config key (type, default, allowed, unit, meaning) as Markdown");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -272,6 +276,12 @@ int main(int argc, char** argv) {
     return code == 0 ? 0 : 2;
   }
   try {
+    if (keys->parsed()) {
+      if (mpi.rank() == 0)
+        std::cout << keys_markdown({&scene_keys(), &checkpoint_keys(), &simple_shear_keys(), &cg::cg_keys(),
+                                    &split_bottom_keys()});
+      return 0;
+    }
     if (fit->parsed()) return mpi.rank() == 0 ? fit_command(fit_table, fit_h5, fit_json, I_max, p_star_max) : 0;
     if (sweep->parsed()) {
       if (mpi.rank() != 0) return 0;

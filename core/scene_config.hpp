@@ -105,6 +105,12 @@ struct SceneConfig {
   std::vector<cg::Definition> cg;
 };
 
+// The key tables of the readers below (core/config_keys.hpp; `rheodem keys` prints them).
+struct KeyTable;
+const KeyTable& scene_keys();         // scene, particles, contact, time, parallel, neighbor
+const KeyTable& simple_shear_keys();  // shear, stress_control, preparation, run, steady, output
+const KeyTable& checkpoint_keys();    // [checkpoint]
+
 // The inputs every scene shares: scene type and seed, particles, contact law, time step, ranks,
 // skin. Scenes other than simple shear read their own keys after it, then reject unknown keys.
 SceneConfig read_scene_inputs(Config& cfg);

@@ -53,6 +53,8 @@ struct SplitBottomConfig {
   bool quiet = false;
 };
 
+// The keys read_split_bottom_config reads, with defaults and ranges (`rheodem keys`).
+const KeyTable& split_bottom_keys();
 // Reads the split-bottom scene (scene.type = "split_bottom"); rejects unknown keys.
 SplitBottomConfig read_split_bottom_config(Config& cfg);
 std::string describe(const SplitBottomConfig& c);
