@@ -107,6 +107,7 @@ endif()
 
 add_executable(rheodem core/main.cpp)
 target_link_libraries(rheodem PRIVATE rheodem_engine CLI11::CLI11)
+include(cmake/install_rules.cmake)
 
 if(RHEODEM_BENCH)
   add_executable(bench_neighbor_cost bench/neighbor_cost.cpp)

@@ -3,3 +3,9 @@
 add_test(NAME config_reference
          COMMAND ${CMAKE_COMMAND} -DRHEODEM_EXE=$<TARGET_FILE:rheodem> -DREFERENCE=${CMAKE_SOURCE_DIR}/docs/config.md
                  -DOUT=${CMAKE_BINARY_DIR}/config_keys.md -P ${CMAKE_SOURCE_DIR}/cmake/check_config_reference.cmake)
+#   install_check      cmake --install into a temporary prefix, then --version and a tiny scene
+#                      run by the installed program from another directory
+add_test(NAME install_check
+         COMMAND ${CMAKE_COMMAND} -DBUILD=${CMAKE_BINARY_DIR} -DPREFIX=${CMAKE_BINARY_DIR}/install_check/prefix
+                 -DWORK=${CMAKE_BINARY_DIR}/install_check/elsewhere -P ${CMAKE_SOURCE_DIR}/cmake/check_install.cmake)
+set_tests_properties(install_check PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")

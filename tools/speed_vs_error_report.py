@@ -1,10 +1,10 @@
 #!/usr/bin/python3
 """Speed against error (issue 8): tables and plots from the runs of bench/speed_vs_error.
 
-usage: bench/speed_vs_error_report.py RUN_DIR DOCS_DIR [BUILD_DIR]
+usage: tools/speed_vs_error_report.py RUN_DIR DOCS_DIR [BUILD_DIR]
 Writes DOCS_DIR/speed_vs_error.md and DOCS_DIR/speed_vs_error_{mu,phi,C}.png; the split-bottom
 table comes from the runs of bench/split_bottom_dt in RUN_DIR/../split_bottom_dt, if there.
-       bench/speed_vs_error_report.py --split-bottom DIR   prints that table alone.
+       tools/speed_vs_error_report.py --split-bottom DIR   prints that table alone.
 
 Error of a quantity q against a reference: |q - q_ref|, shown beside the combined standard
 error sqrt(err^2 + err_ref^2) of the two block averages, so that an error below it reads
@@ -23,6 +23,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+
+if len(sys.argv) > 1 and sys.argv[1] in ("-h", "--help"):
+    print(__doc__.strip())
+    sys.exit(0)
 
 QUANTITIES = [("mu", "mu"), ("phi", "phi"), ("C", "C")]
 
@@ -292,7 +296,7 @@ def main():
         R[n]["path"] = os.path.join(run_dir, n + ".h5")
     md = ["# Speed against error (simple shear; the split-bottom time step at the end)", "",
           "Regenerate: `bench/speed_vs_error` (runs, resumable, ~1.5 core-hours on the project VM) which ends by calling "
-          "`bench/speed_vs_error_report.py bench/out/speed_vs_error docs`. Base point: the default scene "
+          "`tools/speed_vs_error_report.py bench/out/speed_vs_error docs`. Base point: the default scene "
           "(`cases/simple_shear/default.toml`: N = 4096, w = 2, I = 0.01, p* = 0.01, dt = t_c/50, strain 4, "
           "steady window strain 1-4). Wall times were taken on a shared 2-core VM with other jobs running: "
           "they are noisy; particle-steps are the exact cost. σ: combined block standard error of the two "

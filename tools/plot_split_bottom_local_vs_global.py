@@ -10,7 +10,7 @@ models phi_soft(I, p*) and mu_soft(I, p*) of docs/results/simple_shear_fit.json 
 the grains' size ratio). Plots the ratios against local I, for p* below and above --p-split,
 and prints the mean and range of the ratios for I below and above --i-split.
 
-  cases/split_bottom/plot_local_vs_global.py RUN.h5 [RUN2.h5 ...] -o docs/split_bottom_local_vs_global.png
+  tools/plot_split_bottom_local_vs_global.py RUN.h5 [RUN2.h5 ...] -o docs/split_bottom_local_vs_global.png
 """
 import argparse
 import json

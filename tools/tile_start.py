@@ -4,9 +4,13 @@
 Every copy keeps the local flow of the original: positions shifted by whole box lengths, the x
 velocity raised by gammadot * (y shift) so that it still includes the streaming profile of the
 larger box, ids renumbered. Same density, contact network and shear rate at every size.
-    usage: bench/tile_start.py START_FILE COPIES OUT_FILE
+    usage: tools/tile_start.py START_FILE COPIES OUT_FILE
 """
 import sys
+
+if len(sys.argv) > 1 and sys.argv[1] in ("-h", "--help"):
+    print(__doc__.strip())
+    sys.exit(0)
 
 
 def main():

@@ -2,11 +2,15 @@
 """Markdown summary of one split-bottom run: the band fit R_c(z), W(z) with fit errors and the
 band-centre local rheology at every height, the surface and mid-height rows, filling and cost.
 
-    cases/split_bottom/band_report.py RUN.h5
+    tools/split_bottom_band_report.py RUN.h5
 """
 import sys
 
 import h5py
+
+if len(sys.argv) > 1 and sys.argv[1] in ("-h", "--help"):
+    print(__doc__.strip())
+    sys.exit(0)
 
 
 def main():

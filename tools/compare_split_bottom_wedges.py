@@ -3,7 +3,7 @@
 width W and band-centre phi, mu, I, p*, C at each height, as mean +- standard error over the
 seeds (the realisation spread, not the fit errors), and the difference between the groups.
 
-    cases/split_bottom/compare_wedges.py 30:a.h5,b.h5 90:c.h5,d.h5 [--csv OUT.csv] [--plot OUT.png]
+    tools/compare_split_bottom_wedges.py 30:a.h5,b.h5 90:c.h5,d.h5 [--csv OUT.csv] [--plot OUT.png]
 
 Prints a markdown table per group and one of the differences (last group minus first).
 """

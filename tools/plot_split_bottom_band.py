@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Plots omega(r, z)/Omega of a split-bottom run with the fitted band centre R_c(z) +- W(z).
 
-    cases/split_bottom/plot_band.py RUN.h5 OUT.png
+    tools/plot_split_bottom_band.py RUN.h5 OUT.png
 """
 import sys
 from math import erf
@@ -12,6 +12,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+
+if len(sys.argv) > 1 and sys.argv[1] in ("-h", "--help"):
+    print(__doc__.strip())
+    sys.exit(0)
 
 run, out = sys.argv[1], sys.argv[2]
 with h5py.File(run, "r") as f:

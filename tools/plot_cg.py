@@ -1,10 +1,10 @@
 #!/usr/bin/python3
 """Read and plot coarse-grained fields from a rheodem run file (/cg/<name>/<window>).
 
-  analysis/plot_cg.py RUN.h5                       # list the CG groups and their fields
-  analysis/plot_cg.py RUN.h5 --cg profile_y -o profile.png \
+  tools/plot_cg.py RUN.h5                       # list the CG groups and their fields
+  tools/plot_cg.py RUN.h5 --cg profile_y -o profile.png \
       --fields velocity:x volume_fraction mu       # 1-D: profiles with standard errors
-  analysis/plot_cg.py RUN.h5 --cg map -o map.png --fields density stress:xy   # 2-D maps
+  tools/plot_cg.py RUN.h5 --cg map -o map.png --fields density stress:xy   # 2-D maps
 
 A field is NAME or NAME:COMPONENT, COMPONENT one of x y z (vectors) or xx xy ... (tensors); in
 rz coordinates the components are r, phi (p), z. Tensors follow the stress convention of the run

@@ -3,7 +3,7 @@
 wall torques in windows of the rotation (to see when the band is steady), and their means over
 [FROM, end] with standard errors from block averages (blocks longer than the correlation time).
 
-    cases/split_bottom/series_summary.py RUN.h5 [--window 0.2] [--from 1.0] [--blocks 5]
+    tools/split_bottom_series_summary.py RUN.h5 [--window 0.2] [--from 1.0] [--blocks 5]
 """
 import argparse
 

@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """Figures of the simple-shear sweep and its fits (docs/sweeps.md):
-    /usr/bin/python3 docs/figures/plot_simple_shear_sweep.py \
+    /usr/bin/python3 tools/plot_simple_shear_sweep.py \
         [docs/results/simple_shear_sweep.csv] [docs/results/simple_shear_fit.json] [docs/figures]
 writes simple_shear_phi_vs_I.png, _phi_vs_pstar.png, _mu_vs_I.png, _normalised.png, _C_vs_I.png.
 The model formulas repeat analysis/rheology_fit.cpp (names and parameter order as in the JSON)."""
@@ -12,6 +12,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+
+if len(sys.argv) > 1 and sys.argv[1] in ("-h", "--help"):
+    print(__doc__.strip())
+    sys.exit(0)
 
 table_path = sys.argv[1] if len(sys.argv) > 1 else "docs/results/simple_shear_sweep.csv"
 fit_path = sys.argv[2] if len(sys.argv) > 2 else "docs/results/simple_shear_fit.json"

@@ -2,13 +2,17 @@
 """How far the default sweep's averaging window moves the results: for every finished run file
 of the sweep, the time-series means of mu, phi and C over the window used (strain 0.5-2.5)
 against a later, shorter window (strain 1.0-2.5) and against the first and second halves.
-    /usr/bin/python3 docs/figures/sweep_reductions.py [sweeps/simple_shear_default]
+    /usr/bin/python3 tools/sweep_reductions.py [sweeps/simple_shear_default]
 Prints a markdown table of relative differences in %, beside the steady-state standard error."""
 import glob
 import sys
 
 import h5py
 import numpy as np
+
+if len(sys.argv) > 1 and sys.argv[1] in ("-h", "--help"):
+    print(__doc__.strip())
+    sys.exit(0)
 
 run_dir = sys.argv[1] if len(sys.argv) > 1 else "sweeps/simple_shear_default"
 print("| point | quantity | mean (0.5-2.5) ± err | 1.0-2.5 vs 0.5-2.5 | 1.5-2.5 vs 0.5-1.5 |")
