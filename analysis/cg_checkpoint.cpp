@@ -19,10 +19,8 @@ namespace rheodem::cg {
 
 namespace {
 
+// (Format version 1 held one more cell value; read_checkpoint converts it: checkpoint.hpp.)
 constexpr std::size_t kStateMeta = 9, kCellMeta = 11;
-// Checkpoints before 2026-12-14 held one more cell value (a length drift that nothing read),
-// before the wedge opening.
-constexpr std::size_t kOldCellMeta = 12;
 
 std::vector<double> pack_state(const State& s) {
   return {static_cast<double>(s.samples), static_cast<double>(s.first_step), static_cast<double>(s.last_step),
@@ -36,7 +34,7 @@ void pack_cell(const PeriodicCell::State& c, std::vector<double>& out) {
     out.push_back(v);
 }
 
-PeriodicCell::State unpack_cell(const double* v, std::size_t n_values) {
+PeriodicCell::State unpack_cell(const double* v) {
   PeriodicCell::State c;
   c.length = {v[0], v[1], v[2]};
   c.periodic = {v[3] != 0, v[4] != 0, v[5] != 0};
@@ -44,7 +42,7 @@ PeriodicCell::State unpack_cell(const double* v, std::size_t n_values) {
   c.shear_rate = v[7];
   c.offset_at_build = v[8];
   c.drift = v[9];
-  c.wedge_opening = v[n_values == kOldCellMeta ? 11 : 10];
+  c.wedge_opening = v[10];
   return c;
 }
 
@@ -113,10 +111,8 @@ void Observer::load(const CheckpointExtras& x) {
   written_.clear();
   for (std::size_t k = 0; k < static_cast<std::size_t>(windows); ++k) {
     const std::string key = window_key(prefix, k);
-    const std::vector<double>& meta = x.array(key + ".meta");
-    const std::size_t cell_values = meta.size() == kStateMeta + kOldCellMeta ? kOldCellMeta : kCellMeta;
-    const State s = load_state(x, key, kStateMeta + cell_values, values);
-    written_.push_back({s, unpack_cell(meta.data() + kStateMeta, cell_values)});
+    const State s = load_state(x, key, kStateMeta + kCellMeta, values);
+    written_.push_back({s, unpack_cell(x.array(key + ".meta").data() + kStateMeta)});
     // Rewritten into the new output file exactly as the interrupted run wrote it.
     cg_.restore(s);
     if (file_) cg_.write(*file_, PeriodicCell::from_state(written_.back().cell));

@@ -337,7 +337,7 @@ void write_cell(Writer& w, hid_t parent, const char* name, const PeriodicCell::S
   w.attribute(g, "wedge_opening", c.wedge_opening);
 }
 
-PeriodicCell::State read_cell(const Reader& r, hid_t parent, const char* name) {
+PeriodicCell::State read_cell(const Reader& r, hid_t parent, const char* name, int version) {
   Handle g = r.group(parent, name);
   PeriodicCell::State c;
   const auto L = r.dataset<double>(g, "length", 3);
@@ -350,9 +350,9 @@ PeriodicCell::State read_cell(const Reader& r, hid_t parent, const char* name) {
   c.shear_rate = r.attribute<double>(g, "shear_rate");
   c.offset_at_build = r.attribute<double>(g, "offset_at_build");
   c.drift = r.attribute<double>(g, "drift");
-  // (Checkpoints before 2026-12-14 also hold "length_drift", a sum that nothing read: ignored.)
-  // Written since the split-bottom scene is checkpointed; a cuboid cell before.
-  if (H5Aexists(g, "wedge_opening") > 0) c.wedge_opening = r.attribute<double>(g, "wedge_opening");
+  // Version 1: "length_drift" (a sum that nothing read) is ignored; without "wedge_opening"
+  // (files from before the split-bottom scene was checkpointed) the cell is a cuboid.
+  if (version >= 2 || H5Aexists(g, "wedge_opening") > 0) c.wedge_opening = r.attribute<double>(g, "wedge_opening");
   if (!(c.wedge_opening >= 0 && c.wedge_opening <= 0.5 * std::numbers::pi + 1e-12))
     r.fail(std::string("cell ") + name + " has a bad wedge opening");
   if (c.wedge_opening > 0 && (c.periodic[0] || c.periodic[1] || c.periodic[2] || c.lees_edwards))
@@ -462,6 +462,16 @@ struct FileContent {
   std::vector<std::int64_t> rank_counts;
 };
 
+// Version 1 stored the cell of each written coarse-graining window with one more value, a length
+// drift that nothing read, before the wedge opening: 9 state values, then 12 cell values.
+void convert_version_1_extras(CheckpointExtras& x) {
+  constexpr std::size_t kState = 9, kDriftAt = kState + 10, kOldSize = kState + 12;
+  for (auto& [key, v] : x.arrays)
+    if (key.starts_with("cg.") && key.find(".window.") != std::string::npos && key.ends_with(".meta") &&
+        v.size() == kOldSize)
+      v.erase(v.begin() + kDriftAt);
+}
+
 FileContent read_file(const std::string& path) {
   hdf5::QuietHdf5Errors quiet;
   Reader r(path);
@@ -472,9 +482,10 @@ FileContent read_file(const std::string& path) {
                           std::string(kFormat) + "\" attribute)");
   }
   const int version = r.attribute<int>(f, "format_version");
-  if (version != kCheckpointFormatVersion)
+  if (version != kCheckpointFormatVersion && version != kOldestConvertedCheckpointVersion)
     r.fail("format version " + std::to_string(version) + ", this rheodem (" RHEODEM_VERSION ") reads version " +
-           std::to_string(kCheckpointFormatVersion));
+           std::to_string(kCheckpointFormatVersion) + " (and converts version " +
+           std::to_string(kOldestConvertedCheckpointVersion) + " as it reads it)");
   FileContent c;
   CheckpointData& d = c.d;
   d.step = static_cast<long>(r.attribute<std::int64_t>(f, "step"));
@@ -535,8 +546,8 @@ FileContent read_file(const std::string& path) {
     p.history_store[k] = {h.partner[k], {h.tangential[k], h.rolling[k], h.torsion[k], h.max_overlap[k]}};
   {
     Handle g = r.group(f, "cell");
-    d.cell_now = read_cell(r, g, "now");
-    d.cell_at_build = read_cell(r, g, "at_build");
+    d.cell_now = read_cell(r, g, "now", version);
+    d.cell_at_build = read_cell(r, g, "at_build", version);
   }
   {
     Handle g = r.group(f, "simulation");
@@ -551,6 +562,7 @@ FileContent read_file(const std::string& path) {
     for (const auto& k : a.strings) d.extras.strings[k] = r.string_attribute(g, k);
     for (const auto& k : dataset_names(r, g)) d.extras.arrays[k] = r.dataset<double>(g, k, -1);
   }
+  if (version == 1) convert_version_1_extras(d.extras);
   return c;
 }
 

@@ -12,7 +12,7 @@
 // what lies in its sub-box (contact histories travel with the particle that owns them) and
 // the run continues correctly but not bitwise (sums run in another order).
 //
-// Layout (format "rheodem checkpoint", format_version 1):
+// Layout (format "rheodem checkpoint", format_version 2):
 //   / attributes        format, format_version, rheodem_version, step, time, ranks, threads,
 //                       particles, histories
 //   /config             the resolved TOML config of the run
@@ -44,7 +44,12 @@
 
 namespace rheodem {
 
-inline constexpr int kCheckpointFormatVersion = 1;
+// Version 2 dropped the cell's "length_drift" (a sum that nothing read) from /cell/* and from the
+// cell values of the coarse-graining windows, and always holds wedge_opening. Version 1 files are
+// converted as they are read (read_file in checkpoint.cpp); any other version is rejected with
+// the file's path, its version and the versions read.
+inline constexpr int kCheckpointFormatVersion = 2;
+inline constexpr int kOldestConvertedCheckpointVersion = 1;
 
 // A checkpoint that cannot be used: missing, truncated, another format version, not a
 // checkpoint, or inconsistent. The message names the file and the problem.

@@ -255,7 +255,7 @@ TEST(Checkpoint, TruncatedForeignAndOtherVersionFilesGiveClearErrorsAndChangeNot
   std::map<std::string, std::string> before;
   for (const auto& e : fs::directory_iterator(d)) before[e.path().string()] = file_bytes(e.path().string());
   const std::vector<std::pair<std::string, std::vector<std::string>>> cases = {
-      {truncated, {truncated}}, {version, {version, "format version 99", "reads version 1"}},
+      {truncated, {truncated}}, {version, {version, "format version 99", "reads version " + std::to_string(kCheckpointFormatVersion)}},
       {foreign, {foreign, "not a rheodem checkpoint"}}, {text, {text, "not an HDF5 file"}},
       {missing, {missing, "does not exist"}}};
   for (const auto& [path, words] : cases) {

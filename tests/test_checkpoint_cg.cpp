@@ -144,8 +144,8 @@ herr_t collect_window_meta(hid_t, const char* name, const H5L_info_t*, void* nam
   return 0;
 }
 
-// A copy of checkpoint `from` whose coarse-graining windows are recorded as checkpoints before
-// 2026-12-14 recorded them: one more cell value (a length drift that nothing read) before the
+// A copy of checkpoint `from` whose coarse-graining windows are recorded as format version 1
+// recorded them: one more cell value (a length drift that nothing read) before the
 // wedge opening. The inserted value is not 0, so reading it as the wedge opening would show.
 void write_with_old_window_layout(const std::string& from, const std::string& to) {
   constexpr std::size_t kWedgeOpeningAt = 9 + 10;  // state values, then the cell's 11th
@@ -174,6 +174,10 @@ void write_with_old_window_layout(const std::string& from, const std::string& to
     H5Sclose(s);
   }
   H5Gclose(g);
+  const int version_1 = 1;  // the format version of that layout
+  const hid_t version = H5Aopen(f, "format_version", H5P_DEFAULT);
+  H5Awrite(version, H5T_NATIVE_INT, &version_1);
+  H5Aclose(version);
   H5Fclose(f);
 }
 
