@@ -19,7 +19,7 @@
 // too slowly (sigma_yy was 47 % above target at I = 0.3, 0.4 % with gain_shear = 1). The
 // shear-rate term responds on the time scale of the flow itself, 1/gamma_dot, and is
 // negligible at low I. With the defaults, sigma_yy holds its target within 1 % (within the
-// standard error) from I = 1e-4 to 0.3 and p* = 0.0025 to 0.1 (docs/results.md).
+// standard error) from I = 1e-4 to 0.3 and p* = 0.0025 to 0.1 (docs/simple_shear.md).
 #include <array>
 
 #include "core/simulation.hpp"

@@ -9,7 +9,7 @@ table comes from the runs of bench/split_bottom_dt in RUN_DIR/../split_bottom_dt
 Error of a quantity q against a reference: |q - q_ref|, shown beside the combined standard
 error sqrt(err^2 + err_ref^2) of the two block averages, so that an error below it reads
 "not resolved: smaller than the statistical error". Cost: wall seconds of the shear phase
-(noisy: shared 2-core machine) and particle-steps (exact).
+and particle-steps (exact).
 """
 import math
 import os
@@ -180,7 +180,7 @@ def cluster_estimate(R):
     slow *= 2
     return ["### Cost of the paper-range sweep", "",
             f"Measured {sec_per_ps * 1e9:.0f} ns per particle-step on one core (the fastest of these runs; "
-            "a quiet machine gives ~210 ns on SS4096, docs/results.md, so this is an upper bound; "
+            "the benchmark gives ~160 ns on SS4096, docs/performance.md, so this is an upper bound; "
             f"dt = {dtv:.3g} in the scene's units). A run of strain 4 at shear rate gamma_dot needs "
             f"4 / (gamma_dot dt) steps. The grid gamma_dot in {rates} x p* in {pstars} x w in (2, 3), "
             f"N = 4096, strain 4: **{total / 3600:.0f} core-hours**, of which {slow / 3600:.0f} are the "
@@ -298,8 +298,7 @@ def main():
           "Regenerate: `bench/speed_vs_error` (runs, resumable, ~1.5 core-hours on the project VM) which ends by calling "
           "`tools/speed_vs_error_report.py bench/out/speed_vs_error docs`. Base point: the default scene "
           "(`cases/simple_shear/default.toml`: N = 4096, w = 2, I = 0.01, p* = 0.01, dt = t_c/50, strain 4, "
-          "steady window strain 1-4). Wall times were taken on a shared 2-core VM with other jobs running: "
-          "they are noisy; particle-steps are the exact cost. σ: combined block standard error of the two "
+          "steady window strain 1-4). Particle-steps are the exact cost; wall times vary with the machine. σ: combined block standard error of the two "
           "runs compared; an error below σ is not resolved.", ""]
     md += knob_table("Time step", ["dt_0.1", "dt_0.05", "dt_0.02", "dt_0.01"], "dt_0.01", R, "dt/t_c",
                      lambda r: f"1/{1 / r['dt_over_tc']:.0f}")
