@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Speed against error (issue 8): tables and plots from the runs of bench/speed_vs_error.
+"""Speed against error: tables and plots from the runs of bench/speed_vs_error.
 
 usage: tools/speed_vs_error_report.py RUN_DIR DOCS_DIR [BUILD_DIR]
 Writes DOCS_DIR/speed_vs_error.md and DOCS_DIR/speed_vs_error_{mu,phi,C}.png; the split-bottom
