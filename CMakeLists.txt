@@ -54,47 +54,48 @@ if(NOT RHEODEM_GIT)
 endif()
 
 # The engine library: everything but main(), so tests link the same code the program runs.
+# Sources by layer, bottom to top (docs/contributing.md, "Layers"; ctest layering checks it).
 add_library(rheodem_engine STATIC
-  core/particles.cpp
-  contact/kernel_isa.cpp
-  core/neighbor_list.cpp
-  core/simulation.cpp
   core/config.cpp
   core/config_keys.cpp
-  core/scene_config.cpp
-  core/progress.cpp
-  boundaries/periodic_cell.cpp
+  core/neighbor_list.cpp
+  core/particles.cpp
+  core/periodic_cell.cpp
+  core/wrap.cpp
+  contact/kernel_isa.cpp
   parallel/domain.cpp
   parallel/exchange.cpp
   parallel/halo.cpp
-  parallel/shared_mailbox.cpp
   parallel/migration.cpp
+  parallel/shared_mailbox.cpp
+  engine/progress.cpp
+  engine/simulation.cpp
   boundaries/stress_control.cpp
-  analysis/run_file.cpp
-  analysis/time_series.cpp
-  analysis/target_error.cpp
-  analysis/checkpoint.cpp
-  analysis/run_guard.cpp
-  analysis/steady_reader.cpp
-  analysis/sweep.cpp
-  analysis/sweep_table.cpp
-  analysis/sweep_commands.cpp
-  analysis/least_squares.cpp
-  analysis/rheology_fit.cpp
-  analysis/cg.cpp
-  analysis/cg_config.cpp
-  analysis/cg_post.cpp
-  analysis/cg_checkpoint.cpp
-  cases/packing.cpp
-  cases/simple_shear/simple_shear.cpp
-  boundaries/wrap.cpp
   boundaries/walls.cpp
+  analysis/cg/cg.cpp
+  analysis/cg/cg_checkpoint.cpp
+  analysis/cg/cg_config.cpp
+  analysis/cg/cg_post.cpp
+  analysis/fits/least_squares.cpp
+  analysis/output/checkpoint.cpp
+  analysis/output/run_file.cpp
+  analysis/output/run_guard.cpp
+  analysis/output/steady_reader.cpp
+  analysis/series/target_error.cpp
+  analysis/series/time_series.cpp
+  cases/packing.cpp
+  cases/scene_config.cpp
+  cases/simple_shear/simple_shear.cpp
+  cases/split_bottom/erf_fit.cpp
   cases/split_bottom/split_bottom.cpp
+  cases/split_bottom/split_bottom_checkpoint.cpp
   cases/split_bottom/split_bottom_config.cpp
   cases/split_bottom/split_bottom_fields.cpp
   cases/split_bottom/split_bottom_output.cpp
-  cases/split_bottom/split_bottom_checkpoint.cpp
-  cases/split_bottom/erf_fit.cpp
+  sweeps/rheology_fit.cpp
+  sweeps/sweep.cpp
+  sweeps/sweep_commands.cpp
+  sweeps/sweep_table.cpp
 )
 target_include_directories(rheodem_engine PUBLIC ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(rheodem_engine PUBLIC RHEODEM_VERSION="${PROJECT_VERSION}"
@@ -105,7 +106,7 @@ if(RHEODEM_OPENMP)
   target_link_libraries(rheodem_engine PUBLIC OpenMP::OpenMP_CXX)
 endif()
 
-add_executable(rheodem core/main.cpp)
+add_executable(rheodem app/main.cpp)
 target_link_libraries(rheodem PRIVATE rheodem_engine CLI11::CLI11)
 include(cmake/install_rules.cmake)
 

@@ -14,10 +14,10 @@
 #include <cstdlib>
 #include <random>
 
-#include "analysis/cg.hpp"
+#include "analysis/cg/cg.hpp"
 #include "cases/packing.hpp"
 #include "contact/parameter_helpers.hpp"
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 
 using namespace rheodem;
 

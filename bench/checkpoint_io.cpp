@@ -14,9 +14,9 @@
 #include <cstdlib>
 #include <filesystem>
 
-#include "analysis/checkpoint.hpp"
+#include "analysis/output/checkpoint.hpp"
 #include "cases/packing.hpp"
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 
 using namespace rheodem;
 

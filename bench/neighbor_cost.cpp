@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "cases/packing.hpp"
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 
 using namespace rheodem;
 

@@ -17,7 +17,7 @@
 #include <string>
 
 #include "cases/packing.hpp"
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 
 using namespace rheodem;
 

@@ -22,7 +22,7 @@
 // standard error) from I = 1e-4 to 0.3 and p* = 0.0025 to 0.1 (docs/simple_shear.md).
 #include <array>
 
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 
 namespace rheodem {
 

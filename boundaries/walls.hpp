@@ -22,7 +22,7 @@
 
 #include "contact/contact_law.hpp"
 #include "contact/contact_parameters.hpp"
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 
 namespace rheodem {
 

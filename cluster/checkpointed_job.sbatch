@@ -13,7 +13,7 @@
 #   under a second for 262144 particles on a local disk; allow for a slow shared filesystem).
 # - Set checkpoint.interval_minutes in the config as well: a node failure gives no signal.
 #
-# Exit codes (core/main.cpp): 0 done, 1 run-time error, 2 bad input, 3 checkpointed on a
+# Exit codes (app/main.cpp): 0 done, 1 run-time error, 2 bad input, 3 checkpointed on a
 # signal (requeued here), 4 invariant violated (NaN, exploding velocity; not requeued).
 #
 # To add this to other job scripts (e.g. the sweep scripts in cluster/): copy the three

@@ -9,3 +9,10 @@ add_test(NAME install_check
          COMMAND ${CMAKE_COMMAND} -DBUILD=${CMAKE_BINARY_DIR} -DPREFIX=${CMAKE_BINARY_DIR}/install_check/prefix
                  -DWORK=${CMAKE_BINARY_DIR}/install_check/elsewhere -P ${CMAKE_SOURCE_DIR}/cmake/check_install.cmake)
 set_tests_properties(install_check PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
+#   layering           the source folders' includes form no cycle, and no folder includes one
+#                      above it (core < contact < parallel < engine < boundaries < analysis <
+#                      cases < sweeps < app; docs/contributing.md)
+find_program(RHEODEM_PYTHON NAMES python3)
+if(RHEODEM_PYTHON)
+  add_test(NAME layering COMMAND ${RHEODEM_PYTHON} ${CMAKE_SOURCE_DIR}/cmake/check_layering.py ${CMAKE_SOURCE_DIR})
+endif()

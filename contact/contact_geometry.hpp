@@ -48,7 +48,7 @@ namespace rheodem {
 #if RHEODEM_LANES
 // W contacts, one per lane: W = 2 (SSE2, NEON), 4 (AVX2) or 8 (AVX-512). The force kernel is
 // compiled once per width with the instruction set that width needs and picks the widest the
-// processor has at run time (see core/contact_forces.hpp); the law parts below are the same
+// processor has at run time (see contact/contact_forces.hpp); the law parts below are the same
 // source for every width.
 template <int W> struct LaneVectors;
 template <> struct LaneVectors<2> {

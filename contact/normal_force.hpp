@@ -4,7 +4,7 @@
 #include <algorithm>
 
 #include "contact/contact_geometry.hpp"
-#include "contact/contact_history.hpp"
+#include "core/contact_history.hpp"
 #include "contact/contact_parameters.hpp"
 
 namespace rheodem {

@@ -3,7 +3,7 @@
 // on the relative rolling and twisting velocities of the contact. Each returns the torque on
 // i; j receives minus that torque.
 #include "contact/contact_geometry.hpp"
-#include "contact/contact_history.hpp"
+#include "core/contact_history.hpp"
 #include "contact/contact_parameters.hpp"
 #include "contact/normal_force.hpp"
 

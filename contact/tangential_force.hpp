@@ -1,7 +1,7 @@
 #pragma once
 // Tangential (sliding) friction parts.
 #include "contact/contact_geometry.hpp"
-#include "contact/contact_history.hpp"
+#include "core/contact_history.hpp"
 #include "contact/contact_parameters.hpp"
 #include "contact/normal_force.hpp"
 

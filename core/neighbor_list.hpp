@@ -13,7 +13,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "contact/contact_history.hpp"
+#include "core/contact_history.hpp"
 #include "core/particles.hpp"
 #include "core/vec3.hpp"
 

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "contact/contact_history.hpp"
+#include "core/contact_history.hpp"
 #include "core/vec3.hpp"
 
 namespace rheodem {

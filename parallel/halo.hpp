@@ -15,7 +15,7 @@
 #include <memory>
 #include <vector>
 
-#include "boundaries/image.hpp"
+#include "core/image.hpp"
 #include "core/particles.hpp"
 #include "core/threads.hpp"
 #include "parallel/domain.hpp"

@@ -53,7 +53,7 @@ foreach(_t test_checkpoint_cg test_split_bottom_checkpoint)
 endforeach()
 add_test(NAME test_checkpointed_job COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_checkpointed_job.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_checkpointed_job PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
-# Sweeps and fits (analysis/least_squares, analysis/rheology_fit, analysis/sweep, cluster/).
+# Sweeps and fits (analysis/fits/least_squares, sweeps/rheology_fit, sweeps/sweep, cluster/).
 rheodem_test(test_fits test_fits.cpp)
 # Resuming a half-finished local sweep runs only the missing points (cluster/sweep_local.sh).
 add_test(NAME test_sweep_resume COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_sweep_resume.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
@@ -93,6 +93,6 @@ add_test(NAME test_sweep_table COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_sweep
 set_tests_properties(test_sweep_table PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1" TIMEOUT 300)
 # The C_jamming coordination model recovers the constants of synthetic data written independently.
 rheodem_test(test_c_model_fit test_c_model_fit.cpp)
-# The split-bottom band table (cases/split_bottom/study/bands_table.py) on a short coarse run.
+# The split-bottom band table (tools/split_bottom_bands_table.py) on a short coarse run.
 add_test(NAME test_split_bottom_bands COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_split_bottom_bands.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_split_bottom_bands PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1" TIMEOUT 300)

@@ -7,10 +7,10 @@
 #include <random>
 #include <vector>
 
-#include "analysis/cg.hpp"
+#include "analysis/cg/cg.hpp"
 #include "cases/packing.hpp"
 #include "contact/parameter_helpers.hpp"
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 
 namespace rheodem::cg_test {
 

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "analysis/checkpoint.hpp"
+#include "analysis/output/checkpoint.hpp"
 
 namespace rheodem::test {
 

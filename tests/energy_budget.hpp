@@ -29,7 +29,7 @@
 #include <vector>
 
 #include "contact/contact_law.hpp"
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 
 namespace rheodem {
 
@@ -159,7 +159,7 @@ class EnergyBudget : public Observer {
             hist.tangential_spring = i_low ? it->second : -1.0 * it->second;
             springs_.erase(it);
           }
-          // The kernel's input (core/contact_forces.hpp, contact_input), operation for operation.
+          // The kernel's input (contact/contact_forces.hpp, contact_input), operation for operation.
           const Vec3 rij = p.x[i] - p.x[j];
           const double d2 = norm2(rij), dist = std::sqrt(d2);
           ContactInput c;
@@ -198,7 +198,7 @@ class EnergyBudget : public Observer {
           max_force_ = std::max(max_force_, norm(force_applied));
           max_difference_ = std::max(max_difference_, norm(force - force_applied));
         }
-      // Contacts that opened since the last step forget their spring (core/contact_forces.hpp).
+      // Contacts that opened since the last step forget their spring (contact/contact_forces.hpp).
       if (!first)
         for (const auto& [key, spring] : springs_) r.opened += 0.5 * cp.tangential.k * norm2(spring);
       springs_ = std::move(springs);

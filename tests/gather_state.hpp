@@ -9,7 +9,7 @@
 #include <map>
 #include <vector>
 
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 
 namespace rheodem::test {
 

@@ -1,4 +1,4 @@
-// The coordination-number model C_jamming (analysis/rheology_fit.hpp) fitted to synthetic data.
+// The coordination-number model C_jamming (sweeps/rheology_fit.hpp) fitted to synthetic data.
 // The data come from the formula written out here, independently of the fitter's value
 // function, on the study's grid (shear rates 1e-3 .. 1 mapped to I, p* = 0.0025 .. 0.1), so a
 // wrong exponent, sign or parameter order in the model would show as constants not recovered.
@@ -7,7 +7,7 @@
 #include <cmath>
 #include <random>
 
-#include "analysis/rheology_fit.hpp"
+#include "sweeps/rheology_fit.hpp"
 
 namespace rheodem {
 namespace {

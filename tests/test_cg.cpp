@@ -1,4 +1,4 @@
-// Coarse graining (analysis/cg.hpp), serial: kernel normalisation, the branch line integral
+// Coarse graining (analysis/cg/cg.hpp), serial: kernel normalisation, the branch line integral
 // against an independent fine quadrature, mass conservation across periodic and Lees-Edwards
 // faces, the 0-D stress against the engine's whole-box stress, the 3-D field's average against
 // it too, the velocity profile and strain rate of a sheared box, coordination and fabric, and
@@ -18,7 +18,7 @@ using cg::KernelShape;
 
 namespace {
 
-// The kernels written out again, independently of analysis/cg.cpp's normalisation constants:
+// The kernels written out again, independently of analysis/cg/cg.cpp's normalisation constants:
 // the normalisation is found numerically in KernelsIntegrateToOne.
 double shape_value(KernelShape k, double w, double r) {
   if (k == KernelShape::gaussian) return r < 3 * w ? std::exp(-r * r / (2 * w * w)) : 0.0;

@@ -8,8 +8,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "analysis/cg_post.hpp"
-#include "analysis/run_file.hpp"
+#include "cases/scene_postprocess.hpp"
+#include "analysis/output/run_file.hpp"
 #include "tests/cg_scene.hpp"
 
 using namespace rheodem;
@@ -135,7 +135,7 @@ TEST(CoarseGrainingParallel, WrittenFieldsReadBack) {
 
 // `rheodem cg` on stored snapshots reproduces the live kinematic and geometric fields (density,
 // velocity, kinetic stress, coordination, fabric) of the same state; the contact stress is
-// re-evaluated without tangential spring history (analysis/cg_post.hpp), so it is not compared.
+// re-evaluated without tangential spring history (analysis/cg/cg_post.hpp), so it is not compared.
 TEST(CoarseGrainingParallel, PostprocessingReproducesLiveKinematicFields) {
   const std::string run = "test_cg_post_run.h5", out = "test_cg_post_out.h5";
   SceneConfig scene;

@@ -22,11 +22,11 @@
 #include <sstream>
 #include <thread>
 
-#include "analysis/checkpoint.hpp"
-#include "analysis/run_guard.hpp"
+#include "analysis/output/checkpoint.hpp"
+#include "analysis/output/run_guard.hpp"
 #include "cases/simple_shear/simple_shear.hpp"
 #include "core/config.hpp"
-#include "core/scene_config.hpp"
+#include "cases/scene_config.hpp"
 #include "tests/checkpoint_test_support.hpp"
 #include "tests/gather_state.hpp"
 

@@ -14,8 +14,8 @@
 #include <map>
 #include <sstream>
 
-#include "analysis/checkpoint.hpp"
-#include "analysis/run_file.hpp"
+#include "analysis/output/checkpoint.hpp"
+#include "analysis/output/run_file.hpp"
 #include "cases/simple_shear/simple_shear.hpp"
 #include "core/config.hpp"
 #include "tests/checkpoint_test_support.hpp"

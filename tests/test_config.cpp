@@ -12,7 +12,7 @@
 #include <thread>
 
 #include "core/config.hpp"
-#include "core/scene_config.hpp"
+#include "cases/scene_config.hpp"
 #include "tests/bad_inputs.hpp"
 
 using namespace rheodem;

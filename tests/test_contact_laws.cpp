@@ -22,13 +22,13 @@
 #include <type_traits>
 #include <vector>
 
-#include "boundaries/periodic_cell.hpp"
+#include "core/periodic_cell.hpp"
 #include "contact/contact_law.hpp"
 #include "contact/parameter_helpers.hpp"
 #include "core/particles.hpp"
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 #include "core/config.hpp"
-#include "core/scene_config.hpp"
+#include "cases/scene_config.hpp"
 
 using namespace rheodem;
 

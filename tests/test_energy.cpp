@@ -11,7 +11,7 @@
 
 #include "cases/packing.hpp"
 #include "contact/parameter_helpers.hpp"
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 
 using namespace rheodem;
 
@@ -171,7 +171,7 @@ TEST(Determinism, DeferredFinalKickGivesTheSameTrajectory) {
 }
 
 #ifdef _OPENMP
-// Two and three threads take the chunked path (core/contact_forces.hpp): particles near the
+// Two and three threads take the chunked path (contact/contact_forces.hpp): particles near the
 // chunk boundaries and ghosts seen from two chunks receive listed contributions, the others
 // direct adds. Three chunks also give particles touched by three chunks.
 TEST(Determinism, BitwiseEqualForOneTwoAndThreeThreads) {

@@ -14,7 +14,7 @@
 #include "boundaries/stress_control.hpp"
 #include "cases/packing.hpp"
 #include "contact/parameter_helpers.hpp"
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 #include "tests/energy_budget.hpp"
 
 using namespace rheodem;

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <random>
 
-#include "analysis/least_squares.hpp"
-#include "analysis/rheology_fit.hpp"
+#include "analysis/fits/least_squares.hpp"
+#include "sweeps/rheology_fit.hpp"
 
 namespace rheodem {
 namespace {

@@ -16,8 +16,8 @@
 #include "cases/simple_shear/simple_shear.hpp"
 #include "contact/parameter_helpers.hpp"
 #include "core/config.hpp"
-#include "core/scene_config.hpp"
-#include "core/simulation.hpp"
+#include "cases/scene_config.hpp"
+#include "engine/simulation.hpp"
 
 using namespace rheodem;
 

@@ -17,7 +17,7 @@
 
 #include "cases/packing.hpp"
 #include "contact/kernel_isa.hpp"
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 
 using namespace rheodem;
 

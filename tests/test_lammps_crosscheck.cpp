@@ -8,7 +8,7 @@
 #include <filesystem>
 
 #include "cases/packing.hpp"
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 
 using namespace rheodem;
 

@@ -9,10 +9,10 @@
 #include <set>
 #include <tuple>
 
-#include "boundaries/periodic_cell.hpp"
+#include "core/periodic_cell.hpp"
 #include "cases/packing.hpp"
 #include "core/neighbor_list.hpp"
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 #include "parallel/halo.hpp"
 
 using namespace rheodem;

@@ -12,8 +12,8 @@
 
 #include "cases/packing.hpp"
 #include "contact/parameter_helpers.hpp"
-#include "analysis/checkpoint.hpp"
-#include "core/simulation.hpp"
+#include "analysis/output/checkpoint.hpp"
+#include "engine/simulation.hpp"
 #include "parallel/shared_mailbox.hpp"
 #include "tests/gather_state.hpp"
 

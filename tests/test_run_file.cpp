@@ -14,7 +14,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "analysis/run_file.hpp"
+#include "analysis/output/run_file.hpp"
 
 namespace rheodem {
 namespace {

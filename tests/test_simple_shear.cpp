@@ -12,15 +12,15 @@
 #include <string>
 #include <vector>
 
-#include "analysis/statistics.hpp"
-#include "analysis/time_series.hpp"
+#include "analysis/series/statistics.hpp"
+#include "analysis/series/time_series.hpp"
 #include "boundaries/stress_control.hpp"
 #include "cases/packing.hpp"
 #include "cases/simple_shear/simple_shear.hpp"
 #include "contact/parameter_helpers.hpp"
 #include "core/config.hpp"
-#include "core/scene_config.hpp"
-#include "core/simulation.hpp"
+#include "cases/scene_config.hpp"
+#include "engine/simulation.hpp"
 
 using namespace rheodem;
 

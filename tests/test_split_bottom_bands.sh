@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# cases/split_bottom/study/bands_table.py on a short coarse split-bottom run:
+# tools/split_bottom_bands_table.py on a short coarse split-bottom run:
 #   tests/test_split_bottom_bands.sh RHEODEM SOURCE_DIR
 # The table has exactly the columns of docs/paper_comparison.md; its band-centre I, p*, phi, mu,
 # C equal the run's own /split_bottom/band_centre values (the same node selection), its R_c and W
@@ -11,7 +11,7 @@ out=$(mktemp -d); trap 'rm -rf "$out"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 "$rheodem" run cases/split_bottom/coarse.toml --set run.time=0.3 --set measure.start_time=0.1 --set output.quiet=true \
   -o "$out/sb.h5" > /dev/null
-/usr/bin/python3 cases/split_bottom/study/bands_table.py "$out/sb.h5" -o "$out/bands.csv" > /dev/null 2>&1
+/usr/bin/python3 tools/split_bottom_bands_table.py "$out/sb.h5" -o "$out/bands.csv" > /dev/null 2>&1
 expected="omega_rev_s,gravity,z_mm,H_mm,Rc_mm,Rc_err,W_mm,W_err,I,p_star,phi,phi_err,mu,mu_err,C,C_err,strain_in_window"
 [ "$(head -n 1 "$out/bands.csv")" = "$expected" ] || fail "columns: $(head -n 1 "$out/bands.csv")"
 /usr/bin/python3 - "$out/sb.h5" "$out/bands.csv" <<'PY' || fail "table values differ from the run file"

@@ -21,7 +21,7 @@
 #include <sstream>
 #include <thread>
 
-#include "analysis/checkpoint.hpp"
+#include "analysis/output/checkpoint.hpp"
 #include "boundaries/walls.hpp"
 #include "cases/split_bottom/split_bottom.hpp"
 #include "cases/split_bottom/split_bottom_checkpoint.hpp"

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The target-error stop (steady.target_error, analysis/target_error.hpp):
+# The target-error stop (steady.target_error, analysis/series/target_error.hpp):
 #   tests/test_target_error.sh RHEODEM SOURCE_DIR
 # 1. Loose targets: the run must stop on them, well before its strain cap, with every relative
 #    error within its target, and not before min_strain + window_strain.

@@ -10,7 +10,7 @@
 #include "boundaries/walls.hpp"
 #include "cases/split_bottom/split_bottom.hpp"
 #include "core/config.hpp"
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 
 using namespace rheodem;
 

@@ -9,13 +9,13 @@
 #include <random>
 
 #include "boundaries/walls.hpp"
-#include "boundaries/wrap.hpp"
+#include "core/wrap.hpp"
 #include "cases/split_bottom/erf_fit.hpp"
 #include "cases/split_bottom/split_bottom.hpp"
 #include "cases/split_bottom/split_bottom_fields.hpp"
 #include "contact/parameter_helpers.hpp"
 #include "core/config.hpp"
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 
 using namespace rheodem;
 

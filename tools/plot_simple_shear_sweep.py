@@ -3,7 +3,7 @@
     /usr/bin/python3 tools/plot_simple_shear_sweep.py \
         [docs/results/simple_shear_sweep.csv] [docs/results/simple_shear_fit.json] [docs/figures]
 writes simple_shear_phi_vs_I.png, _phi_vs_pstar.png, _mu_vs_I.png, _normalised.png, _C_vs_I.png.
-The model formulas repeat analysis/rheology_fit.cpp (names and parameter order as in the JSON)."""
+The model formulas repeat sweeps/rheology_fit.cpp (names and parameter order as in the JSON)."""
 import csv
 import json
 import sys

@@ -9,13 +9,13 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "analysis/checkpoint.hpp"
-#include "analysis/run_guard.hpp"
-#include "analysis/snapshots.hpp"
-#include "analysis/target_error.hpp"
+#include "analysis/output/checkpoint.hpp"
+#include "analysis/output/run_guard.hpp"
+#include "analysis/output/snapshots.hpp"
+#include "analysis/series/target_error.hpp"
 #include "boundaries/stress_control.hpp"
 #include "cases/packing.hpp"
-#include "core/progress.hpp"
+#include "engine/progress.hpp"
 
 namespace rheodem {
 

@@ -5,11 +5,11 @@
 #include <memory>
 #include <string>
 
-#include "analysis/checkpoint.hpp"
-#include "analysis/run_file.hpp"
-#include "analysis/run_guard.hpp"
-#include "analysis/time_series.hpp"
-#include "core/scene_config.hpp"
+#include "analysis/output/checkpoint.hpp"
+#include "analysis/output/run_file.hpp"
+#include "analysis/output/run_guard.hpp"
+#include "analysis/series/time_series.hpp"
+#include "cases/scene_config.hpp"
 #include "parallel/domain.hpp"
 
 namespace rheodem {
@@ -22,11 +22,11 @@ struct SimpleShearResult {
   long resumed_from_step = -1;   // step of the checkpoint the run continued from (-1: fresh)
   long preparation_steps = 0, shear_steps = 0;
   double preparation_seconds = 0, shear_seconds = 0;
-  std::string stopped_by;        // "target_error", "strain_cap" or "strain" (analysis/target_error.hpp)
+  std::string stopped_by;        // "target_error", "strain_cap" or "strain" (analysis/series/target_error.hpp)
 };
 
 // Checkpoints cover the shear phase (the preparation is repeated from the seed if a run stops
-// before); see RunOptions in analysis/run_guard.hpp.
+// before); see RunOptions in analysis/output/run_guard.hpp.
 using ShearRunOptions = RunOptions;
 
 // `domain` decomposes the box over MPI ranks (default: serial).

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "analysis/least_squares.hpp"
+#include "analysis/fits/least_squares.hpp"
 
 namespace rheodem {
 

@@ -1,7 +1,7 @@
 #pragma once
 // Least-squares fit of the split-bottom velocity profile at one height,
 //   omega(r) / Omega = 1/2 + 1/2 erf((r - R_c) / W),
-// through the project's generic fitter (analysis/least_squares.hpp, fit_curve).
+// through the project's generic fitter (analysis/fits/least_squares.hpp, fit_curve).
 #include <vector>
 
 namespace rheodem {

@@ -10,13 +10,13 @@
 #include <stdexcept>
 #include <unordered_map>
 
-#include "analysis/time_series.hpp"
+#include "analysis/series/time_series.hpp"
 #include "boundaries/walls.hpp"
 #include "cases/split_bottom/erf_fit.hpp"
 #include "cases/split_bottom/split_bottom_checkpoint.hpp"
 #include "cases/split_bottom/split_bottom_fields.hpp"
-#include "core/progress.hpp"
-#include "core/simulation.hpp"
+#include "engine/progress.hpp"
+#include "engine/simulation.hpp"
 
 namespace rheodem {
 

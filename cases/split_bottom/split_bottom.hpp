@@ -13,14 +13,14 @@
 #include <string>
 #include <vector>
 
-#include "analysis/run_file.hpp"
-#include "analysis/run_guard.hpp"
-#include "boundaries/periodic_cell.hpp"
+#include "analysis/output/run_file.hpp"
+#include "analysis/output/run_guard.hpp"
+#include "core/periodic_cell.hpp"
 #include "boundaries/walls.hpp"
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 #include "core/config.hpp"
 #include "core/particles.hpp"
-#include "core/scene_config.hpp"
+#include "cases/scene_config.hpp"
 #include "parallel/domain.hpp"
 
 namespace rheodem {

@@ -1,7 +1,7 @@
 // Checkpoint/restart of the split-bottom scene (see split_bottom_checkpoint.hpp).
 #include "cases/split_bottom/split_bottom_checkpoint.hpp"
 
-#include "analysis/cg.hpp"
+#include "analysis/cg/cg.hpp"
 #include "cases/split_bottom/split_bottom_fields.hpp"
 
 namespace rheodem {

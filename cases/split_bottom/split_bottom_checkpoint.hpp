@@ -1,7 +1,7 @@
 #pragma once
 // Checkpoint/restart of the split-bottom scene (docs/checkpoints.md).
 //
-// Besides what every checkpoint holds (analysis/checkpoint.hpp: all particles, the wall
+// Besides what every checkpoint holds (analysis/output/checkpoint.hpp: all particles, the wall
 // particles among them, whose positions are the rotating layer's phase; the pair contact
 // histories; the cell, here a wedge), a split-bottom checkpoint holds
 //   - the smooth walls' grain-wall contact histories, stashed with their grains under negative
@@ -14,8 +14,8 @@
 #include <memory>
 #include <string>
 
-#include "analysis/checkpoint.hpp"
-#include "analysis/run_guard.hpp"
+#include "analysis/output/checkpoint.hpp"
+#include "analysis/output/run_guard.hpp"
 #include "cases/split_bottom/split_bottom.hpp"
 
 namespace rheodem {

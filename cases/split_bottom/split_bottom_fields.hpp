@@ -1,13 +1,13 @@
 #pragma once
 // Time-averaged, angle-averaged fields of the split-bottom cell on an (r, z) grid, from the
-// coarse-graining module's cylindrical coordinates (analysis/cg.hpp, coordinates "rz" about the
+// coarse-graining module's cylindrical coordinates (analysis/cg/cg.hpp, coordinates "rz" about the
 // cell's axis, over the wedge's opening): the scene's one CG mechanism. Vectors and tensors are
 // in the local (r, phi, z) basis.
 #include <memory>
 #include <vector>
 
-#include "analysis/cg.hpp"
-#include "core/simulation.hpp"
+#include "analysis/cg/cg.hpp"
+#include "engine/simulation.hpp"
 
 namespace rheodem {
 

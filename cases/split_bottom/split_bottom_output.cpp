@@ -169,7 +169,7 @@ void write_split_bottom_output(const std::shared_ptr<RunFile>& file, const Split
        {"fill_steps", static_cast<double>(r.fill_steps)}, {"rotation_steps", static_cast<double>(r.rotation_steps)},
        {"fill_seconds", r.fill_seconds}, {"rotation_seconds", r.rotation_seconds},
        {"particle_steps_per_second", r.particle_steps_per_second}, {"samples", static_cast<double>(f.samples)}, {"cg_width", c.cg_width}},
-      {{"fields", "coarse-grained (analysis/cg.hpp, coordinates rz, Gaussian kernel of width cg_width) at the "
+      {{"fields", "coarse-grained (analysis/cg/cg.hpp, coordinates rz, Gaussian kernel of width cg_width) at the "
                   "grid's nodes; stress = kinetic + contact; row major k * nr + i"}});
   file->flush();
 }

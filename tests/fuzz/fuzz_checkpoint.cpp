@@ -8,7 +8,7 @@
 #include <cstdio>
 #include <string>
 
-#include "analysis/checkpoint.hpp"
+#include "analysis/output/checkpoint.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const std::string path = "/tmp/rheodem_fuzz_checkpoint_" + std::to_string(getpid()) + ".h5";

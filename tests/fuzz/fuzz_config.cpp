@@ -6,7 +6,7 @@
 #include <string>
 
 #include "core/config.hpp"
-#include "core/scene_config.hpp"
+#include "cases/scene_config.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);

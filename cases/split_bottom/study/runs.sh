@@ -16,7 +16,7 @@
 # from an erf band omega = Omega/2 (1 + erf((r - R_c)/W)) is r d(omega)/dr = R_c Omega/(sqrt(pi) W)
 # at r = R_c: 15 Omega[rev/s] per second for the default scene's surface band (R_c = 70.6 mm,
 # W = 16.5 mm; narrower, so faster, below), so 0.4 revolutions accumulate a strain of about 6
-# at the surface and more below. bands_table.py measures it per height in the finished runs
+# at the surface and more below. tools/split_bottom_bands_table.py measures it per height in the finished runs
 # (strain_in_window = band-centre CG strain rate x window length) and marks rows below 3.
 # Finished: the run file holds the /split_bottom group (written at the end). Every run has
 # checkpoints every 30 minutes and restarts with --resume, so an interrupted run continues.

@@ -1,0 +1,497 @@
+#include "engine/simulation.hpp"
+
+#include <algorithm>
+#include <numbers>
+#include <stdexcept>
+
+#include "core/wrap.hpp"
+#include "contact/contact_law.hpp"
+#include "parallel/migration.hpp"
+
+namespace rheodem {
+
+namespace {
+
+// The elastic energy of the listed contacts, and (links) the contacts as Simulation::contact_links
+// lists them, from the same pass over the pairs.
+template <class Law>
+double sum_elastic_energy(const Particles& p, const NeighborList& nl, const ContactParams& cp,
+                          std::vector<std::pair<std::uint32_t, std::uint32_t>>& links) {
+  double e = 0;
+  links.clear();
+  for (std::size_t i = 0; i < p.n_owned; ++i)
+    for (std::uint32_t k = nl.first(i); k < nl.first(i + 1); ++k) {
+      const std::uint32_t j = nl.partner(k);
+      const Vec3 rij = p.x[i] - p.x[j];
+      const double d2 = norm2(rij), rsum = p.radius[i] + p.radius[j];
+      if (d2 < rsum * rsum) links.emplace_back(static_cast<std::uint32_t>(i), j);  // as contact_links()
+      const double dist = std::sqrt(d2);
+      if (dist >= rsum) continue;
+      ContactInput c;
+      c.n = (1.0 / dist) * rij;
+      c.overlap = rsum - dist;
+      c.r_i = p.radius[i];
+      c.r_j = p.radius[j];
+      e += Law::elastic_energy(c, nl.history(k), cp);
+    }
+  return e;
+}
+
+}  // namespace
+
+Simulation::Simulation(Particles particles, PeriodicCell cell, ContactParams contact, double dt, double skin,
+                       Domain domain, Handed handed)
+    : p_(std::move(particles)), cell_(cell), contact_(contact), nl_(skin), domain_(domain), dt_(dt) {
+  wrap_owned(p_, cell_);
+  if (handed == Handed::whole_scene) keep_owned(p_, domain_, cell_.length());
+  select_contact_law(contact_, [&](auto law) {
+    using Law = decltype(law);
+    kernel_ = ContactForceKernel<Law>{};
+    elastic_energy_ = &sum_elastic_energy<Law>;
+  });
+  double r_max = 0;
+  for (double r : p_.radius) r_max = std::max(r_max, r);
+  r_max = domain_.max(r_max);
+  halo_width_ = 2.0 * r_max + skin;
+  for (int d = 0; d < 3; ++d)
+    if (cell_.periodic(d) && cell_.length()[d] < 2.0 * halo_width_)
+      throw std::invalid_argument("box length " + std::to_string(cell_.length()[d]) + " along " +
+                                  "xyz"[d] + " is smaller than twice the interaction range plus skin (" +
+                                  std::to_string(2.0 * halo_width_) + "): enlarge the box or use fewer, smaller particles");
+}
+
+std::string Simulation::kernel_description() const { return pair_kernel_description(contact_, buffer_.isa); }
+
+// The region the pair list covers: this rank's sub-box plus the halo; along open
+// (non-periodic) directions also whatever the particles reach beyond the box.
+Vec3 Simulation::domain_lo() const {
+  Vec3 lo = domain_.lo(cell_.length());
+  for (int d = 0; d < 3; ++d) {
+    if (!cell_.periodic(d))
+      for (std::size_t a = 0; a < p_.size(); ++a) lo[d] = std::min(lo[d], p_.x[a][d]);
+    lo[d] -= halo_width_;
+  }
+  return lo;
+}
+
+Vec3 Simulation::domain_hi() const {
+  Vec3 hi = domain_.hi(cell_.length());
+  for (int d = 0; d < 3; ++d) {
+    if (!cell_.periodic(d))
+      for (std::size_t a = 0; a < p_.size(); ++a) hi[d] = std::max(hi[d], p_.x[a][d]);
+    hi[d] += halo_width_;
+  }
+  return hi;
+}
+
+void Simulation::rebuild() {
+  // Before the first build the histories (if any) come from a checkpoint, already stashed.
+  if (nl_.n_rebuilds() > 0) nl_.stash_histories(p_);
+  for (auto& c : contributions_) c->stash_histories(p_);
+  p_.drop_ghosts();
+  wrap_owned(p_, cell_);  // in a wedge: rotates spins and the stashed histories too
+  domain_.balance(p_.x, p_.n_owned, cell_.length(), halo_width_);
+  migrate(p_, domain_, cell_.length());
+  p_.permute(NeighborList::spatial_order(p_, domain_.lo(cell_.length()), domain_.hi(cell_.length()), halo_width_));
+  cell_.start_halo_build();
+  cell_at_build_ = cell_;
+  halo_.build(p_, cell_, domain_, halo_width_);
+  nl_.build(p_, domain_lo(), domain_hi());
+  // Ghosts that no listed pair reads (the pair is another rank's, or the image only reaches the
+  // halo's outer part) leave the halo: about half of them, which the refreshes and force returns
+  // then do not carry.
+  nl_.renumber_ghost_partners(p_.n_owned, halo_.prune(p_, domain_, nl_.ghosts_in_pairs(p_.n_owned, p_.n_ghost())));
+  nl_.restore_histories(p_);
+  for (auto& c : contributions_) c->restore_histories(p_);
+  incidence_built_ = false;  // built when a step keeps its pair forces
+  // The threads' plan now, not at the first force evaluation: the halo refresh before it
+  // already uses its ghost writers.
+  if (omp_threads() > 1) buffer_.chunks.plan(nl_, p_.size(), omp_threads());
+}
+
+// Could a pair that is not listed have come into contact since the build? Relative to the mean
+// flow's map M (PeriodicCell::affine_deformation_since), two particles (or a particle and an image)
+// at separation r_b at the build are now at (I + M) r_b + (their non-affine displacements), of
+// length >= (1 - |M|) |r_b| - 2 max|non-affine|. An unlisted pair had |r_b| >= R + skin, with R
+// = r_i + r_j <= 2 r_max, so it cannot touch while 2 max|non-affine| + |M| (2 r_max + skin) stays
+// below the skin (|M|: the Frobenius norm, >= the spectral norm). Testing the absolute
+// displacement instead would count the streaming velocity gamma_dot L_y / 2 of the particles
+// near the sheared faces and the offset drift: a rebuild every ~200 steps in SS4096, and more
+// often the larger the box, where neighbours only move apart at gamma_dot (r_i + r_j).
+// Every rank takes the same decision: the displacement is reduced over ranks.
+bool Simulation::pair_list_outdated() const {
+  const Mat3 M = cell_.affine_deformation_since(cell_at_build_);
+  double m2 = 0;
+  for (const auto& row : M.m)
+    for (double v : row) m2 += v * v;
+  const double affine_reach = std::sqrt(m2) * halo_width_ + cell_.image_drift_beyond_affine(cell_at_build_);
+  return 2.0 * domain_.max(nl_.max_nonaffine_displacement(p_, M)) + affine_reach > nl_.skin();
+}
+
+void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
+  // Owned and ghost ranges apart, each particle reset by the thread that writes it in the pair
+  // loop and the integrator (the static split; GhostWriters), so the lines stay in its cache.
+  const std::size_t n_owned = owned_forces_reset ? 0 : p_.n_owned, n_ghosts = p_.size() - p_.n_owned;
+#pragma omp parallel
+  {
+    const auto [i0, i1] = this_thread_range(n_owned);
+    for (std::size_t i = i0; i < i1; ++i) {
+      p_.f[i] = p_.mass[i] * gravity_;
+      p_.t[i] = {};
+    }
+    // Each ghost by the thread that writes it in the pair loop (GhostWriters).
+    const int thread = omp_thread_id(), team = omp_team_size();
+    for (std::size_t g = 0; g < n_ghosts; ++g)
+      if (buffer_.chunks.ghost_writers.writes(g, n_ghosts, thread, team)) {
+        p_.f[p_.n_owned + g] = {};
+        p_.t[p_.n_owned + g] = {};
+      }
+  }
+  sums_.wanted = want_sums;
+  // step_ + 1: the step this evaluation completes (initialise() evaluates step 0's forces).
+  const long completes = initialised_ ? step_ + 1 : step_;
+  buffer_.keep = pair_forces_wanted(completes);
+  if (buffer_.keep && !incidence_built_) {
+    nl_.build_incidence(p_.size());
+    incidence_built_ = true;
+  }
+  kernel_(p_, nl_, contact_, dt_, sums_, buffer_);
+  pair_forces_step_ = buffer_.keep ? completes : -1;
+  halo_.reverse_forces(p_, cell_, domain_);
+  for (auto& c : contributions_) c->add_forces(*this);
+  if (want_sums) {
+    Mat3 v;
+    long c = 0;
+    for (std::size_t i = 0; i < p_.n_owned; ++i) { v += sums_.virial[i]; c += sums_.contacts[i]; }
+    domain_.sum_in_place(&v.m[0][0], 9);
+    last_virial_ = v;
+    last_contacts_ = domain_.sum(c);
+  }
+}
+
+// The integrator's loops split the owned particles by this_thread_range, as the pair loop's
+// chunks and the force return do, and first claim the lines they rewrite that other threads may
+// have read since: the chunk boundaries and the ghosts' sources (for_each_in_thread_ranges).
+void Simulation::kick(double h) {
+  for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
+    p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
+    p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
+  }, p_.v, p_.w);
+}
+
+// The first half kick and the drift in one pass over the particles (same arithmetic as a
+// kick followed by a drift).
+void Simulation::kick_and_drift(double h, double dt) {
+  for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
+    p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
+    p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
+    p_.x[i] += dt * p_.v[i];
+  }, p_.x, p_.v, p_.w);
+}
+
+// With the predictor, the first half kick, the drift and the prediction for this step's dashpots
+// in one pass: v(t + dt/2) = v(t) + dt/2 f(t)/m goes to v_half (and moves x), and v takes the
+// prediction v(t + dt/2) + dt/2 f(t)/m. f(t) is not needed after this, so the same pass resets
+// the owned forces for the new evaluation (gravity, no torque). The ghosts' slots of v and w are
+// stale until the halo refresh. `deferred`: v(t) is v_half + dt/2 f(t)/m, the last step's final
+// half kick, which was left to this pass; the same operations as the final kick and then this
+// pass, so bitwise the same, with one pass over the particles instead of two (or three: the
+// prediction used to be a pass of its own, after the rebuild; now the rebuild carries v_half).
+// Claims: x, v and w are read by other threads in the pair loop and the halo; v_half, w_half
+// and the forces only by this thread since it last wrote them.
+template <bool deferred>
+void Simulation::kick_drift_and_predict(double h, double dt) {
+  for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
+    const Vec3 dv = (h * p_.inv_mass[i]) * p_.f[i], dw = (h * p_.inv_inertia[i]) * p_.t[i];
+    const Vec3 v_half = deferred ? (p_.v_half[i] + dv) + dv : p_.v[i] + dv;
+    const Vec3 w_half = deferred ? (p_.w_half[i] + dw) + dw : p_.w[i] + dw;
+    p_.v_half[i] = v_half;
+    p_.w_half[i] = w_half;
+    p_.x[i] += dt * v_half;
+    p_.v[i] = v_half + dv;
+    p_.w[i] = w_half + dw;
+    p_.f[i] = p_.mass[i] * gravity_;
+    p_.t[i] = {};
+  }, p_.x, p_.v, p_.w);
+  velocities_predicted_ = true;
+}
+
+// The second half kick, from the kept v(t + dt/2) with the new forces (the prediction is
+// discarded; bitwise the same as restoring v(t + dt/2) and kicking).
+void Simulation::kick_from_half_step(double h) {
+  for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
+    p_.v[i] = p_.v_half[i] + (h * p_.inv_mass[i]) * p_.f[i];
+    p_.w[i] = p_.w_half[i] + (h * p_.inv_inertia[i]) * p_.t[i];
+  }, p_.v, p_.w);
+  velocities_predicted_ = false;
+}
+
+bool Simulation::sums_wanted_next_step() const {
+  for (const auto& c : controls_)
+    if (c->needs_stress_every_step()) return true;
+  for (const auto& o : observers_)
+    if (o->wants_stress() && (step_ + 1) % o->interval == 0) return true;
+  return false;
+}
+
+bool Simulation::pair_forces_wanted(long step) const {
+  for (const auto& o : observers_)
+    if (o->wants_pair_forces() && (step == 0 || step % o->interval == 0)) return true;
+  return false;
+}
+
+std::vector<Simulation::ContactRecord> Simulation::recorded_contacts() const {
+  if (pair_forces_step_ != step_ || buffer_.force.size() != nl_.n_pairs())
+    throw std::logic_error("Simulation::recorded_contacts: the pair forces of step " + std::to_string(step_) +
+                           " were not kept (an observer must return true from wants_pair_forces())");
+  std::vector<ContactRecord> out;
+  for (std::size_t i = 0; i < p_.n_owned; ++i)
+    for (std::uint32_t k = nl_.first(i); k < nl_.first(i + 1); ++k) {
+      if (!nl_.is_touching(k)) continue;
+      const std::uint32_t j = nl_.partner(k);
+      out.push_back({static_cast<std::uint32_t>(i), j, p_.x[i] - p_.x[j], buffer_.force[k].force});
+    }
+  return out;
+}
+
+void Simulation::set_velocity_predictor(bool on) {
+  if (on != predict_ && (final_kick_pending_ || velocities_predicted_))
+    throw std::logic_error("Simulation::set_velocity_predictor inside run(): switch the scheme between runs");
+  predict_ = on;
+}
+
+void Simulation::initialise() {
+  if (initialised_) return;
+  rebuild();
+  compute_forces(true);
+  initialised_ = true;
+}
+
+void Simulation::step() { advance(false); }
+
+// The final half kick: v(t + dt) from v(t + dt/2) (p_.v_half with the predictor) and f(t + dt).
+void Simulation::final_kick(double h) {
+  if (predict_) kick_from_half_step(h);
+  else kick(h);
+}
+
+// The deferred final kick of the last step and this step's first kick and drift use the same
+// forces f(t); the same operations in the same order as final_kick() then kick_and_drift(), so
+// bitwise the same, with one pass over the particles instead of two.
+void Simulation::final_kick_then_kick_and_drift(double h, double dt) {
+  for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
+    const Vec3 dv = (h * p_.inv_mass[i]) * p_.f[i], dw = (h * p_.inv_inertia[i]) * p_.t[i];
+    p_.v[i] = (p_.v[i] + dv) + dv;
+    p_.w[i] = (p_.w[i] + dw) + dw;
+    p_.x[i] += dt * p_.v[i];
+  }, p_.x, p_.v, p_.w);
+}
+
+bool Simulation::observers_read_particles() const {
+  for (const auto& o : observers_)
+    if (step_ % o->interval == 0 && o->reads_particles(step_)) return true;
+  return false;
+}
+
+void Simulation::advance(bool may_defer) {
+  initialise();
+  // After set_velocity_predictor (never while a final kick is pending): size or drop v_half.
+  if (p_.half_step != predict_) p_.keep_half_step(predict_);
+  if (predict_) {
+    if (final_kick_pending_) kick_drift_and_predict<true>(0.5 * dt_, dt_);
+    else kick_drift_and_predict<false>(0.5 * dt_, dt_);
+  } else {
+    if (final_kick_pending_) final_kick_then_kick_and_drift(0.5 * dt_, dt_);
+    else kick_and_drift(0.5 * dt_, dt_);
+  }
+  final_kick_pending_ = false;
+  cell_.advance(dt_);
+  for (auto& c : controls_) c->apply(*this, dt_);
+  if (pair_list_outdated()) rebuild();
+  halo_.update(p_, cell_, domain_, buffer_.chunks.ghost_writers);
+  compute_forces(sums_wanted_next_step(), /*owned_forces_reset=*/predict_);
+  time_ += dt_;
+  ++step_;
+  if (may_defer && !observers_read_particles()) final_kick_pending_ = true;
+  else final_kick(0.5 * dt_);
+  for (auto& o : observers_)
+    if (step_ % o->interval == 0) o->observe(*this);
+}
+
+void Simulation::resume(const ResumeState& now) {
+  if (initialised_) throw std::logic_error("Simulation::resume after the run has started");
+  rebuild();
+  std::vector<std::pair<std::int64_t, std::size_t>> slot(now.id.size());
+  for (std::size_t k = 0; k < now.id.size(); ++k) slot[k] = {now.id[k], k};
+  std::sort(slot.begin(), slot.end());
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    auto it = std::lower_bound(slot.begin(), slot.end(), std::pair{p_.id[i], std::size_t{0}});
+    if (it == slot.end() || it->first != p_.id[i])
+      throw std::invalid_argument("resume: no current position for particle id " + std::to_string(p_.id[i]));
+    p_.x[i] = now.position[it->second];
+  }
+  cell_ = now.cell;
+  time_ = now.time;
+  step_ = now.step;
+  last_virial_ = now.last_virial;
+  last_contacts_ = now.last_contacts;
+  initialised_ = true;
+}
+
+void Simulation::run(long n_steps, const std::function<bool()>& stop) {
+  initialise();
+  for (long s = 0; s < n_steps; ++s) {
+    advance(/*may_defer=*/s + 1 < n_steps);
+    if (stop && stop()) break;
+  }
+  if (final_kick_pending_) {
+    final_kick(0.5 * dt_);
+    final_kick_pending_ = false;
+  }
+  for (auto& o : observers_) o->finish(*this);
+}
+
+void Simulation::remap_length(int d, double L) {
+  // Images reach one box length: a box thinner than two halo widths would need second images.
+  if (cell_.periodic(d) && L < 2.0 * halo_width_)
+    throw std::runtime_error("box length along " + std::string(1, "xyz"[d]) + " shrank to " + std::to_string(L) +
+                             ", below twice the interaction range plus skin (" + std::to_string(2.0 * halo_width_) +
+                             "), at step " + std::to_string(step_) + ": the box is too thin for its largest particles;"
+                             " use more particles or a less anisotropic start");
+  const double scale = L / cell_.length()[d];
+  const double rate = d == 1 ? streaming_rate_ : 0.0;
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    const double old = p_.x[i][d];
+    p_.x[i][d] = old * scale;
+    const double dv = rate * (p_.x[i][d] - old);
+    p_.v[i].x += dv;
+    if (p_.half_step) p_.v_half[i].x += dv;
+  }
+  cell_.set_length(d, L);
+}
+
+// Contacts as (owned i, any j) pairs of local indices; the pair list holds each once.
+std::vector<std::pair<std::uint32_t, std::uint32_t>> Simulation::contact_links() const {
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> links;
+  for (std::size_t i = 0; i < p_.n_owned; ++i)
+    for (std::uint32_t k = nl_.first(i); k < nl_.first(i + 1); ++k) {
+      const std::uint32_t j = nl_.partner(k);
+      const double rs = p_.radius[i] + p_.radius[j];
+      if (norm2(p_.x[i] - p_.x[j]) < rs * rs) links.emplace_back(static_cast<std::uint32_t>(i), j);
+    }
+  return links;
+}
+
+std::vector<double> Simulation::count_contacts(const std::vector<std::pair<std::uint32_t, std::uint32_t>>& links,
+                                               const std::vector<double>& excluded) const {
+  std::vector<double> z(p_.size(), 0.0);
+  for (auto [a, b] : links)
+    if (excluded.empty() || (!excluded[a] && !excluded[b])) { z[a] += 1; z[b] += 1; }
+  halo_.reverse_add(z, domain_);  // a contact with an image counts for the original
+  z.resize(p_.n_owned);
+  return z;
+}
+
+std::vector<int> Simulation::contact_numbers() const {
+  const std::vector<double> z = count_contacts(contact_links(), {});
+  return {z.begin(), z.end()};
+}
+
+Measurement Simulation::measure() const {
+  Measurement m = measure_stress();
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> links;
+  m.elastic_energy = domain_.sum(elastic_energy_(p_, nl_, contact_, links));
+  // Rattlers: repeatedly drop grains with fewer than 4 contacts and their contacts. Flags
+  // travel to the ghosts so every rank sees the same network. Wall particles are supports, never
+  // rattlers, and are not counted: their contacts with grains count for the grains.
+  std::vector<double> rattler(p_.size(), 0.0);
+  std::vector<double> z = count_contacts(links, {});
+  for (;;) {
+    long changed = 0;
+    for (std::size_t i = 0; i < p_.n_owned; ++i)
+      if (is_grain(i) && !rattler[i] && z[i] < 4) { rattler[i] = 1; ++changed; }
+    if (domain_.sum(changed) == 0) break;
+    halo_.forward_copy(rattler, domain_);
+    z = count_contacts(links, rattler);
+  }
+  long n_rattlers = 0, n_grains = 0;
+  double z_sum = 0;
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    if (!is_grain(i)) continue;
+    ++n_grains;
+    if (rattler[i]) ++n_rattlers; else z_sum += z[i];
+  }
+  const long n_all = domain_.sum(n_grains);
+  n_rattlers = domain_.sum(n_rattlers);
+  z_sum = domain_.sum(z_sum);
+  const long n_load = n_all - n_rattlers;
+  m.coordination_no_rattlers = n_load > 0 ? z_sum / n_load : 0;
+  m.rattler_fraction = n_all ? double(n_rattlers) / n_all : 0;
+  return m;
+}
+
+Measurement Simulation::measure_stress() const {
+  Measurement m;
+  const double V = cell_.volume();
+  // Only the grains (species 0, integrated) enter the kinetic stress, the energies, the mean
+  // velocity and the solid volume. Wall particles (boundaries/walls.hpp: fixed or rotating) move
+  // as prescribed, with zero inverse mass and inertia: their motion is the boundary's, not part
+  // of the grains' fluctuation energy (and 1 / inv_inertia would be infinite).
+  // Between the predictor's pass and the final half kick the integrator's velocities are the
+  // half-step ones (the stress control reads them there), not the dashpots' predictions.
+  const std::vector<Vec3>& vel = velocities_predicted_ ? p_.v_half : p_.v;
+  const std::vector<Vec3>& spin = velocities_predicted_ ? p_.w_half : p_.w;
+  Vec3 mean_v;
+  double mass = 0;
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    if (!is_grain(i)) continue;
+    Vec3 v = vel[i];
+    v.x -= streaming_rate_ * p_.x[i].y;
+    mean_v += p_.mass[i] * v;
+    mass += p_.mass[i];
+  }
+  {
+    double buf[4] = {mean_v.x, mean_v.y, mean_v.z, mass};
+    domain_.sum_in_place(buf, 4);
+    mean_v = {buf[0], buf[1], buf[2]};
+    mass = buf[3];
+  }
+  if (mass > 0) mean_v *= 1.0 / mass;
+  double solid = 0;
+  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+    if (!is_grain(i)) continue;
+    Vec3 v = vel[i];
+    v.x -= streaming_rate_ * p_.x[i].y;
+    v -= mean_v;
+    add_outer(m.kinetic_stress, v, v, p_.mass[i]);
+    m.kinetic_energy += 0.5 * p_.mass[i] * norm2(v);
+    m.rotational_energy += 0.5 / p_.inv_inertia[i] * norm2(spin[i]);
+    m.potential_energy -= p_.mass[i] * dot(gravity_, p_.x[i]);
+    const double r = p_.radius[i];
+    solid += 4.0 / 3.0 * std::numbers::pi * r * r * r;
+  }
+  {
+    double buf[13];
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) buf[3 * a + b] = m.kinetic_stress.m[a][b];
+    buf[9] = m.kinetic_energy; buf[10] = m.rotational_energy; buf[11] = m.potential_energy; buf[12] = solid;
+    domain_.sum_in_place(buf, 13);
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) m.kinetic_stress.m[a][b] = buf[3 * a + b];
+    m.kinetic_energy = buf[9]; m.rotational_energy = buf[10]; m.potential_energy = buf[11]; solid = buf[12];
+  }
+  const long n_all = domain_.sum(static_cast<long>(p_.n_owned));
+  m.contact_stress = last_virial_;
+  m.kinetic_stress *= 1.0 / V;
+  m.contact_stress *= 1.0 / V;
+  m.stress = m.kinetic_stress;
+  m.stress += m.contact_stress;
+  m.pressure = m.stress.trace() / 3.0;
+  m.tau = -m.stress.m[0][1];
+  m.contacts = last_contacts_;
+  m.coordination = n_all ? 2.0 * last_contacts_ / n_all : 0;
+  m.volume_fraction = solid / V;
+  return m;
+}
+
+}  // namespace rheodem
