@@ -22,11 +22,11 @@
 #include <sstream>
 #include <thread>
 
-#include "analysis/checkpoint.hpp"
-#include "analysis/run_guard.hpp"
+#include "analysis/output/checkpoint.hpp"
+#include "analysis/output/run_guard.hpp"
 #include "cases/simple_shear/simple_shear.hpp"
 #include "core/config.hpp"
-#include "core/scene_config.hpp"
+#include "cases/scene_config.hpp"
 #include "tests/checkpoint_test_support.hpp"
 #include "tests/expect_agree.hpp"
 #include "tests/gather_state.hpp"
@@ -253,7 +253,7 @@ TEST(Checkpoint, TruncatedForeignAndOtherVersionFilesGiveClearErrorsAndChangeNot
   std::map<std::string, std::string> before;
   for (const auto& e : fs::directory_iterator(d)) before[e.path().string()] = file_bytes(e.path().string());
   const std::vector<std::pair<std::string, std::vector<std::string>>> cases = {
-      {truncated, {truncated}}, {version, {version, "format version 99", "reads version 1"}},
+      {truncated, {truncated}}, {version, {version, "format version 99", "reads version " + std::to_string(kCheckpointFormatVersion)}},
       {foreign, {foreign, "not a rheodem checkpoint"}}, {text, {text, "not an HDF5 file"}},
       {missing, {missing, "does not exist"}}};
   for (const auto& [path, words] : cases) {

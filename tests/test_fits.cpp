@@ -8,8 +8,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "analysis/least_squares.hpp"
-#include "analysis/rheology_fit.hpp"
+#include "analysis/fits/least_squares.hpp"
+#include "sweeps/rheology_fit.hpp"
 
 namespace rheodem {
 namespace {

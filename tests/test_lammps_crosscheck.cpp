@@ -9,8 +9,8 @@
 
 #include "cases/packing.hpp"
 #include "core/config.hpp"
-#include "core/scene_config.hpp"
-#include "core/simulation.hpp"
+#include "cases/scene_config.hpp"
+#include "engine/simulation.hpp"
 
 using namespace rheodem;
 

@@ -23,11 +23,11 @@
 #include <unistd.h>
 #include <vector>
 
-#include "analysis/run_file.hpp"
-#include "analysis/statistics.hpp"
+#include "analysis/output/run_file.hpp"
+#include "analysis/series/statistics.hpp"
 #include "cases/simple_shear/simple_shear.hpp"
 #include "core/config.hpp"
-#include "core/scene_config.hpp"
+#include "cases/scene_config.hpp"
 
 using namespace rheodem;
 

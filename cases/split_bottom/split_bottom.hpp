@@ -13,14 +13,14 @@
 #include <string>
 #include <vector>
 
-#include "analysis/run_file.hpp"
-#include "analysis/run_guard.hpp"
-#include "boundaries/periodic_cell.hpp"
+#include "analysis/output/run_file.hpp"
+#include "analysis/output/run_guard.hpp"
+#include "core/periodic_cell.hpp"
 #include "boundaries/walls.hpp"
-#include "core/simulation.hpp"
+#include "engine/simulation.hpp"
 #include "core/config.hpp"
 #include "core/particles.hpp"
-#include "core/scene_config.hpp"
+#include "cases/scene_config.hpp"
 #include "parallel/domain.hpp"
 
 namespace rheodem {
@@ -53,6 +53,8 @@ struct SplitBottomConfig {
   bool quiet = false;
 };
 
+// The keys read_split_bottom_config reads, with defaults and ranges (`rheodem keys`).
+const KeyTable& split_bottom_keys();
 // Reads the split-bottom scene (scene.type = "split_bottom"); rejects unknown keys.
 SplitBottomConfig read_split_bottom_config(Config& cfg);
 std::string describe(const SplitBottomConfig& c);
