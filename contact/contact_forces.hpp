@@ -61,7 +61,7 @@ struct SharedContribution {
 // thread writes each owned particle's state in the integrator and in this kernel. Each ghost
 // gets a writer thread too (GhostWriters: the first chunk whose pairs read it), which refreshes
 // it, resets its force and adds its shared contributions; then a cache line moves between cores
-// only where another thread has to read it (docs/design.md, "Threads and cache lines").
+// only where another thread has to read it (docs/contributing.md, "Threads and cache lines").
 // Redone after every pair-list build (or change of thread count); costs one pass over the pairs.
 struct ThreadChunks {
   // Per particle (owned, ghosts): 0 if one chunk touches it, else 1 + the thread that writes it.

@@ -20,7 +20,7 @@
 // force evaluations. Then E(t) - E(t0) = shear work - box work - dissipation - numerical loss
 // up to the integration error, with E = fluctuation kinetic + rotational + elastic energy
 // (Simulation::measure()). Serial runs only (one rank); linear normal law, no rolling/torsion.
-// docs/hard_cases.md has the measured budgets and the residual's convergence with dt.
+// docs/validation.md has the measured budgets and the residual's convergence with dt.
 #include <cmath>
 #include <cstdint>
 #include <map>

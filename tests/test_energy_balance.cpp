@@ -1,7 +1,7 @@
 // Energy balance of sheared flows (issue 8, hard cases): the change of the total energy equals
 // the shear work minus the box work minus the dissipation, each measured on its own
 // (tests/energy_budget.hpp), and the residual shrinks with dt. Bounds below are set from the
-// measured convergence (docs/hard_cases.md lists the numbers).
+// measured convergence (docs/validation.md lists the numbers).
 #include <gtest/gtest.h>
 
 #include <cmath>

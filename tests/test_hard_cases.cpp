@@ -1,6 +1,6 @@
 // Hard cases of issue 8: the code must run stably where the physics gets hard (no NaN,
 // particles conserved, stress control converged) or refuse with a clear error. Each test
-// prints what it measured; docs/hard_cases.md collects the table (bench/hard_cases runs the
+// prints what it measured; docs/validation.md collects the table (bench/hard_cases runs the
 // larger versions).
 #include <gtest/gtest.h>
 
