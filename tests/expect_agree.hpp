@@ -10,6 +10,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <map>
 #include <span>
 #include <sstream>
@@ -103,6 +104,22 @@ inline ::testing::AssertionResult states_agree(const ParticleStates& ref, const 
     if (!ref.count(id)) problems.add("particle " + std::to_string(id) + " not in the reference");
   if (difference) *difference = d;
   return problems.verdict("particle states");
+}
+
+// Two runs' particles bitwise the same, index by index: positions, velocities and angular
+// velocities (the thread-count promise), and finite (two runs that both went NaN fail too).
+// The message names the field, component and particle.
+template <class ParticlesT>
+::testing::AssertionResult same_motion_bits(const ParticlesT& a, const ParticlesT& b) {
+  if (a.n_owned != b.n_owned)
+    return ::testing::AssertionFailure() << a.n_owned << " against " << b.n_owned << " owned particles";
+  auto same = [](double p, double q) { return std::isfinite(p) && std::memcmp(&p, &q, sizeof p) == 0; };
+  for (std::size_t i = 0; i < a.n_owned; ++i)
+    for (int d = 0; d < 3; ++d) {
+      const char* field = !same(a.x[i][d], b.x[i][d]) ? "x" : !same(a.v[i][d], b.v[i][d]) ? "v" : !same(a.w[i][d], b.w[i][d]) ? "w" : nullptr;
+      if (field) return ::testing::AssertionFailure() << field << "[" << d << "] of particle " << i << " differs";
+    }
+  return ::testing::AssertionSuccess();
 }
 
 }  // namespace rheodem::test

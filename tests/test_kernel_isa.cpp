@@ -18,6 +18,7 @@
 #include "cases/packing.hpp"
 #include "contact/kernel_isa.hpp"
 #include "engine/simulation.hpp"
+#include "tests/expect_agree.hpp"
 
 using namespace rheodem;
 
@@ -132,14 +133,7 @@ TEST(KernelIsa, EveryKernelIsBitwiseTheSameForOneTwoAndThreeThreads) {
     };
     const Particles one = run_with(1);
     for (int threads : {2, 3}) {
-      const Particles other = run_with(threads);
-      ASSERT_EQ(one.n_owned, other.n_owned);
-      for (std::size_t i = 0; i < one.n_owned; ++i)
-        for (int d = 0; d < 3; ++d) {
-          ASSERT_EQ(one.x[i][d], other.x[i][d]) << kernel_isa_name(isa) << ", " << threads << " threads, particle " << i;
-          ASSERT_EQ(one.v[i][d], other.v[i][d]) << kernel_isa_name(isa) << ", " << threads << " threads, particle " << i;
-          ASSERT_EQ(one.w[i][d], other.w[i][d]) << kernel_isa_name(isa) << ", " << threads << " threads, particle " << i;
-        }
+      ASSERT_TRUE(test::same_motion_bits(one, run_with(threads))) << kernel_isa_name(isa) << ", " << threads << " threads";
     }
   }
   omp_set_num_threads(saved);
