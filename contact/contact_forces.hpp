@@ -456,14 +456,16 @@ class ContactForceKernel {
                                                  Scratch& scratch) {
     Vec3* __restrict spring = a.spring;
     HistoryRest* __restrict rest = a.rest;
+    ForceSink<mode, want_sums> sink(a, sums, st, scratch, st.pair_index[0]);
     for (std::uint32_t c = 0; c < n_contacts; ++c) {
       const std::uint32_t k = st.pair_index[3 * c + 2];
       ContactHistory h = joined(spring[k], rest[k]);
       const PairForce pf = Law::evaluate(contact_input(a, st, c, dt), h, law);
       spring[k] = h.tangential_spring;
       rest[k] = rest_of(h);
-      add_contact<mode, want_sums>(a, sums, scratch, st, c, pf.force, pf.torque_i, pf.torque_j);
+      sink.add(c, pf.force, pf.torque_i, pf.torque_j);
     }
+    sink.flush();
   }
 
   // Pass 2a: each staged contact's partner data and spring, copied into the stage's arrays;
@@ -576,7 +578,7 @@ class ContactForceKernel {
     // The padding of the last vector repeats the last contact (its lanes' results are dropped).
     const std::uint32_t padded = (n_contacts + W - 1) / W * W;
     for (std::uint32_t c = n_contacts; c < padded; ++c) st.copy(n_contacts - 1, c, F::rx, F::d2);
-    ForceSink<mode == Mode::stored ? Mode::direct : mode, want_sums> sink(a, sums, st, scratch, index[0]);
+    ForceSink<mode, want_sums> sink(a, sums, st, scratch, index[0]);
     for (std::uint32_t c = 0; c < n_contacts; c += W) {
       auto load = [&](F::Field f) {
         R r;
@@ -622,33 +624,19 @@ class ContactForceKernel {
       const std::uint32_t n_lanes = std::min<std::uint32_t>(W, n_contacts - c);
       for (std::uint32_t l = 0; l < n_lanes; ++l) {
         if constexpr (Law::has_tangential) spring[K[l]] = lane(h.tangential_spring, l);
-        if constexpr (mode == Mode::stored)
-          add_contact<mode, want_sums>(a, sums, scratch, st, c + l, lane(pf.force, l), lane(pf.torque_i, l), lane(pf.torque_j, l));
-        else
-          sink.add(c + l, lane(pf.force, l), lane(pf.torque_i, l), lane(pf.torque_j, l));
+        sink.add(c + l, lane(pf.force, l), lane(pf.torque_i, l), lane(pf.torque_j, l));
       }
     }
-    if constexpr (mode != Mode::stored) sink.flush();
+    sink.flush();
   }
 
   // Pass 2c: the staged results to the particles and springs, contact by contact in pair order.
-  // The contacts of one owner i come one after another: its force and torque are summed in
-  // registers (in the same order, so bitwise the same sums) and stored once, instead of a
-  // store-to-load round trip per contact. Nothing else writes f[i] meanwhile (j != i).
   template <Mode mode, bool want_sums>
   RHEODEM_INLINE static void scatter_forces(const Arrays& a, ContactSums& sums, ContactStage& st,
                                             std::uint32_t n_contacts, Scratch& scratch) {
     using F = ContactStage;
     Vec3* __restrict spring = a.spring;
     const std::uint32_t* __restrict index = st.pair_index.data();
-    if constexpr (mode == Mode::stored) {
-      for (std::uint32_t c = 0; c < n_contacts; ++c) {
-        const double* e = st.slot(c);
-        if constexpr (Law::has_tangential) spring[index[3 * c + 2]] = {e[F::at(F::sx)], e[F::at(F::sy)], e[F::at(F::sz)]};
-        add_contact<mode, want_sums>(a, sums, scratch, st, c, force_of(e), torque_i_of(e), torque_j_of(e));
-      }
-      return;
-    }
     ForceSink<mode, want_sums> sink(a, sums, st, scratch, index[0]);
     for (std::uint32_t c = 0; c < n_contacts; ++c) {
       const double* e = st.slot(c);
@@ -672,10 +660,12 @@ class ContactForceKernel {
     return {e[F::at(F::tjx)], e[F::at(F::tjy)], e[F::at(F::tjz)]};
   }
 
-  // Adds the contacts' forces to the particles, in pair order (direct and chunked modes). The
-  // contacts of one owner i come one after another: its force and torque are summed in
-  // registers (in the same order, so bitwise the same sums) and stored once, instead of a
-  // store-to-load round trip per contact. Nothing else writes f[i] meanwhile (j != i).
+  // Where the contacts' forces go, in pair order, and their sums. Direct and chunked modes add
+  // them to i and j (chunked: a shared particle's contribution is listed instead); the contacts
+  // of one owner i come one after another, so its force and torque are summed in registers (in
+  // the same order, so bitwise the same sums) and stored once, instead of a store-to-load round
+  // trip per contact; nothing else writes f[i] meanwhile (j != i). Stored mode keeps each
+  // pair's force for the gather.
   template <Mode mode, bool want_sums>
   struct ForceSink {
     const Arrays& a;
@@ -685,9 +675,19 @@ class ContactForceKernel {
     std::uint32_t owner;
     Vec3 f_owner, t_owner;
     RHEODEM_INLINE ForceSink(const Arrays& arrays, ContactSums& s, ContactStage& stage, Scratch& sc, std::uint32_t first_owner)
-        : a(arrays), sums(s), st(stage), scratch(sc), owner(first_owner), f_owner(a.f[owner]), t_owner(a.t[owner]) {}
+        : a(arrays), sums(s), st(stage), scratch(sc), owner(first_owner) {
+      if constexpr (mode != Mode::stored) {
+        f_owner = a.f[owner];
+        t_owner = a.t[owner];
+      }
+    }
     RHEODEM_INLINE void add(std::uint32_t c, const Vec3& force, const Vec3& torque_i, const Vec3& torque_j) {
       const std::uint32_t i = st.pair_index[3 * c], j = st.pair_index[3 * c + 1];
+      if constexpr (want_sums) add_sums(a, sums, st, c, force);
+      if constexpr (mode == Mode::stored) {
+        a.stored[st.pair_index[3 * c + 2]] = {force, torque_i, torque_j};
+        return;
+      }
       if (i != owner) {
         flush();
         owner = i;
@@ -706,46 +706,13 @@ class ContactForceKernel {
         a.f[j] -= force;
         a.t[j] += torque_j;
       }
-      if constexpr (want_sums) add_sums(a, sums, st, c, force);
     }
     RHEODEM_INLINE void flush() {
+      if constexpr (mode == Mode::stored) return;
       a.f[owner] = f_owner;
       a.t[owner] = t_owner;
     }
   };
-
-  // Adds staged contact c's force to i and j (direct; chunked, unless shared: then listed) or
-  // stores it (stored), and adds its sums.
-  template <Mode mode, bool want_sums>
-  RHEODEM_INLINE static void add_contact(const Arrays& a, ContactSums& sums, Scratch& scratch, ContactStage& st,
-                                         std::uint32_t c, const Vec3& force, const Vec3& torque_i,
-                                         const Vec3& torque_j) {
-    Vec3* __restrict f = a.f;
-    Vec3* __restrict t = a.t;
-    const std::uint32_t i = st.pair_index[3 * c], j = st.pair_index[3 * c + 1];
-    if constexpr (mode == Mode::direct) {
-      f[i] += force;
-      t[i] += torque_i;
-      f[j] -= force;
-      t[j] += torque_j;
-    } else if constexpr (mode == Mode::chunked) {
-      if (const std::uint16_t to = a.shared[i]) {
-        scratch.listed[to - 1].push_back({i, force, torque_i});
-      } else {
-        f[i] += force;
-        t[i] += torque_i;
-      }
-      if (const std::uint16_t to = a.shared[j]) {
-        scratch.listed[to - 1].push_back({j, -force, torque_j});
-      } else {
-        f[j] -= force;
-        t[j] += torque_j;
-      }
-    } else {
-      a.stored[st.pair_index[3 * c + 2]] = {force, torque_i, torque_j};
-    }
-    if constexpr (want_sums) add_sums(a, sums, st, c, force);
-  }
 
   // Staged contact c's share of its owner's virial and contact counts.
   RHEODEM_INLINE static void add_sums(const Arrays& a, ContactSums& sums, ContactStage& st, std::uint32_t c,
