@@ -31,6 +31,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "contact/avx512_lanes.hpp"
 #include "contact/contact_law.hpp"
 #include "contact/contact_parameters.hpp"
 #include "contact/kernel_isa.hpp"
@@ -131,11 +132,13 @@ struct ThreadChunks {
 //    read each contact's force exactly as the step applied it; other evaluations do not store.
 //  - chunks: the plan of the chunked threaded path.
 //  - isa: the kernel's instruction set (the widest the processor has, unless chosen).
+//  - records: the 8-lane kernel's copies of the particle fields (contact/avx512_lanes.hpp).
 struct KernelBuffers {
   std::vector<PairForce> force;
   bool keep = false;
   ThreadChunks chunks;
   KernelIsa isa = best_kernel_isa();
+  ParticleRecords records;
 };
 
 
@@ -169,6 +172,20 @@ struct ContactStage {
   }
   // Contact c's slot: its field f is at slot(c)[f * kGroup].
   double* slot(std::uint32_t c) { return data.data() + (c / kGroup) * kGroupDoubles + c % kGroup; }
+  const double* slot(std::uint32_t c) const { return data.data() + (c / kGroup) * kGroupDoubles + c % kGroup; }
+  // Contact c's pair and geometry, and the law's results (the same accessors as PairBlockStage).
+  std::uint32_t owner(std::uint32_t c) const { return pair_index[3 * c]; }
+  std::uint32_t partner(std::uint32_t c) const { return pair_index[3 * c + 1]; }
+  std::uint32_t pair(std::uint32_t c) const { return pair_index[3 * c + 2]; }
+  Vec3 rij(std::uint32_t c) const { return vec(c, rx); }
+  Vec3 force(std::uint32_t c) const { return vec(c, fx); }
+  Vec3 torque_i(std::uint32_t c) const { return vec(c, tix); }
+  Vec3 torque_j(std::uint32_t c) const { return vec(c, tjx); }
+  Vec3 spring(std::uint32_t c) const { return vec(c, sx); }
+  Vec3 vec(std::uint32_t c, Field first) const {
+    const double* e = slot(c);
+    return {e[at(first)], e[at(static_cast<Field>(first + 1))], e[at(static_cast<Field>(first + 2))]};
+  }
   static constexpr std::size_t at(Field f) { return static_cast<std::size_t>(f) * kGroup; }
   // Fields copied from contact `from` to contact `to` (padding).
   void copy(std::uint32_t from, std::uint32_t to, Field first, Field last) {
@@ -193,6 +210,7 @@ class ContactForceKernel {
     const typename Law::Prepared law(cp);
     if (scratch_.size() < static_cast<std::size_t>(n_threads)) scratch_.resize(n_threads);
     const KernelIsa isa = Law::lanes ? buffers.isa : KernelIsa::scalar;
+    if (isa == KernelIsa::avx512) fill_records(p, buffers.records, n_threads);
     auto run = [&]<bool want_sums>() {
       switch (mode) {
         case Mode::direct: pair_loop<Mode::direct, want_sums>(isa, p, nl, law, dt, sums, buffers, scratch_); break;
@@ -208,6 +226,21 @@ class ContactForceKernel {
   }
 
  private:
+  // The 8-lane kernel's particle records, of every particle (owned and ghosts), split like
+  // the integrator's loops.
+  static void fill_records(const Particles& p, ParticleRecords& records, int n_threads) {
+    records.resize(p.size());
+    if (n_threads == 1) {
+      records.fill(p, 0, p.size());
+      return;
+    }
+#pragma omp parallel
+    {
+      const auto [first, last] = this_thread_range(p.size());
+      records.fill(p, first, last);
+    }
+  }
+
   // How pair forces reach the particles (see the top of this file).
   enum class Mode { direct, chunked, stored };
   using Prepared = typename Law::Prepared;
@@ -240,6 +273,9 @@ class ContactForceKernel {
     PairForce* __restrict stored;          // stored mode: the force of every listed pair
     const std::uint16_t* __restrict shared;  // chunked mode: particles several chunks touch (ThreadChunks)
     std::size_t n_owned;
+    const std::uint32_t* __restrict owner;   // the owner i of each pair
+    const PositionRecord* __restrict position;  // 8-lane kernel: the particle records
+    const MotionRecord* __restrict motion;
   };
 
   // Per-thread scratch, grown to the largest block and kept between evaluations (scratch_, one
@@ -249,6 +285,7 @@ class ContactForceKernel {
   // cache line between the cores at every append.
   struct alignas(64) Scratch {  // threads' scratches on separate cache lines
     ContactStage stage;
+    PairBlockStage pairs;  // the 8-lane kernel's stage
     std::vector<std::vector<SharedContribution>> listed;
   };
 
@@ -267,11 +304,15 @@ class ContactForceKernel {
                                                   std::size_t i_begin, std::size_t i_end, Scratch& scratch) {
     blocks<4, mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
   }
+  // 8 lanes: blocks of at most PairBlockStage::kPairs listed pairs, whatever their owners (a
+  // block may end within an owner's pairs: the next one goes on in pair order).
   template <Mode mode, bool want_sums>
-  [[gnu::target("avx512f,avx512dq")]] static void blocks_avx512(const Arrays& a, const Prepared& law, double dt,
-                                                              ContactSums& sums, std::size_t i_begin,
-                                                              std::size_t i_end, Scratch& scratch) {
-    blocks<8, mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
+  [[gnu::target(RHEODEM_AVX512_TARGET)]] static void blocks_avx512(const Arrays& a, const Prepared& law, double dt,
+                                                                  ContactSums& sums, std::size_t i_begin,
+                                                                  std::size_t i_end, Scratch& scratch) {
+    const std::uint32_t k_end = a.first[i_end];
+    for (std::uint32_t k = a.first[i_begin]; k < k_end; k += PairBlockStage::kPairs)
+      pair_block_avx512<mode, want_sums>(a, law, dt, sums, k, std::min(k_end, k + PairBlockStage::kPairs), scratch);
   }
 #endif
   template <Mode mode, bool want_sums>
@@ -302,7 +343,8 @@ class ContactForceKernel {
     ThreadChunks& chunks = buffers.chunks;
     const Arrays a{p.x.data(), p.v.data(), p.w.data(), p.radius.data(), p.mass.data(),
                    p.f.data(), p.t.data(), nl.first_data(), nl.partner_data(), nl.spring_data(), nl.rest_data(),
-                   nl.touching_data(), buffers.force.data(), chunks.shared.data(), p.n_owned};
+                   nl.touching_data(), buffers.force.data(), chunks.shared.data(), p.n_owned,
+                   nl.owner_data(), buffers.records.position.data(), buffers.records.motion.data()};
     if constexpr (mode == Mode::direct) {
       Scratch& scratch = scratch_of_thread[0];
       run_blocks<mode, want_sums>(isa, a, law, dt, sums, 0, a.n_owned, scratch);
@@ -630,34 +672,141 @@ class ContactForceKernel {
     sink.flush();
   }
 
-  // Pass 2c: the staged results to the particles and springs, contact by contact in pair order.
+#if RHEODEM_X86_KERNELS
+  // The 8-lane kernel over the listed pairs [k_begin, k_end): distance test, law, scatter.
   template <Mode mode, bool want_sums>
-  RHEODEM_INLINE static void scatter_forces(const Arrays& a, ContactSums& sums, ContactStage& st,
-                                            std::uint32_t n_contacts, Scratch& scratch) {
-    using F = ContactStage;
-    Vec3* __restrict spring = a.spring;
-    const std::uint32_t* __restrict index = st.pair_index.data();
-    ForceSink<mode, want_sums> sink(a, sums, st, scratch, index[0]);
-    for (std::uint32_t c = 0; c < n_contacts; ++c) {
-      const double* e = st.slot(c);
-      if constexpr (Law::has_tangential) spring[index[3 * c + 2]] = {e[F::at(F::sx)], e[F::at(F::sy)], e[F::at(F::sz)]};
-      sink.add(c, force_of(e), torque_i_of(e), torque_j_of(e));
-    }
-    sink.flush();
+  RHEODEM_AVX512_INLINE static void pair_block_avx512(const Arrays& a, const Prepared& law, double dt,
+                                                      ContactSums& sums, std::uint32_t k_begin,
+                                                      std::uint32_t k_end, Scratch& scratch) {
+    PairBlockStage& st = scratch.pairs;
+    const std::uint32_t n = find_contacts_avx512<mode>(a, k_begin, k_end, st);
+    if (n == 0) return;
+    st.pad(n, (n + 7) / 8 * 8);
+    evaluate_avx512(a, law, dt, st, n);
+    scatter_forces<mode, want_sums>(a, sums, st, n, scratch);
   }
 
-  // A staged contact's results.
-  static Vec3 force_of(const double* e) {
-    using F = ContactStage;
-    return {e[F::at(F::fx)], e[F::at(F::fy)], e[F::at(F::fz)]};
+  // Pass 1, 8 listed pairs at a time: the distance test of find_contacts, with the touching
+  // pairs compressed into the stage in pair order.
+  template <Mode mode>
+  RHEODEM_AVX512_INLINE static std::uint32_t find_contacts_avx512(const Arrays& a, std::uint32_t k_begin,
+                                                                 std::uint32_t k_end, PairBlockStage& st) {
+    using F = PairBlockStage;
+    if constexpr (mode == Mode::stored)
+      for (std::uint32_t k = k_begin; k < k_end; ++k) a.stored[k] = PairForce{};  // contacts overwrite it
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    std::uint32_t n = 0;
+    for (std::uint32_t k = k_begin; k < k_end; k += 8) {
+      const std::uint32_t left = k_end - k;
+      const __mmask8 valid = left >= 8 ? 0xff : static_cast<__mmask8>((1u << left) - 1);
+      // Lanes past the block's end read particle 0: a valid record, and their results are masked.
+      const __m256i I = _mm256_maskz_loadu_epi32(valid, a.owner + k);
+      const __m256i J = _mm256_maskz_loadu_epi32(valid, a.partner + k);
+      alignas(32) std::uint32_t ii[8], jj[8];
+      _mm256_store_si256(reinterpret_cast<__m256i*>(ii), I);
+      _mm256_store_si256(reinterpret_cast<__m256i*>(jj), J);
+      __m512d xi, yi, zi, ri, xj, yj, zj, rj;
+      load_positions(a.position, ii, xi, yi, zi, ri);
+      load_positions(a.position, jj, xj, yj, zj, rj);
+      // The scalar test's operations in its order: r_ij = x_i - x_j, |r|^2 = (x^2 + y^2) + z^2,
+      // in contact unless |r|^2 >= (r_i + r_j)^2.
+      const __m512d rx = _mm512_sub_pd(xi, xj), ry = _mm512_sub_pd(yi, yj), rz = _mm512_sub_pd(zi, zj);
+      const __m512d d2 =
+          _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(rx, rx), _mm512_mul_pd(ry, ry)), _mm512_mul_pd(rz, rz));
+      const __m512d rsum = _mm512_add_pd(ri, rj);
+      const __mmask8 in = _mm512_mask_cmp_pd_mask(valid, d2, _mm512_mul_pd(rsum, rsum), _CMP_NGE_UQ);
+      // Compressed in registers, then stored whole: the stage has room for 8 past its last
+      // contact, and the lanes past the touching ones are overwritten by the next store.
+      _mm512_storeu_pd(st.data[F::rx] + n, _mm512_maskz_compress_pd(in, rx));
+      _mm512_storeu_pd(st.data[F::ry] + n, _mm512_maskz_compress_pd(in, ry));
+      _mm512_storeu_pd(st.data[F::rz] + n, _mm512_maskz_compress_pd(in, rz));
+      _mm512_storeu_pd(st.data[F::d2] + n, _mm512_maskz_compress_pd(in, d2));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(st.i + n), _mm256_maskz_compress_epi32(in, I));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(st.j + n), _mm256_maskz_compress_epi32(in, J));
+      const __m256i K = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(k)), lane);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(st.k + n), _mm256_maskz_compress_epi32(in, K));
+      const __m128i flags = _mm_maskz_loadu_epi8(valid, a.touching + k);
+      const __mmask8 was = static_cast<__mmask8>(_mm_test_epi8_mask(flags, flags));
+      if (was != in) [[unlikely]] update_touching(a, k, was, in);  // contacts made or broken are rare
+      n += static_cast<std::uint32_t>(__builtin_popcount(in));
+    }
+    return n;
   }
-  static Vec3 torque_i_of(const double* e) {
-    using F = ContactStage;
-    return {e[F::at(F::tix)], e[F::at(F::tiy)], e[F::at(F::tiz)]};
+
+  // Pairs k + l whose touching flag changed (bit l of was != in): new flag; a broken contact
+  // forgets its history (as in find_contacts).
+  static void update_touching(const Arrays& a, std::uint32_t k, unsigned was, unsigned in) {
+    for (unsigned changed = was ^ in; changed; changed &= changed - 1) {
+      const unsigned l = static_cast<unsigned>(__builtin_ctz(changed));
+      const bool now = (in >> l) & 1u;
+      a.touching[k + l] = static_cast<std::uint8_t>(now);
+      if (!now) {
+        a.spring[k + l] = {};
+        a.rest[k + l] = {};
+      }
+    }
   }
-  static Vec3 torque_j_of(const double* e) {
-    using F = ContactStage;
-    return {e[F::at(F::tjx)], e[F::at(F::tjy)], e[F::at(F::tjz)]};
+
+  // Pass 2, 8 contacts at a time: their records transposed into the law's vectors (the law's
+  // input as in evaluate_lanes), the results into the stage.
+  RHEODEM_AVX512_INLINE static void evaluate_avx512(const Arrays& a, const Prepared& law, double dt,
+                                                    PairBlockStage& st, std::uint32_t n_contacts) {
+    using R = Lanes8;
+    using F = PairBlockStage;
+    for (std::uint32_t c = 0; c < n_contacts; c += 8) {
+      const MotionLanes mi = load_motions(a.motion, st.i + c);
+      const MotionLanes mj = load_motions(a.motion, st.j + c);
+      const VecOf<R> rij{(R)_mm512_load_pd(st.data[F::rx] + c), (R)_mm512_load_pd(st.data[F::ry] + c),
+                         (R)_mm512_load_pd(st.data[F::rz] + c)};
+      const R d2 = (R)_mm512_load_pd(st.data[F::d2] + c);
+      const R dist = square_root(d2);
+      const R inv_d2 = 1.0 / d2;
+      ContactInputT<R> in;
+      in.n = (dist * inv_d2) * rij;
+      in.r_i = mi.r;
+      in.r_j = mj.r;
+      in.overlap = (in.r_i + in.r_j) - dist;
+      in.v_rel = {mi.vx - mj.vx, mi.vy - mj.vy, mi.vz - mj.vz};
+      in.w_i = {mi.wx, mi.wy, mi.wz};
+      in.w_j = {mj.wx, mj.wy, mj.wz};
+      in.m_eff = mi.m * mj.m / (mi.m + mj.m);
+      in.dt = dt;
+      LaneHistory<R> h;
+      if constexpr (Law::has_tangential)
+        load_vec3s(a.spring, st.k + c, h.tangential_spring.x, h.tangential_spring.y, h.tangential_spring.z);
+      const PairForceT<R> pf = Law::finish(Law::start(in, h, law), h, law);
+      // (No lambda here: it would not be compiled for AVX-512.)
+      double* out = &st.data[0][c];
+      constexpr std::size_t stride = PairBlockStage::kCap;
+      std::memcpy(out + F::fx * stride, &pf.force.x, sizeof(R));
+      std::memcpy(out + F::fy * stride, &pf.force.y, sizeof(R));
+      std::memcpy(out + F::fz * stride, &pf.force.z, sizeof(R));
+      std::memcpy(out + F::tix * stride, &pf.torque_i.x, sizeof(R));
+      std::memcpy(out + F::tiy * stride, &pf.torque_i.y, sizeof(R));
+      std::memcpy(out + F::tiz * stride, &pf.torque_i.z, sizeof(R));
+      std::memcpy(out + F::tjx * stride, &pf.torque_j.x, sizeof(R));
+      std::memcpy(out + F::tjy * stride, &pf.torque_j.y, sizeof(R));
+      std::memcpy(out + F::tjz * stride, &pf.torque_j.z, sizeof(R));
+      if constexpr (Law::has_tangential) {
+        std::memcpy(out + F::sx * stride, &h.tangential_spring.x, sizeof(R));
+        std::memcpy(out + F::sy * stride, &h.tangential_spring.y, sizeof(R));
+        std::memcpy(out + F::sz * stride, &h.tangential_spring.z, sizeof(R));
+      }
+    }
+  }
+#endif
+
+  // Pass 2c: the staged results to the particles and springs, contact by contact in pair order.
+  template <Mode mode, bool want_sums, class Stage>
+  RHEODEM_INLINE static void scatter_forces(const Arrays& a, ContactSums& sums, Stage& st, std::uint32_t n_contacts,
+                                            Scratch& scratch) {
+    Vec3* __restrict spring = a.spring;
+    ForceSink<mode, want_sums, Stage> sink(a, sums, st, scratch, st.owner(0));
+    for (std::uint32_t c = 0; c < n_contacts; ++c) {
+      if constexpr (Law::has_tangential) spring[st.pair(c)] = st.spring(c);
+      sink.add(c, st.force(c), st.torque_i(c), st.torque_j(c));
+    }
+    sink.flush();
   }
 
   // Where the contacts' forces go, in pair order, and their sums. Direct and chunked modes add
@@ -666,15 +815,15 @@ class ContactForceKernel {
   // the same order, so bitwise the same sums) and stored once, instead of a store-to-load round
   // trip per contact; nothing else writes f[i] meanwhile (j != i). Stored mode keeps each
   // pair's force for the gather.
-  template <Mode mode, bool want_sums>
+  template <Mode mode, bool want_sums, class Stage = ContactStage>
   struct ForceSink {
     const Arrays& a;
     ContactSums& sums;
-    ContactStage& st;
+    Stage& st;
     Scratch& scratch;
     std::uint32_t owner;
     Vec3 f_owner, t_owner;
-    RHEODEM_INLINE ForceSink(const Arrays& arrays, ContactSums& s, ContactStage& stage, Scratch& sc, std::uint32_t first_owner)
+    RHEODEM_INLINE ForceSink(const Arrays& arrays, ContactSums& s, Stage& stage, Scratch& sc, std::uint32_t first_owner)
         : a(arrays), sums(s), st(stage), scratch(sc), owner(first_owner) {
       if constexpr (mode != Mode::stored) {
         f_owner = a.f[owner];
@@ -682,10 +831,10 @@ class ContactForceKernel {
       }
     }
     RHEODEM_INLINE void add(std::uint32_t c, const Vec3& force, const Vec3& torque_i, const Vec3& torque_j) {
-      const std::uint32_t i = st.pair_index[3 * c], j = st.pair_index[3 * c + 1];
+      const std::uint32_t i = st.owner(c), j = st.partner(c);
       if constexpr (want_sums) add_sums(a, sums, st, c, force);
       if constexpr (mode == Mode::stored) {
-        a.stored[st.pair_index[3 * c + 2]] = {force, torque_i, torque_j};
+        a.stored[st.pair(c)] = {force, torque_i, torque_j};
         return;
       }
       if (i != owner) {
@@ -715,12 +864,11 @@ class ContactForceKernel {
   };
 
   // Staged contact c's share of its owner's virial and contact counts.
-  RHEODEM_INLINE static void add_sums(const Arrays& a, ContactSums& sums, ContactStage& st, std::uint32_t c,
+  template <class Stage>
+  RHEODEM_INLINE static void add_sums(const Arrays& a, ContactSums& sums, const Stage& st, std::uint32_t c,
                                       const Vec3& force) {
-    const std::uint32_t i = st.pair_index[3 * c], j = st.pair_index[3 * c + 1];
-    using F = ContactStage;
-    const double* e = st.slot(c);
-    const Vec3 rij{e[F::at(F::rx)], e[F::at(F::ry)], e[F::at(F::rz)]};
+    const std::uint32_t i = st.owner(c), j = st.partner(c);
+    const Vec3 rij = st.rij(c);
     add_outer(sums.virial[i], rij, force);
     ++sums.contacts[i];
     if (j >= a.n_owned) ++sums.ghost_contacts[i];

@@ -26,7 +26,9 @@ std::vector<KernelIsa> supported_kernel_isas() {
 #if RHEODEM_X86_KERNELS
   __builtin_cpu_init();
   if (__builtin_cpu_supports("avx2")) isas.push_back(KernelIsa::avx2);
-  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq")) isas.push_back(KernelIsa::avx512);
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl") &&
+      __builtin_cpu_supports("avx512bw"))
+    isas.push_back(KernelIsa::avx512);
 #endif
 #endif
   return isas;

@@ -141,6 +141,9 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
   spring_.assign(partner_.size(), Vec3{});
   rest_.assign(partner_.size(), HistoryRest{});
   touching_.assign(partner_.size(), 0);
+  owner_.resize(partner_.size());
+  for (std::size_t i = 0; i < n_owned; ++i)
+    std::fill(owner_.begin() + first_[i], owner_.begin() + first_[i + 1], static_cast<std::uint32_t>(i));
   x_at_build_.assign(p.x.begin(), p.x.begin() + n_owned);
   ++rebuilds_;
 }

@@ -68,6 +68,8 @@ class NeighborList {
   // Raw access for the force kernel's inner loop.
   const std::uint32_t* first_data() const { return first_.data(); }
   const std::uint32_t* partner_data() const { return partner_.data(); }
+  // The owned particle i of each pair (the kernels that take the pairs 8 at a time read it).
+  const std::uint32_t* owner_data() const { return owner_.data(); }
   Vec3* spring_data() { return spring_.data(); }
   HistoryRest* rest_data() { return rest_.data(); }
   std::uint8_t* touching_data() { return touching_.data(); }
@@ -80,7 +82,7 @@ class NeighborList {
 
  private:
   double skin_;
-  std::vector<std::uint32_t> first_, partner_;
+  std::vector<std::uint32_t> first_, partner_, owner_;
   std::vector<Vec3> spring_;        // tangential spring per pair
   std::vector<HistoryRest> rest_;  // the other history parts per pair
   std::vector<std::uint8_t> touching_;
