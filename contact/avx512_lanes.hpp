@@ -89,18 +89,22 @@ struct PairBlockStage {
 
 #if RHEODEM_X86_KERNELS
 using Lanes8 = LanesOf<8>;
+// The shuffles below take their zero-masking forms with every lane kept: the same instructions,
+// without GCC 12's false "may be used uninitialized" warnings from the plain forms' undefined
+// pass-through vector.
+inline constexpr __mmask8 kAll = 0xff;
 
 // Rows a0..a7 of 4 doubles (at most 32 bytes each) into the columns c0..c3 (lane l = row l).
 RHEODEM_AVX512_INLINE void transpose_8x4(const __m256d a[8], __m512d& c0, __m512d& c1, __m512d& c2,
                                          __m512d& c3) {
-  const __m512d z0 = _mm512_insertf64x4(_mm512_zextpd256_pd512(a[0]), a[4], 1);  // row 0 | row 4
-  const __m512d z1 = _mm512_insertf64x4(_mm512_zextpd256_pd512(a[1]), a[5], 1);
-  const __m512d z2 = _mm512_insertf64x4(_mm512_zextpd256_pd512(a[2]), a[6], 1);
-  const __m512d z3 = _mm512_insertf64x4(_mm512_zextpd256_pd512(a[3]), a[7], 1);
-  const __m512d t0 = _mm512_unpacklo_pd(z0, z1);  // c0 and c2 of rows 0, 1 | 4, 5
-  const __m512d t1 = _mm512_unpackhi_pd(z0, z1);  // c1 and c3 of rows 0, 1 | 4, 5
-  const __m512d t2 = _mm512_unpacklo_pd(z2, z3);
-  const __m512d t3 = _mm512_unpackhi_pd(z2, z3);
+  const __m512d z0 = _mm512_maskz_insertf64x4(kAll, _mm512_castpd256_pd512(a[0]), a[4], 1);  // row 0 | row 4
+  const __m512d z1 = _mm512_maskz_insertf64x4(kAll, _mm512_castpd256_pd512(a[1]), a[5], 1);
+  const __m512d z2 = _mm512_maskz_insertf64x4(kAll, _mm512_castpd256_pd512(a[2]), a[6], 1);
+  const __m512d z3 = _mm512_maskz_insertf64x4(kAll, _mm512_castpd256_pd512(a[3]), a[7], 1);
+  const __m512d t0 = _mm512_maskz_unpacklo_pd(kAll, z0, z1);  // c0 and c2 of rows 0, 1 | 4, 5
+  const __m512d t1 = _mm512_maskz_unpackhi_pd(kAll, z0, z1);  // c1 and c3 of rows 0, 1 | 4, 5
+  const __m512d t2 = _mm512_maskz_unpacklo_pd(kAll, z2, z3);
+  const __m512d t3 = _mm512_maskz_unpackhi_pd(kAll, z2, z3);
   const __m512i even = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
   const __m512i odd = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
   c0 = _mm512_permutex2var_pd(t0, even, t2);
@@ -139,8 +143,8 @@ RHEODEM_AVX512_INLINE MotionLanes load_motions(const MotionRecord* rec, const st
   // 8 x 8 transpose: pairs of rows, then quadruples (fields f and f + 4 together), then halves.
   __m512d t[8];
   for (int p = 0; p < 4; ++p) {
-    t[2 * p] = _mm512_unpacklo_pd(a[2 * p], a[2 * p + 1]);      // fields 0, 2, 4, 6 of rows 2p, 2p+1
-    t[2 * p + 1] = _mm512_unpackhi_pd(a[2 * p], a[2 * p + 1]);  // fields 1, 3, 5, 7
+    t[2 * p] = _mm512_maskz_unpacklo_pd(kAll, a[2 * p], a[2 * p + 1]);      // fields 0, 2, 4, 6 of rows 2p, 2p+1
+    t[2 * p + 1] = _mm512_maskz_unpackhi_pd(kAll, a[2 * p], a[2 * p + 1]);  // fields 1, 3, 5, 7
   }
   const __m512i even = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
   const __m512i odd = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
@@ -154,14 +158,14 @@ RHEODEM_AVX512_INLINE MotionLanes load_motions(const MotionRecord* rec, const st
     u[b + 3] = _mm512_permutex2var_pd(t[b + 1], odd, t[b + 3]);
   }
   MotionLanes out;
-  out.vx = (Lanes8)_mm512_shuffle_f64x2(u[0], u[4], 0x44);  // field 0
-  out.wy = (Lanes8)_mm512_shuffle_f64x2(u[0], u[4], 0xEE);  // field 4
-  out.vz = (Lanes8)_mm512_shuffle_f64x2(u[1], u[5], 0x44);  // field 2
-  out.r = (Lanes8)_mm512_shuffle_f64x2(u[1], u[5], 0xEE);   // field 6
-  out.vy = (Lanes8)_mm512_shuffle_f64x2(u[2], u[6], 0x44);  // field 1
-  out.wz = (Lanes8)_mm512_shuffle_f64x2(u[2], u[6], 0xEE);  // field 5
-  out.wx = (Lanes8)_mm512_shuffle_f64x2(u[3], u[7], 0x44);  // field 3
-  out.m = (Lanes8)_mm512_shuffle_f64x2(u[3], u[7], 0xEE);   // field 7
+  out.vx = (Lanes8)_mm512_maskz_shuffle_f64x2(kAll, u[0], u[4], 0x44);  // field 0
+  out.wy = (Lanes8)_mm512_maskz_shuffle_f64x2(kAll, u[0], u[4], 0xEE);  // field 4
+  out.vz = (Lanes8)_mm512_maskz_shuffle_f64x2(kAll, u[1], u[5], 0x44);  // field 2
+  out.r = (Lanes8)_mm512_maskz_shuffle_f64x2(kAll, u[1], u[5], 0xEE);   // field 6
+  out.vy = (Lanes8)_mm512_maskz_shuffle_f64x2(kAll, u[2], u[6], 0x44);  // field 1
+  out.wz = (Lanes8)_mm512_maskz_shuffle_f64x2(kAll, u[2], u[6], 0xEE);  // field 5
+  out.wx = (Lanes8)_mm512_maskz_shuffle_f64x2(kAll, u[3], u[7], 0x44);  // field 3
+  out.m = (Lanes8)_mm512_maskz_shuffle_f64x2(kAll, u[3], u[7], 0xEE);   // field 7
   return out;
 }
 #endif

@@ -1,15 +1,17 @@
 #pragma once
 // The pair force kernel, compiled once per contact law (see contact/contact_law.hpp).
 //
-// Two passes over each block of owned particles:
+// Two passes over each block (of owned particles; with 8 lanes, of at most 128 listed pairs):
 //  1. every listed pair: distance test, touching flag, history of a broken contact cleared;
 //     the pairs in contact are appended to a short list. This pass has no data-dependent
 //     branch: about a third of the listed pairs are not in contact, in no predictable order,
-//     and a mispredicted branch there used to cost more than the whole distance test.
+//     and a mispredicted branch there used to cost more than the whole distance test. With 8
+//     lanes it tests 8 pairs at once and compresses the touching ones into the list.
 //  2. the contacts of that list through the contact law, W at a time where the law allows it
 //     (ContactLaw::lanes), W = the vector width of the processor (contact/kernel_isa.hpp): the
-//     partner data of W contacts fill the law's vectors (8 lanes: through a structure of arrays
-//     that a gather fills, see kStaged), and the forces are added to the particles in pair order.
+//     partner data of W contacts fill the law's vectors (8 lanes: whole particle records
+//     transposed in registers, contact/avx512_lanes.hpp), and the forces are added to the
+//     particles in pair order.
 //     The law is a long chain of dependent sqrt, division and products per contact; W lanes
 //     serve W contacts with the same chain. A contact's result does not depend on which
 //     contacts share its lanes, nor on W: every width gives the scalar law's bits.
@@ -133,31 +135,26 @@ struct ThreadChunks {
 //  - chunks: the plan of the chunked threaded path.
 //  - isa: the kernel's instruction set (the widest the processor has, unless chosen).
 //  - records: the 8-lane kernel's copies of the particle fields (contact/avx512_lanes.hpp).
+//    The kernel fills them itself, unless the caller did for this evaluation (records_filled,
+//    e.g. in the parallel region that resets the forces, saving the kernel a fork and join);
+//    records_wanted says whether the last evaluation read them.
 struct KernelBuffers {
   std::vector<PairForce> force;
   bool keep = false;
   ThreadChunks chunks;
   KernelIsa isa = best_kernel_isa();
   ParticleRecords records;
+  bool records_filled = false, records_wanted = false;
 };
 
 
-// One block's contacts, in groups of 8 (an array of structures of arrays): pass 1 writes the
-// pair geometry and indices, the gather the partner data, the law its results. Within a group
-// each field holds 8 contacts side by side, so the law loads and stores whole vectors; every
-// field of a contact is at a fixed offset from its slot, so the passes that go contact by
-// contact need one pointer, not one per field.
+// One block's contacts for the 1-, 2- and 4-lane kernels, in groups of 8 (an array of
+// structures of arrays): pass 1 writes each contact's geometry and indices, which the law then
+// loads as whole vectors (the partner data it fills lane by lane from the particle arrays). The
+// 8-lane kernel has its own stage (PairBlockStage, contact/avx512_lanes.hpp).
 struct ContactStage {
-  enum Field {
-    rx, ry, rz, d2,        // r_ij = x_i - x_j and |r_ij|^2 (pass 1)
-    vx, vy, vz,            // v_i - v_j
-    wix, wiy, wiz, wjx, wjy, wjz,
-    ri, rj, mi, mj,
-    sx, sy, sz,            // tangential spring: before the law, then after it
-    fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz,  // the law's force on i and torques
-    n_fields
-  };
-  static constexpr std::size_t kGroup = 8;                 // contacts per group
+  enum Field { rx, ry, rz, d2, n_fields };  // r_ij = x_i - x_j and |r_ij|^2
+  static constexpr std::size_t kGroup = 8;  // contacts per group
   static constexpr std::size_t kGroupDoubles = n_fields * kGroup;
   std::vector<double> data;
   std::vector<std::uint32_t> pair_index;  // i, j, k of contact c at 3c, 3c+1, 3c+2
@@ -173,20 +170,15 @@ struct ContactStage {
   // Contact c's slot: its field f is at slot(c)[f * kGroup].
   double* slot(std::uint32_t c) { return data.data() + (c / kGroup) * kGroupDoubles + c % kGroup; }
   const double* slot(std::uint32_t c) const { return data.data() + (c / kGroup) * kGroupDoubles + c % kGroup; }
-  // Contact c's pair and geometry, and the law's results (the same accessors as PairBlockStage).
+  static constexpr std::size_t at(Field f) { return static_cast<std::size_t>(f) * kGroup; }
+  // Contact c's pair and geometry (the accessors ForceSink shares with PairBlockStage).
   std::uint32_t owner(std::uint32_t c) const { return pair_index[3 * c]; }
   std::uint32_t partner(std::uint32_t c) const { return pair_index[3 * c + 1]; }
   std::uint32_t pair(std::uint32_t c) const { return pair_index[3 * c + 2]; }
-  Vec3 rij(std::uint32_t c) const { return vec(c, rx); }
-  Vec3 force(std::uint32_t c) const { return vec(c, fx); }
-  Vec3 torque_i(std::uint32_t c) const { return vec(c, tix); }
-  Vec3 torque_j(std::uint32_t c) const { return vec(c, tjx); }
-  Vec3 spring(std::uint32_t c) const { return vec(c, sx); }
-  Vec3 vec(std::uint32_t c, Field first) const {
+  Vec3 rij(std::uint32_t c) const {
     const double* e = slot(c);
-    return {e[at(first)], e[at(static_cast<Field>(first + 1))], e[at(static_cast<Field>(first + 2))]};
+    return {e[at(rx)], e[at(ry)], e[at(rz)]};
   }
-  static constexpr std::size_t at(Field f) { return static_cast<std::size_t>(f) * kGroup; }
   // Fields copied from contact `from` to contact `to` (padding).
   void copy(std::uint32_t from, std::uint32_t to, Field first, Field last) {
     const double* a = slot(from);
@@ -210,7 +202,9 @@ class ContactForceKernel {
     const typename Law::Prepared law(cp);
     if (scratch_.size() < static_cast<std::size_t>(n_threads)) scratch_.resize(n_threads);
     const KernelIsa isa = Law::lanes ? buffers.isa : KernelIsa::scalar;
-    if (isa == KernelIsa::avx512) fill_records(p, buffers.records, n_threads);
+    buffers.records_wanted = isa == KernelIsa::avx512;
+    if (buffers.records_wanted && !buffers.records_filled) fill_records(p, buffers.records, n_threads);
+    buffers.records_filled = false;
     auto run = [&]<bool want_sums>() {
       switch (mode) {
         case Mode::direct: pair_loop<Mode::direct, want_sums>(isa, p, nl, law, dt, sums, buffers, scratch_); break;
@@ -244,13 +238,12 @@ class ContactForceKernel {
   // How pair forces reach the particles (see the top of this file).
   enum class Mode { direct, chunked, stored };
   using Prepared = typename Law::Prepared;
-  // How the contacts reach the lanes. Staged (8 lanes): a gather copies each contact's partner
-  // data into the stage's arrays, the law loads whole vectors, a scatter adds the forces.
-  // Packed (2 and 4 lanes): the law's vectors are filled from the particle arrays lane by lane
-  // and the forces added from the lanes. Measured on SS4096 (medians of 3 interleaved runs):
-  // 4 lanes 10.9 packed against 10.1 staged Mps/s, 2 lanes 9.1 against 7.7; 8 lanes staged
-  // 11.8 against about 10.3 packed (building an 8-lane vector lane by lane costs more shuffles).
-  template <int W> static constexpr bool kStaged = W >= 8;
+  // How the contacts reach the lanes. 8 lanes (AVX-512): the particle records of 8 contacts are
+  // loaded whole and transposed in registers (contact/avx512_lanes.hpp). 2 and 4 lanes: the
+  // law's vectors are filled from the particle arrays lane by lane and the forces added from
+  // the lanes. Measured on SS4096 (bench/ss4096, medians of 3 interleaved rounds, 1 x 1):
+  // 8 lanes with records 16.6 Mps/s; before them, 8 lanes staged through memory 12.1, and
+  // filled lane by lane about 10.3; 4 lanes 10.9 packed against 10.1 staged.
   // Owned particles per block: the staged contacts of a block (about 100) stay in L1.
   static constexpr std::size_t kBlock = 32;
 
@@ -399,17 +392,8 @@ class ContactForceKernel {
     stage.reserve(a.first[i1] - a.first[i0]);
     const std::uint32_t n_contacts = find_contacts<mode>(a, i0, i1, stage);
     if (n_contacts == 0) return;
-    if constexpr (W == 1) {
-      evaluate_one_by_one<mode, want_sums>(a, law, dt, sums, stage, n_contacts, scratch);
-    } else {
-      if constexpr (kStaged<W>) {
-        gather_partners<W>(a, stage, n_contacts);
-        evaluate_lanes<W>(law, dt, stage, n_contacts);
-        scatter_forces<mode, want_sums>(a, sums, stage, n_contacts, scratch);
-      } else {
-        evaluate_packed<W, mode, want_sums>(a, law, dt, sums, stage, n_contacts, scratch);
-      }
-    }
+    if constexpr (W == 1) evaluate_one_by_one<mode, want_sums>(a, law, dt, sums, stage, n_contacts, scratch);
+    else evaluate_packed<W, mode, want_sums>(a, law, dt, sums, stage, n_contacts, scratch);
   }
 
   // Pass 1 over the pairs of owned particles [i0, i1): returns how many are in contact, staged
@@ -510,100 +494,11 @@ class ContactForceKernel {
     sink.flush();
   }
 
-  // Pass 2a: each staged contact's partner data and spring, copied into the stage's arrays;
-  // the padding of the last vector repeats the last contact (its results are never read).
-  template <int W>
-  RHEODEM_INLINE static void gather_partners(const Arrays& a, ContactStage& st, std::uint32_t n_contacts) {
-    using F = ContactStage;
-    const Vec3* __restrict v = a.v;
-    const Vec3* __restrict w = a.w;
-    const double* __restrict radius = a.radius;
-    const double* __restrict mass = a.mass;
-    const Vec3* __restrict spring = a.spring;
-    const std::uint32_t* __restrict index = st.pair_index.data();
-    for (std::uint32_t c = 0; c < n_contacts; ++c) {
-      const std::uint32_t i = index[3 * c], j = index[3 * c + 1];
-      double* __restrict e = st.slot(c);
-      const Vec3 vij = v[i] - v[j];
-      e[F::at(F::vx)] = vij.x;
-      e[F::at(F::vy)] = vij.y;
-      e[F::at(F::vz)] = vij.z;
-      e[F::at(F::wix)] = w[i].x;
-      e[F::at(F::wiy)] = w[i].y;
-      e[F::at(F::wiz)] = w[i].z;
-      e[F::at(F::wjx)] = w[j].x;
-      e[F::at(F::wjy)] = w[j].y;
-      e[F::at(F::wjz)] = w[j].z;
-      e[F::at(F::ri)] = radius[i];
-      e[F::at(F::rj)] = radius[j];
-      e[F::at(F::mi)] = mass[i];
-      e[F::at(F::mj)] = mass[j];
-      if constexpr (Law::has_tangential) {
-        const Vec3 s = spring[index[3 * c + 2]];
-        e[F::at(F::sx)] = s.x;
-        e[F::at(F::sy)] = s.y;
-        e[F::at(F::sz)] = s.z;
-      }
-    }
-    const std::uint32_t padded = (n_contacts + W - 1) / W * W;
-    for (std::uint32_t c = n_contacts; c < padded; ++c) st.copy(n_contacts - 1, c, F::rx, F::sz);
-  }
-
   // The fields of ContactHistory that lane-capable parts use, for W contacts.
   template <class R>
   struct LaneHistory {
     VecOf<R> tangential_spring;
   };
-
-  // Pass 2b: the law on whole vectors of W staged contacts. The vectors are independent, so the
-  // processor overlaps one vector's chain of dependent operations with the next one's.
-  template <int W>
-  RHEODEM_INLINE static void evaluate_lanes(const Prepared& law, double dt, ContactStage& st,
-                                            std::uint32_t n_contacts) {
-    using R = LanesOf<W>;
-    using F = ContactStage;
-    auto load = [&](F::Field f, std::uint32_t c) {
-      R r;
-      std::memcpy(&r, st.slot(c) + F::at(f), sizeof r);
-      return r;
-    };
-    auto store = [&](F::Field f, std::uint32_t c, R r) { std::memcpy(st.slot(c) + F::at(f), &r, sizeof r); };
-    for (std::uint32_t c = 0; c < n_contacts; c += W) {
-      const VecOf<R> rij{load(F::rx, c), load(F::ry, c), load(F::rz, c)};
-      const R d2 = load(F::d2, c);
-      // 1/|r| as |r| (1/|r|^2): the sqrt and the division run in parallel, not in series.
-      const R dist = square_root(d2);
-      const R inv_d2 = 1.0 / d2;
-      ContactInputT<R> in;
-      in.n = (dist * inv_d2) * rij;
-      in.r_i = load(F::ri, c);
-      in.r_j = load(F::rj, c);
-      in.overlap = (in.r_i + in.r_j) - dist;
-      in.v_rel = {load(F::vx, c), load(F::vy, c), load(F::vz, c)};
-      in.w_i = {load(F::wix, c), load(F::wiy, c), load(F::wiz, c)};
-      in.w_j = {load(F::wjx, c), load(F::wjy, c), load(F::wjz, c)};
-      const R m_i = load(F::mi, c), m_j = load(F::mj, c);
-      in.m_eff = m_i * m_j / (m_i + m_j);
-      in.dt = dt;
-      LaneHistory<R> h;
-      if constexpr (Law::has_tangential) h.tangential_spring = {load(F::sx, c), load(F::sy, c), load(F::sz, c)};
-      const PairForceT<R> pf = Law::finish(Law::start(in, h, law), h, law);
-      store(F::fx, c, pf.force.x);
-      store(F::fy, c, pf.force.y);
-      store(F::fz, c, pf.force.z);
-      store(F::tix, c, pf.torque_i.x);
-      store(F::tiy, c, pf.torque_i.y);
-      store(F::tiz, c, pf.torque_i.z);
-      store(F::tjx, c, pf.torque_j.x);
-      store(F::tjy, c, pf.torque_j.y);
-      store(F::tjz, c, pf.torque_j.z);
-      if constexpr (Law::has_tangential) {
-        store(F::sx, c, h.tangential_spring.x);
-        store(F::sy, c, h.tangential_spring.y);
-        store(F::sz, c, h.tangential_spring.z);
-      }
-    }
-  }
 
   // Pass 2, packed: the partner data straight into the lanes, the results straight out of them.
   template <int W, Mode mode, bool want_sums>
@@ -635,7 +530,7 @@ class ContactForceKernel {
         K[l] = index[3 * q + 2];
       }
       ContactInputT<R> in;
-      VecOf<R> vi, vj;
+      VecOf<R> vi{}, vj{};  // (filled lane by lane below; {} keeps GCC from warning)
       R m_i, m_j;
       LaneHistory<R> h;
       for (int l = 0; l < W; ++l) {
