@@ -131,7 +131,10 @@ bool Simulation::pair_list_outdated() const {
 void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
   // Owned and ghost ranges apart, each particle reset by the thread that writes it in the pair
   // loop and the integrator (the static split; GhostWriters), so the lines stay in its cache.
+  // The kernel's particle records (if it reads them) are filled here too, by the same split.
   const std::size_t n_owned = owned_forces_reset ? 0 : p_.n_owned, n_ghosts = p_.size() - p_.n_owned;
+  const bool fill_records = buffer_.records_wanted;
+  if (fill_records) buffer_.records.resize(p_.size());
 #pragma omp parallel
   {
     const auto [i0, i1] = this_thread_range(n_owned);
@@ -139,14 +142,20 @@ void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
       p_.f[i] = p_.mass[i] * gravity_;
       p_.t[i] = {};
     }
+    if (fill_records) {
+      const auto [r0, r1] = this_thread_range(p_.n_owned);
+      buffer_.records.fill(p_, r0, r1);
+    }
     // Each ghost by the thread that writes it in the pair loop (GhostWriters).
     const int thread = omp_thread_id(), team = omp_team_size();
     for (std::size_t g = 0; g < n_ghosts; ++g)
       if (buffer_.chunks.ghost_writers.writes(g, n_ghosts, thread, team)) {
         p_.f[p_.n_owned + g] = {};
         p_.t[p_.n_owned + g] = {};
+        if (fill_records) buffer_.records.fill(p_, p_.n_owned + g, p_.n_owned + g + 1);
       }
   }
+  buffer_.records_filled = fill_records;
   sums_.wanted = want_sums;
   // step_ + 1: the step this evaluation completes (initialise() evaluates step 0's forces).
   const long completes = initialised_ ? step_ + 1 : step_;
