@@ -1,7 +1,7 @@
 #!/usr/bin/python3
-"""Figures of the simple-shear sweep and its fits (docs/sweeps.md):
+"""Figures of the default simple-shear sweep (N = 2048) and its fits (docs/sweeps.md):
     /usr/bin/python3 tools/plot_simple_shear_sweep.py \
-        [docs/results/simple_shear_sweep.csv] [docs/results/simple_shear_fit.json] [docs/figures]
+        [docs/results/simple_shear_sweep_default.csv] [docs/results/simple_shear_fit_default.json] [docs/figures]
 writes simple_shear_phi_vs_I.png, _phi_vs_pstar.png, _mu_vs_I.png, _normalised.png, _C_vs_I.png.
 The model formulas repeat sweeps/rheology_fit.cpp (names and parameter order as in the JSON)."""
 import csv
@@ -17,8 +17,8 @@ if len(sys.argv) > 1 and sys.argv[1] in ("-h", "--help"):
     print(__doc__.strip())
     sys.exit(0)
 
-table_path = sys.argv[1] if len(sys.argv) > 1 else "docs/results/simple_shear_sweep.csv"
-fit_path = sys.argv[2] if len(sys.argv) > 2 else "docs/results/simple_shear_fit.json"
+table_path = sys.argv[1] if len(sys.argv) > 1 else "docs/results/simple_shear_sweep_default.csv"
+fit_path = sys.argv[2] if len(sys.argv) > 2 else "docs/results/simple_shear_fit_default.json"
 out_dir = sys.argv[3] if len(sys.argv) > 3 else "docs/figures"
 
 

@@ -2,7 +2,7 @@
 """Estimate, from a committed sweep table, what the target-error stop would have saved against
 the table's fixed strain at equal errors.
 
-    tools/target_error_estimate.py [docs/results/simple_shear_sweep.csv] [--min-window 0.5]
+    tools/target_error_estimate.py [docs/results/simple_shear_sweep_default.csv] [--min-window 0.5]
 
 The fixed-strain sweep guarantees, for each of mu, phi, C, the largest relative error any of its
 points reached (the targets that the same sweep with steady.target_error would need to match
@@ -21,7 +21,7 @@ import numpy as np
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("table", nargs="?", default="docs/results/simple_shear_sweep.csv")
+    ap.add_argument("table", nargs="?", default="docs/results/simple_shear_sweep_default.csv")
     ap.add_argument("--min-window", type=float, default=0.5, help="shortest window a target run checks (strain)")
     ap.add_argument("--min-strain", type=float, default=0.5, help="the sweep's steady.min_strain")
     args = ap.parse_args()
