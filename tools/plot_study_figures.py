@@ -5,7 +5,7 @@
 
 Figures (PNG in --out, named simple_shear_w<W>_<figure>.png):
   phi_vs_I        phi against I, one curve (phi_soft) per p*
-  phi_vs_pstar    phi against p*, one curve per shear rate's I
+  phi_vs_pstar    phi against p*, one curve (phi_soft) per shear rate, along that rate's I(p*)
   phi_ratio       phi / phi_soft against I, with +-2 % and +-3 % bands
   mu_vs_I         mu against I, one curve (mu_soft) per p*
   mu_ratio        mu / mu_soft against I, with a +-5 % band
@@ -118,12 +118,18 @@ def figure(name, t, fits, w):
             sel = same(t[key], gd)
             ax.errorbar(t["p_star"][sel], t["phi"][sel], yerr=t["phi_err"][sel], fmt="o", color=c, ms=4,
                         label=f"{symbol} = {gd:.3g}")
-            # phi_soft at the mean I of these points (I varies with p* at fixed shear rate)
-            ax.plot(ps_line, fits("phi_soft", np.mean(t["I"][sel]), ps_line), "-", color=c, lw=1)
+            # phi_soft along the group: at a fixed shear rate I = gammadot d sqrt(rho / p) falls as
+            # p*^-1/2, so the curve follows I = <I sqrt(p*)> / sqrt(p*); at a fixed I, that I
+            if key == "gammadot":
+                I_line = np.mean(t["I"][sel] * np.sqrt(t["p_star"][sel])) / np.sqrt(ps_line)
+            else:
+                I_line = np.full_like(ps_line, np.mean(t["I"][sel]))
+            ax.plot(ps_line, fits("phi_soft", I_line, ps_line), "-", color=c, lw=1)
         ax.set_xscale("log")
         ax.set_xlabel("p*")
         ax.set_ylabel("φ")
-        ax.set_title(f"w = {w:g}: φ(p*), lines phi_soft at each group's mean I", fontsize=9)
+        ax.set_title(f"w = {w:g}: φ(p*), lines phi_soft along each group" + (" (I ∝ p*^-1/2)" if key == "gammadot" else ""),
+                     fontsize=9)
     elif name == "phi_ratio":
         ratio_plot(ax, t, fits, "phi", "phi_soft", [(0.03, 0.15), (0.02, 0.25)])
         ax.set_ylabel("φ / φ_soft(I, p*)")
