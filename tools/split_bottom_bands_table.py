@@ -19,6 +19,9 @@ mu, mu_err, C, C_err, strain_in_window (lengths in mm, errors in the unit of the
   strain accumulated while the fields were averaged. Rows below --min-strain (3) are reported
   on stderr.
 - H_mm: the settled height 2<z> of the run.
+- Heights whose coarse-graining cell (z +- half the row spacing) touches the floor or reaches
+  past the free surface H are left out (their volume fraction counts the rough floor or the air
+  above the pile: 0.09-0.53 at the top row of the Table-1 runs); --keep-boundary-rows keeps them.
 """
 import argparse
 import csv
@@ -55,7 +58,12 @@ def mean_err(values):
     return float(np.mean(values)), float(np.std(values, ddof=1) / np.sqrt(n)) if n > 1 else float("nan")
 
 
-def rows_of(path):
+def inside_material(z, dz, height):
+    """Is the coarse-graining cell [z - dz/2, z + dz/2] above the floor (z = 0) and below the surface?"""
+    return z - dz / 2 > 1e-3 * dz and z + dz / 2 <= height
+
+
+def rows_of(path, keep_boundary_rows=False):
     with h5py.File(path, "r") as f:
         cfg = config_of(f)
         sb = f["split_bottom"]
@@ -68,9 +76,12 @@ def rows_of(path):
     window = cfg["run"]["time"] - cfg["measure"]["start_time"]
     omega, gravity = cfg["drive"]["revolutions_per_second"], cfg["gravity"]["magnitude"]
     out = []
+    dz = float(band["z"][1] - band["z"][0]) if len(band["z"]) > 1 else 0.0
     for k, z in enumerate(band["z"]):
         nodes = band_centre_nodes(fields, nr, k, fraction)
         if len(nodes) == 0 or not band["fit_ok"][k]:
+            continue
+        if not keep_boundary_rows and not inside_material(z, dz, a["settled_height"]):
             continue
         phi, phi_e = mean_err(fields["volume_fraction"][nodes])
         mu, mu_e = mean_err(fields["mu"][nodes])
@@ -90,10 +101,12 @@ def main():
     ap.add_argument("runs", nargs="+", help="finished split-bottom run files (HDF5)")
     ap.add_argument("-o", "--output", default="docs/results/split_bottom_bands.csv", help="CSV to write")
     ap.add_argument("--min-strain", type=float, default=3.0, help="report rows whose window strain is below this")
+    ap.add_argument("--keep-boundary-rows", action="store_true",
+                    help="keep the heights whose cell touches the floor or reaches past the free surface")
     args = ap.parse_args()
     rows = []
     for path in args.runs:
-        rows += rows_of(path)
+        rows += rows_of(path, args.keep_boundary_rows)
     with open(args.output, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS, lineterminator="\n")
         w.writeheader()
