@@ -654,10 +654,14 @@ class ContactForceKernel {
       const VecOf<R> rij{(R)_mm512_load_pd(st.data[F::rx] + c), (R)_mm512_load_pd(st.data[F::ry] + c),
                          (R)_mm512_load_pd(st.data[F::rz] + c)};
       const R d2 = (R)_mm512_load_pd(st.data[F::d2] + c);
-      const R dist = square_root(d2);
+      // The IEEE square root, and the normal scaled component by component: as square_root and
+      // operator* do, written out because Clang refuses to pass 8-lane vectors by value from
+      // this AVX-512 function to a function compiled without it.
+      const R dist = (R)_mm512_sqrt_pd((__m512d)d2);
       const R inv_d2 = 1.0 / d2;
+      const R scale = dist * inv_d2;
       ContactInputT<R> in;
-      in.n = (dist * inv_d2) * rij;
+      in.n = {scale * rij.x, scale * rij.y, scale * rij.z};
       in.r_i = mi.r;
       in.r_j = mj.r;
       in.overlap = (in.r_i + in.r_j) - dist;

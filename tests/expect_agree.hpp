@@ -90,7 +90,9 @@ inline ::testing::AssertionResult states_agree(const ParticleStates& ref, const 
   static constexpr const char* kNames[6] = {"x", "y", "z", "v_x", "v_y", "v_z"};
   detail::Problems problems;
   Difference d;
-  for (const auto& [id, r] : ref) {
+  for (const auto& entry : ref) {
+    const auto id = entry.first;  // a plain variable: Clang 14 cannot capture a structured binding
+    const auto& r = entry.second;
     const auto it = got.find(id);
     if (it == got.end()) {
       problems.add("particle " + std::to_string(id) + " missing");
