@@ -269,6 +269,7 @@ class ContactForceKernel {
     const std::uint32_t* __restrict owner;   // the owner i of each pair
     const PositionRecord* __restrict position;  // 8-lane kernel: the particle records
     const MotionRecord* __restrict motion;
+    bool prefetch;  // ask for the partners ahead (prefetch_partners): only past kPrefetchFrom
   };
 
   // Per-thread scratch, grown to the largest block and kept between evaluations (scratch_, one
@@ -282,14 +283,53 @@ class ContactForceKernel {
     std::vector<std::vector<SharedContribution>> listed;
   };
 
+  // The next block's partners asked from memory into L2 while this block runs. At large N
+  // (beyond the last-level cache) a block's partners are the first touch of their lines this
+  // step, in an order the hardware prefetcher does not follow: without this the law waits on
+  // their records and the scatter on f[j], t[j] (SS at 262144 particles, 8 lanes: 143 against
+  // 110 ns per particle-step, bench_scaling 4). One block ahead is a few microseconds, several
+  // memory latencies. `records`: the 8-lane kernel reads the particle records, the others the
+  // particle arrays. Inline assembly on x86 because GCC 12 drops __builtin_prefetch here.
+  // Below kPrefetchFrom particles (owned and ghosts) their data stay in cache, and the
+  // prefetches would only cost issue slots (SS4096: 5 % slower with them).
+  static constexpr std::size_t kPrefetchFrom = 16384;
+  template <bool records>
+  static void prefetch_partners(const Arrays& a, std::uint32_t k_begin, std::uint32_t k_end) {
+    if (!a.prefetch) return;
+    auto ask = [](const void* p) {
+#if defined(__x86_64__)
+      asm volatile("prefetcht1 %0" : : "m"(*static_cast<const char*>(p)));
+#else
+      __builtin_prefetch(p, 0, 2);
+#endif
+    };
+    for (std::uint32_t k = k_begin; k < k_end; ++k) {
+      const std::uint32_t j = a.partner[k];
+      if constexpr (records) {
+        ask(a.position + j);
+        ask(a.motion + j);
+      } else {
+        ask(a.x + j);
+        ask(a.v + j);
+        ask(a.w + j);
+        ask(a.radius + j);
+        ask(a.mass + j);
+      }
+      ask(a.f + j);
+      ask(a.t + j);
+    }
+  }
+
   // The blocks of owned particles [i_begin, i_end) through both passes, with W lanes. The
   // widths past SSE2 are compiled for their instruction sets by the wrappers below; everything
   // the law calls is inlined into them, so it is compiled for that set too.
   template <int W, Mode mode, bool want_sums>
   RHEODEM_INLINE static void blocks(const Arrays& a, const Prepared& law, double dt, ContactSums& sums,
                                     std::size_t i_begin, std::size_t i_end, Scratch& scratch) {
-    for (std::size_t i0 = i_begin; i0 < i_end; i0 += kBlock)
+    for (std::size_t i0 = i_begin; i0 < i_end; i0 += kBlock) {
+      prefetch_partners<false>(a, a.first[std::min(i_end, i0 + kBlock)], a.first[std::min(i_end, i0 + 2 * kBlock)]);
       block<W, mode, want_sums>(a, law, dt, sums, i0, std::min(i_end, i0 + kBlock), scratch);
+    }
   }
 #if RHEODEM_X86_KERNELS
   template <Mode mode, bool want_sums>
@@ -304,8 +344,11 @@ class ContactForceKernel {
                                                                   ContactSums& sums, std::size_t i_begin,
                                                                   std::size_t i_end, Scratch& scratch) {
     const std::uint32_t k_end = a.first[i_end];
-    for (std::uint32_t k = a.first[i_begin]; k < k_end; k += PairBlockStage::kPairs)
-      pair_block_avx512<mode, want_sums>(a, law, dt, sums, k, std::min(k_end, k + PairBlockStage::kPairs), scratch);
+    constexpr std::uint32_t B = PairBlockStage::kPairs;
+    for (std::uint32_t k = a.first[i_begin]; k < k_end; k += B) {
+      prefetch_partners<true>(a, std::min(k_end, k + B), std::min(k_end, k + 2 * B));
+      pair_block_avx512<mode, want_sums>(a, law, dt, sums, k, std::min(k_end, k + B), scratch);
+    }
   }
 #endif
   template <Mode mode, bool want_sums>
@@ -337,7 +380,8 @@ class ContactForceKernel {
     const Arrays a{p.x.data(), p.v.data(), p.w.data(), p.radius.data(), p.mass.data(),
                    p.f.data(), p.t.data(), nl.first_data(), nl.partner_data(), nl.spring_data(), nl.rest_data(),
                    nl.touching_data(), buffers.force.data(), chunks.shared.data(), p.n_owned,
-                   nl.owner_data(), buffers.records.position.data(), buffers.records.motion.data()};
+                   nl.owner_data(), buffers.records.position.data(), buffers.records.motion.data(),
+                   p.size() > kPrefetchFrom};
     if constexpr (mode == Mode::direct) {
       Scratch& scratch = scratch_of_thread[0];
       run_blocks<mode, want_sums>(isa, a, law, dt, sums, 0, a.n_owned, scratch);

@@ -148,24 +148,43 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
   ++rebuilds_;
 }
 
+namespace {
+
+// The bits of c spread to every third bit (bit k to bit 3k), for 21 bits.
+std::uint64_t spread_bits(std::uint64_t c) {
+  c &= 0x1fffff;
+  c = (c | c << 32) & 0x1f00000000ffffULL;
+  c = (c | c << 16) & 0x1f0000ff0000ffULL;
+  c = (c | c << 8) & 0x100f00f00f00f00fULL;
+  c = (c | c << 4) & 0x10c30c30c30c30c3ULL;
+  c = (c | c << 2) & 0x1249249249249249ULL;
+  return c;
+}
+
+}  // namespace
+
+std::uint64_t NeighborList::morton_key(std::uint32_t cx, std::uint32_t cy, std::uint32_t cz) {
+  return spread_bits(cx) | spread_bits(cy) << 1 | spread_bits(cz) << 2;
+}
+
 std::vector<std::uint32_t> NeighborList::spatial_order(const Particles& p, const Vec3& lo, const Vec3& hi,
                                                        double cell_size) {
   int nc[3];
   const Vec3 box = hi - lo;
   for (int d = 0; d < 3; ++d) nc[d] = std::max(1, static_cast<int>(box[d] / cell_size));
   auto coord = [&](double x, int d) {
-    return std::clamp(static_cast<int>((x - lo[d]) / box[d] * nc[d]), 0, nc[d] - 1);
+    return static_cast<std::uint32_t>(std::clamp(static_cast<int>((x - lo[d]) / box[d] * nc[d]), 0, nc[d] - 1));
   };
-  const std::size_t ncell = static_cast<std::size_t>(nc[0]) * nc[1] * nc[2];
-  std::vector<std::uint32_t> key(p.n_owned), start(ncell + 1, 0);
+  // Key and index in one word each: sorting the pairs orders by cell along the Morton curve and,
+  // within a cell, by index, so the order depends on positions and the present order only.
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(p.n_owned);
   for (std::size_t i = 0; i < p.n_owned; ++i) {
     const Vec3& x = p.x[i];
-    key[i] = static_cast<std::uint32_t>((coord(x.z, 2) * nc[1] + coord(x.y, 1)) * nc[0] + coord(x.x, 0));
-    ++start[key[i] + 1];
+    keyed[i] = {morton_key(coord(x.x, 0), coord(x.y, 1), coord(x.z, 2)), static_cast<std::uint32_t>(i)};
   }
-  for (std::size_t c = 0; c < ncell; ++c) start[c + 1] += start[c];
+  std::sort(keyed.begin(), keyed.end());
   std::vector<std::uint32_t> order(p.n_owned);
-  for (std::size_t i = 0; i < p.n_owned; ++i) order[start[key[i]]++] = static_cast<std::uint32_t>(i);
+  for (std::size_t i = 0; i < p.n_owned; ++i) order[i] = keyed[i].second;
   return order;
 }
 

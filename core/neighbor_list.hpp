@@ -33,10 +33,14 @@ class NeighborList {
   // the mean flow: max |x - x_build - M x_build| (M = 0: the plain displacement).
   double max_nonaffine_displacement(const Particles& p, const Mat3& M) const;
 
-  // Order of owned particles by cell (z, y, x) of a grid of the given cell size over
-  // [lo, hi): neighbours in space become neighbours in memory.
+  // Order of owned particles by cell of a grid of the given cell size over [lo, hi), the cells
+  // taken along a Morton (Z-order) curve: neighbours in space become neighbours in memory in all
+  // three directions, so the pair loop's partners of a block of particles lie in a few nearby
+  // blocks, not in rows a plane of the box apart (which left the cache at large N).
   static std::vector<std::uint32_t> spatial_order(const Particles& p, const Vec3& lo, const Vec3& hi,
                                                   double cell_size);
+  // Position of cell (cx, cy, cz) along the Morton curve (21 bits per coordinate).
+  static std::uint64_t morton_key(std::uint32_t cx, std::uint32_t cy, std::uint32_t cz);
 
   // Which ghosts (0-based among the ghosts) are some listed pair's partner; and the partners
   // renumbered after the others were dropped (slot: Particles::keep_ghosts's map).

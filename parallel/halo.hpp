@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "core/image.hpp"
+#include "core/neighbor_list.hpp"
 #include "core/particles.hpp"
 #include "core/threads.hpp"
 #include "parallel/domain.hpp"
@@ -87,21 +88,31 @@ class Halo {
 };
 
 // Orders a send list (and so the receiver's ghost slots) by the images' positions, in cells of
-// `cell_size` taken z, then y, then x, as the owned particles (NeighborList::spatial_order):
-// the ghosts that the same pairs read lie together, and with threads each chunk's ghosts form
+// `cell_size` along the Morton curve, as the owned particles (NeighborList::spatial_order): the
+// ghosts that the same pairs read lie together, and with threads each chunk's ghosts form
 // contiguous runs instead of sharing cache lines with another thread's. Stable, so the order
 // depends only on the positions and the particles' order, not on the number of threads.
 template <class Cell>
 void Halo::sort_by_image_position(std::vector<Entry>& list, const Particles& p, const Cell& cell, double cell_size) {
+  if (list.empty()) return;
   struct Keyed {
-    std::array<std::int64_t, 3> key;  // z, y, x cell
+    std::uint64_t key;
     Entry entry;
   };
-  std::vector<Keyed> keyed(list.size());
+  // Cells counted from the list's lowest one on each axis (images lie on both sides of the box).
+  std::vector<std::array<std::int64_t, 3>> c(list.size());
+  std::array<std::int64_t, 3> lowest{INT64_MAX, INT64_MAX, INT64_MAX};
   for (std::size_t k = 0; k < list.size(); ++k) {
     const Vec3 y = cell.image_position(p.x[list[k].local], list[k].image);
-    auto c = [&](double u) { return static_cast<std::int64_t>(std::floor(u / cell_size)); };
-    keyed[k] = {{c(y.z), c(y.y), c(y.x)}, list[k]};
+    for (int d = 0; d < 3; ++d) {
+      c[k][d] = static_cast<std::int64_t>(std::floor(y[d] / cell_size));
+      lowest[d] = std::min(lowest[d], c[k][d]);
+    }
+  }
+  std::vector<Keyed> keyed(list.size());
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    auto u = [&](int d) { return static_cast<std::uint32_t>(c[k][d] - lowest[d]); };
+    keyed[k] = {NeighborList::morton_key(u(0), u(1), u(2)), list[k]};
   }
   std::stable_sort(keyed.begin(), keyed.end(), [](const Keyed& a, const Keyed& b) { return a.key < b.key; });
   for (std::size_t k = 0; k < list.size(); ++k) list[k] = keyed[k].entry;
