@@ -175,16 +175,27 @@ std::vector<std::uint32_t> NeighborList::spatial_order(const Particles& p, const
   auto coord = [&](double x, int d) {
     return static_cast<std::uint32_t>(std::clamp(static_cast<int>((x - lo[d]) / box[d] * nc[d]), 0, nc[d] - 1));
   };
-  // Key and index in one word each: sorting the pairs orders by cell along the Morton curve and,
-  // within a cell, by index, so the order depends on positions and the present order only.
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(p.n_owned);
+  std::vector<std::uint64_t> key(p.n_owned);
   for (std::size_t i = 0; i < p.n_owned; ++i) {
     const Vec3& x = p.x[i];
-    keyed[i] = {morton_key(coord(x.x, 0), coord(x.y, 1), coord(x.z, 2)), static_cast<std::uint32_t>(i)};
+    key[i] = morton_key(coord(x.x, 0), coord(x.y, 1), coord(x.z, 2));
   }
-  std::sort(keyed.begin(), keyed.end());
+  // Keys lie below 8^b for the b bits of the largest cell index. Where that range is at most a
+  // few slots per particle (a box of similar sides), a counting sort (stable: within a cell the
+  // present order) costs less than a comparison sort, which took 1-2 % of an SS4096 step.
+  const std::uint32_t largest = static_cast<std::uint32_t>(std::max({nc[0], nc[1], nc[2]}) - 1);
+  const int bits = largest == 0 ? 0 : 32 - __builtin_clz(largest);
+  const std::uint64_t slots = std::uint64_t{1} << (3 * bits);
   std::vector<std::uint32_t> order(p.n_owned);
-  for (std::size_t i = 0; i < p.n_owned; ++i) order[i] = keyed[i].second;
+  if (slots <= 4 * p.n_owned + 64) {
+    std::vector<std::uint32_t> start(slots + 1, 0);
+    for (std::uint64_t k : key) ++start[k + 1];
+    for (std::uint64_t c = 0; c < slots; ++c) start[c + 1] += start[c];
+    for (std::size_t i = 0; i < p.n_owned; ++i) order[start[key[i]]++] = static_cast<std::uint32_t>(i);
+  } else {
+    for (std::size_t i = 0; i < p.n_owned; ++i) order[i] = static_cast<std::uint32_t>(i);
+    std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return key[a] < key[b]; });
+  }
   return order;
 }
 
