@@ -182,7 +182,7 @@ std::vector<std::uint32_t> NeighborList::spatial_order(const Particles& p, const
   }
   // Keys lie below 8^b for the b bits of the largest cell index. Where that range is at most a
   // few slots per particle (a box of similar sides), a counting sort (stable: within a cell the
-  // present order) costs less than a comparison sort, which took 1-2 % of an SS4096 step.
+  // present order) is linear; the comparison sort, kept for elongated boxes, gives the same order.
   const std::uint32_t largest = static_cast<std::uint32_t>(std::max({nc[0], nc[1], nc[2]}) - 1);
   const int bits = largest == 0 ? 0 : 32 - __builtin_clz(largest);
   const std::uint64_t slots = std::uint64_t{1} << (3 * bits);
