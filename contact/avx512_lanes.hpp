@@ -48,12 +48,19 @@ struct ParticleRecords {
   }
   // Particles [begin, end).
   void fill(const Particles& p, std::size_t begin, std::size_t end) {
-    for (std::size_t a = begin; a < end; ++a) {
-      const Vec3 &x = p.x[a], &v = p.v[a], &w = p.w[a];
-      const double r = p.radius[a];
-      position[a] = {x.x, x.y, x.z, r};
-      motion[a] = {v.x, v.y, v.z, w.x, w.y, w.z, r, p.mass[a]};
-    }
+    for (std::size_t a = begin; a < end; ++a) fill_one(p, a);
+  }
+  // The listed particles.
+  void fill(const Particles& p, const std::vector<std::uint32_t>& which) {
+    for (const std::uint32_t a : which) fill_one(p, a);
+  }
+
+ private:
+  void fill_one(const Particles& p, std::size_t a) {
+    const Vec3 &x = p.x[a], &v = p.v[a], &w = p.w[a];
+    const double r = p.radius[a];
+    position[a] = {x.x, x.y, x.z, r};
+    motion[a] = {v.x, v.y, v.z, w.x, w.y, w.z, r, p.mass[a]};
   }
 };
 

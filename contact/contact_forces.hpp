@@ -50,7 +50,19 @@ struct ContactSums {
   std::vector<int> contacts;      // number of i's pairs in contact
   std::vector<int> ghost_contacts;  // contacts whose partner is a ghost
   bool wanted = false;
-  void resize(std::size_t n) { virial.assign(n, Mat3{}); contacts.assign(n, 0); ghost_contacts.assign(n, 0); }
+  // Sized for n owned particles; zero(first, last) before the pair loop of [first, last), by
+  // the thread that then adds to them (the chunked path: each chunk its own, so that these lines
+  // do not move between cores twice per evaluation).
+  void resize(std::size_t n) {
+    virial.resize(n);
+    contacts.resize(n);
+    ghost_contacts.resize(n);
+  }
+  void zero(std::size_t first, std::size_t last) {
+    std::fill(virial.begin() + first, virial.begin() + last, Mat3{});
+    std::fill(contacts.begin() + first, contacts.begin() + last, 0);
+    std::fill(ghost_contacts.begin() + first, ghost_contacts.begin() + last, 0);
+  }
 };
 
 // One force or torque contribution to a shared particle, listed by a chunk's thread.
@@ -72,6 +84,15 @@ struct ThreadChunks {
   GhostWriters ghost_writers;  // per ghost: the chunk that writes it
   // listed[c][d]: chunk c's contributions to the shared particles that thread d writes, in pair order.
   std::vector<std::vector<std::vector<SharedContribution>>> listed;
+  // reads[c]: the particles outside chunk c's owned range that its pairs read (owned by other
+  // chunks, or ghosts), in increasing order. The 8-lane kernel's records of chunk c are its own
+  // (records[c]: chunk c's particles and these), filled by its thread at the start of its pair
+  // loop: no record is written by one thread and read by another.
+  std::vector<std::vector<std::uint32_t>> reads;
+  struct alignas(64) ChunkRecords {  // each chunk's own, on lines of their own
+    ParticleRecords records;
+  };
+  std::vector<ChunkRecords> records;
   std::size_t planned_build = 0;  // NeighborList::n_rebuilds() of the plan (0: none yet)
   std::size_t planned_particles = 0;
   int planned_threads = 0;
@@ -83,6 +104,22 @@ struct ThreadChunks {
   }
   bool planned(const NeighborList& nl, std::size_t n_particles, int n_threads) const {
     return planned_build == nl.n_rebuilds() && planned_particles == n_particles && planned_threads == n_threads;
+  }
+  void plan_reads(const NeighborList& nl, std::size_t n_particles, int n_threads) {
+    reads.resize(n_threads);
+    std::vector<int> seen(n_particles, -1);
+    for (int c = 0; c < n_threads; ++c) {
+      const auto [i0, i1] = static_range(nl.n_owned(), c, n_threads);
+      std::vector<std::uint32_t>& from = reads[c];
+      from.clear();
+      for (std::uint32_t k = nl.first(i0); k < nl.first(i1); ++k) {
+        const std::uint32_t j = nl.partner(k);
+        if ((j >= i0 && j < i1) || seen[j] == c) continue;
+        seen[j] = c;
+        from.push_back(j);
+      }
+      std::sort(from.begin(), from.end());
+    }
   }
   void plan(const NeighborList& nl, std::size_t n_particles, int n_threads) {
     if (planned(nl, n_particles, n_threads)) return;
@@ -122,6 +159,8 @@ struct ThreadChunks {
       if (several[n_owned + g]) shared[n_owned + g] = static_cast<std::uint16_t>(1 + ghost_writers.thread[g]);
     listed.resize(n_threads);
     for (auto& to : listed) to.resize(n_threads);
+    plan_reads(nl, n_particles, n_threads);
+    records.resize(n_threads);
     planned_build = nl.n_rebuilds();
     planned_particles = n_particles;
     planned_threads = n_threads;
@@ -192,9 +231,11 @@ class ContactForceKernel {
  public:
   void operator()(Particles& p, NeighborList& nl, const ContactParams& cp, double dt,
                   ContactSums& sums, KernelBuffers& buffers) const {
-    if (sums.wanted) sums.resize(p.n_owned);
     const int n_threads = omp_threads();
     const Mode mode = buffers.keep ? Mode::stored : (n_threads == 1 ? Mode::direct : Mode::chunked);
+    if (sums.wanted) sums.resize(p.n_owned);
+    if (sums.wanted && mode != Mode::chunked) sums.zero(0, p.n_owned);
+
     if (mode == Mode::stored) buffers.force.resize(nl.n_pairs());
     if (mode == Mode::chunked) buffers.chunks.plan(nl, p.size(), n_threads);
     // The mode, the sums flag and the width are fixed for a whole evaluation: each combination
@@ -202,7 +243,9 @@ class ContactForceKernel {
     const typename Law::Prepared law(cp);
     if (scratch_.size() < static_cast<std::size_t>(n_threads)) scratch_.resize(n_threads);
     const KernelIsa isa = Law::lanes ? buffers.isa : KernelIsa::scalar;
-    buffers.records_wanted = isa == KernelIsa::avx512;
+    // The chunked path fills each chunk's own records (ThreadChunks::records) in its pair loop.
+    const bool chunk_records = isa == KernelIsa::avx512 && mode == Mode::chunked;
+    buffers.records_wanted = isa == KernelIsa::avx512 && !chunk_records;
     if (buffers.records_wanted && !buffers.records_filled) fill_records(p, buffers.records, n_threads);
     buffers.records_filled = false;
     auto run = [&]<bool want_sums>() {
@@ -401,7 +444,19 @@ class ContactForceKernel {
             to.clear();
           }
           const auto [i0, i1] = chunks.owned_range(a.n_owned, c);
-          run_blocks<mode, want_sums>(isa, a, law, dt, sums, i0, i1, scratch);
+          // This thread's copies, on its own stack: no line that another thread writes.
+          Arrays mine = a;
+          const Prepared law_mine = law;
+          if (isa == KernelIsa::avx512) {
+            ParticleRecords& records = chunks.records[c].records;
+            records.resize(p.size());
+            records.fill(p, i0, i1);
+            records.fill(p, chunks.reads[c]);
+            mine.position = records.position.data();
+            mine.motion = records.motion.data();
+          }
+          if constexpr (want_sums) sums.zero(i0, i1);
+          run_blocks<mode, want_sums>(isa, mine, law_mine, dt, sums, i0, i1, scratch);
           scratch.listed.swap(chunks.listed[c]);
         }
 #pragma omp barrier
