@@ -55,7 +55,17 @@ std::map<std::string, std::string> build_info(int ranks, const SceneConfig& scen
 #endif
   return {{"version", RHEODEM_VERSION}, {"git", RHEODEM_GIT}, {"compiler", __VERSION__},
           {"mpi_ranks", std::to_string(ranks)}, {"omp_threads", std::to_string(threads)},
+          {"openmp_runtime", RHEODEM_OPENMP_RUNTIME_NAME},
           {"pair_kernel", pair_kernel_description(scene.contact, scene.kernel)}};
+}
+
+// Threads per rank, and the OpenMP runtime they run on (cmake/openmp_runtime.cmake).
+void print_threads() {
+  int threads = 1;
+#ifdef _OPENMP
+  threads = omp_get_max_threads();
+#endif
+  std::printf("threads: %d per rank (OpenMP runtime %s)\n", threads, RHEODEM_OPENMP_RUNTIME_NAME);
 }
 
 void print_steady(const SimpleShearResult& r) {
@@ -131,6 +141,7 @@ int run_split_bottom_command(Config& cfg, bool check_only, const std::string& re
   Domain domain = scene_domain(scene.common, mpi);
   if (mpi.rank() == 0 && domain.parallel())
     std::printf("domain decomposition: %d x %d x %d ranks\n", domain.dims()[0], domain.dims()[1], domain.dims()[2]);
+  if (mpi.rank() == 0) print_threads();
   const RunOptions options = restart_options(scene.output_file, cfg.resolved_toml(), restart, resume, mpi);
   if (options.restart) keep_earlier_output(scene.output_file, options.restart->step, mpi);
   if (scene.common.checkpoint.on_signal) install_checkpoint_signal_handlers();
@@ -163,6 +174,7 @@ int run_command(const std::string& config_path, const std::vector<std::string>& 
   Domain domain = scene_domain(scene, mpi);
   if (mpi.rank() == 0 && domain.parallel())
     std::printf("domain decomposition: %d x %d x %d ranks\n", domain.dims()[0], domain.dims()[1], domain.dims()[2]);
+  if (mpi.rank() == 0) print_threads();
   const RunOptions options = restart_options(scene.output_file, cfg.resolved_toml(), restart, resume, mpi);
   if (options.restart) keep_earlier_output(scene.output_file, options.restart->step, mpi);
   if (scene.checkpoint.on_signal) install_checkpoint_signal_handlers();

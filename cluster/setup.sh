@@ -13,6 +13,7 @@ cd "$here"
 packages=(build-essential cmake pkg-config git openmpi-bin libopenmpi-dev libhdf5-openmpi-dev
           libeigen3-dev libgtest-dev libtomlplusplus-dev libcli11-dev
           python3-numpy python3-h5py python3-matplotlib
+          libomp-dev  # LLVM's OpenMP runtime: barriers without system calls (cmake/openmp_runtime.cmake)
           slurm-wlm munge)  # slurm-wlm, munge: the single-node SLURM test of the sweep runner
 missing=()
 for p in "${packages[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
