@@ -44,24 +44,56 @@
 
 namespace rheodem {
 
-// Per-owned-particle sums made by the kernel on request (pairs counted at their owner i).
+// Per-owned-particle sums made by the kernel on request (pairs counted at their owner i), and
+// their totals. The totals add the particles in blocks of kBlock (in order within a block),
+// then the blocks in order; a thread's range of particles is whole blocks (kThreadGrain), so
+// each thread reduces its own blocks and the totals are bitwise the same for any number of
+// threads, while no thread reads another's per-particle lines.
 struct ContactSums {
+  static constexpr std::size_t kBlock = kThreadGrain;
   std::vector<Mat3> virial;       // sum over i's pairs of r_ij (x) f_ij, r_ij = x_i - x_j
   std::vector<int> contacts;      // number of i's pairs in contact
   std::vector<int> ghost_contacts;  // contacts whose partner is a ghost
+  std::vector<Mat3> block_virial;  // per block of kBlock particles: its sum of virial
+  std::vector<long> block_contacts;
   bool wanted = false;
-  // Sized for n owned particles; zero(first, last) before the pair loop of [first, last), by
-  // the thread that then adds to them (the chunked path: each chunk its own, so that these lines
-  // do not move between cores twice per evaluation).
+  // Sized for n owned particles; zero(first, last) before the pair loop of [first, last) and
+  // reduce(first, last) after it, by the thread that adds to them (the chunked path: each chunk
+  // its own, so that these lines do not move between cores).
   void resize(std::size_t n) {
     virial.resize(n);
     contacts.resize(n);
     ghost_contacts.resize(n);
+    block_virial.resize((n + kBlock - 1) / kBlock);
+    block_contacts.resize(block_virial.size());
   }
   void zero(std::size_t first, std::size_t last) {
     std::fill(virial.begin() + first, virial.begin() + last, Mat3{});
     std::fill(contacts.begin() + first, contacts.begin() + last, 0);
     std::fill(ghost_contacts.begin() + first, ghost_contacts.begin() + last, 0);
+  }
+  // [first, last): whole blocks, except that last may be the end of the particles.
+  void reduce(std::size_t first, std::size_t last) {
+    for (std::size_t b = first / kBlock; b * kBlock < last; ++b) {
+      Mat3 v;
+      long c = 0;
+      for (std::size_t i = b * kBlock; i < std::min(last, (b + 1) * kBlock); ++i) {
+        v += virial[i];
+        c += contacts[i];
+      }
+      block_virial[b] = v;
+      block_contacts[b] = c;
+    }
+  }
+  Mat3 total_virial() const {
+    Mat3 v;
+    for (const Mat3& b : block_virial) v += b;
+    return v;
+  }
+  long total_contacts() const {
+    long c = 0;
+    for (long b : block_contacts) c += b;
+    return c;
   }
 };
 
@@ -257,6 +289,7 @@ class ContactForceKernel {
           gather(p, nl, buffers);
           break;
       }
+      if (want_sums && mode != Mode::chunked) sums.reduce(0, p.n_owned);  // chunked: each chunk its own
     };
     if (sums.wanted) run.template operator()<true>();
     else run.template operator()<false>();
@@ -457,6 +490,7 @@ class ContactForceKernel {
           }
           if constexpr (want_sums) sums.zero(i0, i1);
           run_blocks<mode, want_sums>(isa, mine, law_mine, dt, sums, i0, i1, scratch);
+          if constexpr (want_sums) sums.reduce(i0, i1);
           scratch.listed.swap(chunks.listed[c]);
         }
 #pragma omp barrier

@@ -35,13 +35,20 @@ inline int omp_team_size() {
 #endif
 }
 
+// Ranges of the thread split start at multiples of this many particles: whole cache lines of
+// every per-particle array of doubles or Vec3s, and whole blocks of the contact-sum reduction
+// (ContactSums::kBlock), which therefore adds up alike for any number of threads.
+inline constexpr std::size_t kThreadGrain = 64;
+
 // The split of n iterations into contiguous ranges, one per thread in thread order, of
-// ceil(n / n_threads) iterations each: thread t's range [first, second). The loops whose
-// threads must agree on who writes what (the integrator, the pair-loop chunks, the force
-// return, the line claims) all take their ranges from here rather than from an OpenMP
-// schedule(static), whose split of the remainder differs between implementations.
+// ceil(n / n_threads) iterations each rounded up to a multiple of kThreadGrain: thread t's range
+// [first, second) (the last threads' may be short or empty). The loops whose threads must agree
+// on who writes what (the integrator, the pair-loop chunks, the force return, the line claims)
+// all take their ranges from here rather than from an OpenMP schedule(static), whose split of
+// the remainder differs between implementations.
 inline std::pair<std::size_t, std::size_t> static_range(std::size_t n, int t, int n_threads) {
-  const std::size_t size = (n + n_threads - 1) / n_threads;
+  const std::size_t even = (n + n_threads - 1) / n_threads;
+  const std::size_t size = (even + kThreadGrain - 1) / kThreadGrain * kThreadGrain;
   return {std::min(n, size * t), std::min(n, size * (t + 1))};
 }
 

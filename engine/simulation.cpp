@@ -169,12 +169,10 @@ void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
   halo_.reverse_forces(p_, cell_, domain_);
   for (auto& c : contributions_) c->add_forces(*this);
   if (want_sums) {
-    Mat3 v;
-    long c = 0;
-    for (std::size_t i = 0; i < p_.n_owned; ++i) { v += sums_.virial[i]; c += sums_.contacts[i]; }
+    Mat3 v = sums_.total_virial();
     domain_.sum_in_place(&v.m[0][0], 9);
     last_virial_ = v;
-    last_contacts_ = domain_.sum(c);
+    last_contacts_ = domain_.sum(sums_.total_contacts());
   }
 }
 
