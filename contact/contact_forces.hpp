@@ -72,8 +72,10 @@ struct ContactSums {
     std::fill(contacts.begin() + first, contacts.begin() + last, 0);
     std::fill(ghost_contacts.begin() + first, ghost_contacts.begin() + last, 0);
   }
-  // [first, last): whole blocks, except that last may be the end of the particles.
+  // [first, last): whole blocks, except that last may be the end of the particles. An empty
+  // range (a thread with no particles: its first is then the end, not a block start) has none.
   void reduce(std::size_t first, std::size_t last) {
+    if (first >= last) return;
     for (std::size_t b = first / kBlock; b * kBlock < last; ++b) {
       Mat3 v;
       long c = 0;

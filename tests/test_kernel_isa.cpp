@@ -16,7 +16,9 @@
 #include <string>
 
 #include "cases/packing.hpp"
+#include "contact/contact_forces.hpp"
 #include "contact/kernel_isa.hpp"
+#include "core/threads.hpp"
 #include "engine/simulation.hpp"
 #include "tests/expect_agree.hpp"
 
@@ -139,3 +141,31 @@ TEST(KernelIsa, EveryKernelIsBitwiseTheSameForOneTwoAndThreeThreads) {
   omp_set_num_threads(saved);
 }
 #endif
+
+// The contact sums' totals are added per block of ContactSums::kBlock particles, each block by
+// the thread whose range holds it. A thread with no particles (more threads than blocks) has the
+// empty range [n, n): it must reduce no block, or it would rewrite another thread's block while
+// that thread writes it (a race ThreadSanitizer found at 3 particles on 2 threads).
+TEST(ContactSumsReduce, EmptyRangeReducesNoBlockAndBlocksAddInOrder) {
+  ContactSums s;
+  const std::size_t n = ContactSums::kBlock + 3;  // one whole block and a short one
+  s.resize(n);
+  s.zero(0, n);
+  for (std::size_t i = 0; i < n; ++i) {
+    s.virial[i].m[0][1] = 1.0 + static_cast<double>(i);
+    s.contacts[i] = 2;
+  }
+  s.reduce(0, ContactSums::kBlock);
+  s.reduce(ContactSums::kBlock, n);
+  const double expected = 0.5 * static_cast<double>(n) * static_cast<double>(n + 1);
+  EXPECT_EQ(s.total_virial().m[0][1], expected);
+  EXPECT_EQ(s.total_contacts(), static_cast<long>(2 * n));
+  // Later changes to the particles' sums reach the totals only through reduce of their block.
+  for (std::size_t i = 0; i < n; ++i) s.virial[i].m[0][1] = -1.0;
+  s.reduce(n, n);  // what the thread split gives a thread beyond the particles
+  EXPECT_EQ(s.total_virial().m[0][1], expected);
+  for (int t = 0; t < 4; ++t) {
+    const auto [first, last] = static_range(n, t, 4);
+    EXPECT_TRUE(first == last || first % ContactSums::kBlock == 0) << "thread " << t << " starts at " << first;
+  }
+}
