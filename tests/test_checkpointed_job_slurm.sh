@@ -8,9 +8,9 @@
 #   tests/test_checkpointed_job_slurm.sh RHEODEM SOURCE_DIR
 # SIGNAL=time_limit (not in ctest, ~2.5 min): SLURM sends the signal itself, from a real time
 # limit (--time=1 --signal=B:USR1@45; slurmctld checks every 30 s, so it comes 15-45 s into each
-# start), on a longer run (strain 30: ~50 s of shear on an idle 2-core machine, minutes on a
-# busy one) that is requeued once or more before it finishes; it fails if the run ends before
-# the first signal (a machine much faster than that).
+# start), on a longer run (strain 1500: ~70 s of shear on an idle 2-core machine, at 0.04 s per
+# unit of strain; minutes on a busy one) that is requeued once or more before it finishes; it
+# fails if the run ends before the first signal (a machine much faster than that).
 # Exit 77 (ctest: skipped) only when the SLURM or munge binaries are missing or we are not root.
 set -euo pipefail
 rheodem=$(realpath "$1"); cd "$2"
@@ -25,8 +25,8 @@ cleanup() {
 }
 mode=${SIGNAL:-scancel}
 case "$mode" in
-  scancel) strain=5.0 limit=(--time=00:10:00) ;;  # ~2 s of shear on an idle machine: time to signal it
-  time_limit) strain=30.0 limit=(--time=1 --signal=B:USR1@45) ;;
+  scancel) strain=75.0 limit=(--time=00:10:00) ;;  # ~3 s of shear on an idle machine: time to signal it
+  time_limit) strain=1500.0 limit=(--time=1 --signal=B:USR1@45) ;;
   *) echo "SIGNAL must be scancel or time_limit, not '$mode'" >&2; exit 2 ;;
 esac
 trap cleanup EXIT
@@ -39,7 +39,7 @@ fail() {
 # Requeued jobs wait 5 s (instead of 120) before they may start again.
 slurm_local_start "$T" --requeue-delay 5 || fail "SLURM start"
 
-# A tiny scene: 256 spheres, a few seconds of shear on 2 ranks (strain 5). Not quiet, so the log shows
+# A tiny scene: 256 spheres, a few seconds of shear on 2 ranks (strain 75). Not quiet, so the log shows
 # when the shear has begun. interval_steps: no periodic checkpoint falls inside this run, but
 # both runs write a final one, the state compared below.
 source tests/tiny_shear_scene.sh
