@@ -8,9 +8,11 @@
 #   tests/test_checkpointed_job_slurm.sh RHEODEM SOURCE_DIR
 # SIGNAL=time_limit (not in ctest, ~2.5 min): SLURM sends the signal itself, from a real time
 # limit (--time=1 --signal=B:USR1@45; slurmctld checks every 30 s, so it comes 15-45 s into each
-# start), on a longer run (strain 1500: ~70 s of shear on an idle 2-core machine, at 0.04 s per
-# unit of strain; minutes on a busy one) that is requeued once or more before it finishes; it
-# fails if the run ends before the first signal (a machine much faster than that).
+# start), on a longer run (strain 500: 2.1e6 steps, which took 26.5 s per 200 strain in one run
+# under SLURM on the idle 2-core VM and 5x longer in another) that is requeued once or more
+# before it finishes; it fails if the run ends before the first signal (a machine much faster
+# than that) or has not finished 180 s after a requeue (much slower). Speed-sensitive: rerun
+# it where it fails before reading anything into it.
 # Exit 77 (ctest: skipped) only when the SLURM or munge binaries are missing or we are not root.
 set -euo pipefail
 rheodem=$(realpath "$1"); cd "$2"
@@ -26,7 +28,7 @@ cleanup() {
 mode=${SIGNAL:-scancel}
 case "$mode" in
   scancel) strain=75.0 limit=(--time=00:10:00) ;;  # ~3 s of shear on an idle machine: time to signal it
-  time_limit) strain=1500.0 limit=(--time=1 --signal=B:USR1@45) ;;
+  time_limit) strain=500.0 limit=(--time=1 --signal=B:USR1@45) ;;
   *) echo "SIGNAL must be scancel or time_limit, not '$mode'" >&2; exit 2 ;;
 esac
 trap cleanup EXIT
