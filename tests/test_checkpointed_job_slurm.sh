@@ -8,8 +8,8 @@
 #   tests/test_checkpointed_job_slurm.sh RHEODEM SOURCE_DIR
 # SIGNAL=time_limit (not in ctest, ~2.5 min): SLURM sends the signal itself, from a real time
 # limit (--time=1 --signal=B:USR1@45; slurmctld checks every 30 s, so it comes 15-45 s into each
-# start), on a longer run (strain 500: 2.1e6 steps, which took 26.5 s per 200 strain in one run
-# under SLURM on the idle 2-core VM and 5x longer in another) that is requeued once or more
+# start), on a longer run (strain 500: 1.55e6 steps; 200 strain took 26.5 s in one run
+# under SLURM on the idle 2-core VM, and 2-4x longer in another) that is requeued once or more
 # before it finishes; it fails if the run ends before the first signal (a machine much faster
 # than that) or has not finished 180 s after a requeue (much slower). Speed-sensitive: rerun
 # it where it fails before reading anything into it.
