@@ -9,9 +9,6 @@
 //   rheodem keys                          every config key as Markdown (docs/config.md)
 //   rheodem --help | --version
 #include <mpi.h>
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 #include <cstdio>
 #include <filesystem>
@@ -28,6 +25,7 @@
 #include "cases/simple_shear/simple_shear.hpp"
 #include "cases/split_bottom/split_bottom.hpp"
 #include "core/config.hpp"
+#include "core/threads.hpp"
 #include "core/config_keys.hpp"
 #include "cases/scene_config.hpp"
 
@@ -49,23 +47,15 @@ Domain scene_domain(const SceneConfig& scene, const MpiSession& mpi) {
 
 // The run file's /build attributes: the program, and how this run executes it.
 std::map<std::string, std::string> build_info(int ranks, const SceneConfig& scene) {
-  int threads = 1;
-#ifdef _OPENMP
-  threads = omp_get_max_threads();
-#endif
   return {{"version", RHEODEM_VERSION}, {"git", RHEODEM_GIT}, {"compiler", __VERSION__},
-          {"mpi_ranks", std::to_string(ranks)}, {"omp_threads", std::to_string(threads)},
+          {"mpi_ranks", std::to_string(ranks)}, {"omp_threads", std::to_string(omp_threads())},
           {"openmp_runtime", RHEODEM_OPENMP_RUNTIME_NAME},
           {"pair_kernel", pair_kernel_description(scene.contact, scene.kernel)}};
 }
 
 // Threads per rank, and the OpenMP runtime they run on (cmake/openmp_runtime.cmake).
 void print_threads() {
-  int threads = 1;
-#ifdef _OPENMP
-  threads = omp_get_max_threads();
-#endif
-  std::printf("threads: %d per rank (OpenMP runtime %s)\n", threads, RHEODEM_OPENMP_RUNTIME_NAME);
+  std::printf("threads: %d per rank (OpenMP runtime %s)\n", omp_threads(), RHEODEM_OPENMP_RUNTIME_NAME);
 }
 
 void print_steady(const SimpleShearResult& r) {

@@ -268,8 +268,7 @@ class ContactForceKernel {
     const int n_threads = omp_threads();
     const Mode mode = buffers.keep ? Mode::stored : (n_threads == 1 ? Mode::direct : Mode::chunked);
     if (sums.wanted) sums.resize(p.n_owned);
-    if (sums.wanted && mode != Mode::chunked) sums.zero(0, p.n_owned);
-
+    if (sums.wanted && mode != Mode::chunked) sums.zero(0, p.n_owned);  // chunked: each chunk its own
     if (mode == Mode::stored) buffers.force.resize(nl.n_pairs());
     if (mode == Mode::chunked) buffers.chunks.plan(nl, p.size(), n_threads);
     // The mode, the sums flag and the width are fixed for a whole evaluation: each combination
