@@ -6,8 +6,8 @@ namespace rheodem {
 
 void StressControl::apply(Simulation& sim, double dt) {
   // The stress of the previous step's forces: contact virial plus kinetic part.
-  const Measurement m = sim.measure_stress();
-  const double sigma = mode_ == Mode::yy ? m.stress.m[1][1] : m.pressure;
+  const Mat3 stress = sim.stress_tensor();
+  const double sigma = mode_ == Mode::yy ? stress.m[1][1] : stress.trace() / 3.0;
   const double e = (sigma - p_.target) / p_.target;
   last_error_ = e;
   integral_ += e * dt;

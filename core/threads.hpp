@@ -111,4 +111,18 @@ inline void for_each_in_thread_ranges(std::size_t n, const Body& body, Arrays&..
   }
 }
 
+// As for_each_in_thread_ranges, a block of at most kThreadGrain iterations at a time:
+// block(first, last) for each whole block of this thread's range, in order. Thread ranges are
+// whole blocks, so block b is [b kThreadGrain, ...) for any number of threads: sums made per
+// block and added in block order are bitwise the same for any team.
+template <class Block, class... Arrays>
+inline void for_each_block_in_thread_ranges(std::size_t n, const Block& block, Arrays&... rewritten) {
+#pragma omp parallel
+  {
+    const auto [first, last] = this_thread_range(n);
+    claim_range(first, last, rewritten...);
+    for (std::size_t b = first; b < last; b += kThreadGrain) block(b, std::min(last, b + kThreadGrain));
+  }
+}
+
 }  // namespace rheodem

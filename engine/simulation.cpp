@@ -85,6 +85,7 @@ Vec3 Simulation::domain_hi() const {
 }
 
 void Simulation::rebuild() {
+  kinetic_sums_valid_ = false;  // the particles may change ranks and order
   // Before the first build the histories (if any) come from a checkpoint, already stashed.
   if (nl_.n_rebuilds() > 0) nl_.stash_histories(p_);
   for (auto& c : contributions_) c->stash_histories(p_);
@@ -176,10 +177,73 @@ void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
   }
 }
 
+// The kick-and-drift pass (body(i) per owned particle). When a control reads the stress every
+// step (kinetic_wanted_), the pass also sums, per block, what the kinetic stress needs from the
+// velocities and positions it leaves (the half-step ones: v_half with the predictor, else v):
+// the controls read it before anything moves them again, and a pass over all the particles by
+// one thread (measure_stress(), 9 % of a stress-controlled run) is saved.
+template <class Body, class... Arrays>
+void Simulation::kick_pass(const Body& body, Arrays&... rewritten) {
+  kinetic_sums_valid_ = false;
+  if (!kinetic_wanted_) {
+    for_each_in_thread_ranges(p_.n_owned, body, rewritten...);
+    return;
+  }
+  kinetic_blocks_.resize((p_.n_owned + kThreadGrain - 1) / kThreadGrain);
+  const Vec3* vel = predict_ ? p_.v_half.data() : p_.v.data();
+  for_each_block_in_thread_ranges(p_.n_owned, [&](std::size_t i0, std::size_t i1) {
+    KineticBlock s;
+    for (std::size_t i = i0; i < i1; ++i) {
+      body(i);
+      if (!is_grain(i)) continue;
+      const double m = p_.mass[i];
+      Vec3 u = vel[i];
+      u.x -= streaming_rate_ * p_.x[i].y;
+      const Vec3 mu = m * u;
+      s.mass += m;
+      s.momentum[0] += mu.x; s.momentum[1] += mu.y; s.momentum[2] += mu.z;
+      s.moment[0] += mu.x * u.x; s.moment[1] += mu.y * u.y; s.moment[2] += mu.z * u.z;
+      s.moment[3] += mu.x * u.y; s.moment[4] += mu.x * u.z; s.moment[5] += mu.y * u.z;
+    }
+    kinetic_blocks_[i0 / kThreadGrain] = s;
+  }, rewritten...);
+  kinetic_sums_valid_ = true;
+}
+
+bool Simulation::controls_need_stress() const {
+  for (const auto& c : controls_)
+    if (c->needs_stress_every_step()) return true;
+  return false;
+}
+
+// The blocks in order, then over ranks; K = sum m u u - (sum m u)(sum m u) / sum m, the
+// fluctuations about the grains' mean velocity as measure_stress() takes them.
+Mat3 Simulation::stress_tensor() const {
+  if (!kinetic_sums_valid_) return measure_stress().stress;
+  double s[10] = {};
+  for (const KineticBlock& b : kinetic_blocks_) {
+    s[0] += b.mass;
+    for (int a = 0; a < 3; ++a) s[1 + a] += b.momentum[a];
+    for (int a = 0; a < 6; ++a) s[4 + a] += b.moment[a];
+  }
+  domain_.sum_in_place(s, 10);
+  const double inv_mass = s[0] > 0 ? 1.0 / s[0] : 0.0;
+  const double* P = s + 1;
+  const double* S = s + 4;
+  const int at[3][3] = {{0, 3, 4}, {3, 1, 5}, {4, 5, 2}};
+  const double inv_V = 1.0 / cell_.volume();
+  Mat3 stress;
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b)
+      stress.m[a][b] = (S[at[a][b]] - P[a] * P[b] * inv_mass + last_virial_.m[a][b]) * inv_V;
+  return stress;
+}
+
 // The integrator's loops split the owned particles by this_thread_range, as the pair loop's
 // chunks and the force return do, and first claim the lines they rewrite that other threads may
 // have read since: the chunk boundaries and the ghosts' sources (for_each_in_thread_ranges).
 void Simulation::kick(double h) {
+  kinetic_sums_valid_ = false;
   for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
     p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
     p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
@@ -189,7 +253,7 @@ void Simulation::kick(double h) {
 // The first half kick and the drift in one pass over the particles (same arithmetic as a
 // kick followed by a drift).
 void Simulation::kick_and_drift(double h, double dt) {
-  for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
+  kick_pass([&](std::size_t i) {
     p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
     p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
     p_.x[i] += dt * p_.v[i];
@@ -208,7 +272,7 @@ void Simulation::kick_and_drift(double h, double dt) {
 // and the forces only by this thread since it last wrote them.
 template <bool deferred>
 void Simulation::kick_drift_and_predict(double h, double dt) {
-  for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
+  kick_pass([&](std::size_t i) {
     const Vec3 dv = (h * p_.inv_mass[i]) * p_.f[i], dw = (h * p_.inv_inertia[i]) * p_.t[i];
     const Vec3 v_half = deferred ? (p_.v_half[i] + dv) + dv : p_.v[i] + dv;
     const Vec3 w_half = deferred ? (p_.w_half[i] + dw) + dw : p_.w[i] + dw;
@@ -226,6 +290,7 @@ void Simulation::kick_drift_and_predict(double h, double dt) {
 // The second half kick, from the kept v(t + dt/2) with the new forces (the prediction is
 // discarded; bitwise the same as restoring v(t + dt/2) and kicking).
 void Simulation::kick_from_half_step(double h) {
+  kinetic_sums_valid_ = false;
   for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
     p_.v[i] = p_.v_half[i] + (h * p_.inv_mass[i]) * p_.f[i];
     p_.w[i] = p_.w_half[i] + (h * p_.inv_inertia[i]) * p_.t[i];
@@ -234,8 +299,7 @@ void Simulation::kick_from_half_step(double h) {
 }
 
 bool Simulation::sums_wanted_next_step() const {
-  for (const auto& c : controls_)
-    if (c->needs_stress_every_step()) return true;
+  if (controls_need_stress()) return true;
   for (const auto& o : observers_)
     if (o->wants_stress() && (step_ + 1) % o->interval == 0) return true;
   return false;
@@ -286,7 +350,7 @@ void Simulation::final_kick(double h) {
 // forces f(t); the same operations in the same order as final_kick() then kick_and_drift(), so
 // bitwise the same, with one pass over the particles instead of two.
 void Simulation::final_kick_then_kick_and_drift(double h, double dt) {
-  for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
+  kick_pass([&](std::size_t i) {
     const Vec3 dv = (h * p_.inv_mass[i]) * p_.f[i], dw = (h * p_.inv_inertia[i]) * p_.t[i];
     p_.v[i] = (p_.v[i] + dv) + dv;
     p_.w[i] = (p_.w[i] + dw) + dw;
@@ -304,6 +368,7 @@ void Simulation::advance(bool may_defer) {
   initialise();
   // After set_velocity_predictor (never while a final kick is pending): size or drop v_half.
   if (p_.half_step != predict_) p_.keep_half_step(predict_);
+  kinetic_wanted_ = controls_need_stress();
   if (predict_) {
     if (final_kick_pending_) kick_drift_and_predict<true>(0.5 * dt_, dt_);
     else kick_drift_and_predict<false>(0.5 * dt_, dt_);
@@ -337,6 +402,7 @@ void Simulation::resume(const ResumeState& now) {
       throw std::invalid_argument("resume: no current position for particle id " + std::to_string(p_.id[i]));
     p_.x[i] = now.position[it->second];
   }
+  kinetic_sums_valid_ = false;
   cell_ = now.cell;
   time_ = now.time;
   step_ = now.step;
@@ -367,13 +433,17 @@ void Simulation::remap_length(int d, double L) {
                              " use more particles or a less anisotropic start");
   const double scale = L / cell_.length()[d];
   const double rate = d == 1 ? streaming_rate_ : 0.0;
-  for (std::size_t i = 0; i < p_.n_owned; ++i) {
+  kinetic_sums_valid_ = false;
+  // Each thread its own particles (as the integrator's passes), so that the lines stay put.
+  auto remap = [&](std::size_t i) {
     const double old = p_.x[i][d];
     p_.x[i][d] = old * scale;
     const double dv = rate * (p_.x[i][d] - old);
     p_.v[i].x += dv;
     if (p_.half_step) p_.v_half[i].x += dv;
-  }
+  };
+  if (p_.half_step) for_each_in_thread_ranges(p_.n_owned, remap, p_.x, p_.v, p_.v_half);
+  else for_each_in_thread_ranges(p_.n_owned, remap, p_.x, p_.v);
   cell_.set_length(d, L);
 }
 

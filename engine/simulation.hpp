@@ -145,6 +145,13 @@ class Simulation {
   Measurement measure() const;
   // Only the stress tensor and pressure (cheap: no elastic energy pass).
   Measurement measure_stress() const;
+  // The stress tensor, kinetic plus contact: measure_stress().stress to round-off. Between a
+  // step's kick and drift and its force evaluation (where the controls act) it comes from sums
+  // that the kick pass made on the way (a control that needs the stress every step), without a
+  // pass of its own; anywhere else it is measure_stress().stress.
+  Mat3 stress_tensor() const;
+  // Whether stress_tensor() would use the kick pass's sums now (for tests).
+  bool kinetic_sums_current() const { return kinetic_sums_valid_; }
   // A contact as the last force evaluation applied it, counted once over all ranks: i owned,
   // j owned or a ghost (at its image position), branch = x_i - x_j, force = force on i.
   // The contact virial of measure_stress() is the sum of branch (x) force over these.
@@ -213,6 +220,11 @@ class Simulation {
   // The deferred final half kick of the last step, then this step's kick and drift, in one pass.
   void final_kick_then_kick_and_drift(double half_dt, double dt);
   void final_kick(double half_dt);
+  // One pass of the kick and drift: body(i) for every owned particle; when kinetic_wanted_, the
+  // same pass sums what the kinetic stress needs (KineticBlock) from the velocities it leaves.
+  template <class Body, class... Arrays>
+  void kick_pass(const Body& body, Arrays&... rewritten);
+  bool controls_need_stress() const;
   // step(): with `may_defer` (inside run(), another step follows), the final half kick waits for
   // the next step when no observer reads the particles at this one.
   void advance(bool may_defer);
@@ -252,6 +264,17 @@ class Simulation {
                        std::vector<std::pair<std::uint32_t, std::uint32_t>>&)> elastic_energy_;
   ContactSums sums_;
   KernelBuffers buffer_;
+  // The kinetic stress's sums over the grains of one block of kThreadGrain owned particles,
+  // from their velocities u relative to the streaming profile: mass, momentum m u and second
+  // moment m u u (xx, yy, zz, xy, xz, yz). 128 bytes: neighbouring blocks of two threads never
+  // share a cache line. Made by the kick pass while a control reads the stress every step;
+  // current (kinetic_sums_valid_) until the velocities or positions change again.
+  struct alignas(64) KineticBlock {
+    double mass = 0, momentum[3] = {0, 0, 0}, moment[6] = {0, 0, 0, 0, 0, 0};
+  };
+  std::vector<KineticBlock> kinetic_blocks_;
+  bool kinetic_wanted_ = false;
+  bool kinetic_sums_valid_ = false;
   Mat3 last_virial_;
   long last_contacts_ = 0;
   long pair_forces_step_ = -1;   // step whose pair forces buffer_ holds (-1: none)

@@ -4,6 +4,11 @@
 // quoted; bounds carry a note on where they come from.
 #include <gtest/gtest.h>
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -22,6 +27,7 @@
 #include "cases/scene_config.hpp"
 #include "engine/simulation.hpp"
 #include "tests/contact_setups.hpp"
+#include "tests/expect_agree.hpp"
 
 using namespace rheodem;
 
@@ -138,6 +144,68 @@ double mean_of(const std::vector<double>& x, std::size_t a, std::size_t b) {
 }
 
 }  // namespace
+
+// A stress control reads the stress every step; the kinetic part then comes from sums that the
+// kick-and-drift pass makes on the way (Simulation::stress_tensor), not from a pass of its own.
+// Those sums must give measure_stress()'s stress at the point where the controls act: a probe
+// control, before and after the stress control (which remaps L_y and so the velocities), with
+// and without the velocity predictor, in steady shear of the prepared packing.
+TEST(SimpleShear, StressFromTheKickPassIsTheMeasuredStress) {
+  struct Probe : BoundaryControl {
+    double worst = 0;
+    long fused = 0, steps = 0;
+    void apply(Simulation& sim, double) override {
+      ++steps;
+      if (sim.kinetic_sums_current()) ++fused;
+      const Mat3 a = sim.stress_tensor(), b = sim.measure_stress().stress;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) worst = std::max(worst, std::abs(a.m[i][j] - b.m[i][j]) / kP);
+    }
+    bool needs_stress_every_step() const override { return true; }
+  };
+  const Units& u = units();
+  for (bool predictor : {true, false}) {
+    auto sim = sheared_simulation();
+    sim->set_velocity_predictor(predictor);
+    auto before = std::make_unique<Probe>(), after = std::make_unique<Probe>();
+    Probe *first = before.get(), *second = after.get();
+    sim->add_control(std::move(before));
+    sim->add_control(std::make_unique<StressControl>(control_params(kP, 0.2, 0.1 * u.rate), StressControl::Mode::yy));
+    sim->add_control(std::move(after));
+    sim->run(400);
+    // Round-off of sums of ~400 terms of the kinetic and contact stress (~kP): 1e-12 of kP.
+    EXPECT_LT(first->worst, 1e-12) << "predictor " << predictor;
+    EXPECT_LT(second->worst, 1e-12) << "predictor " << predictor;
+    // Before the remap the sums are current at every step; after it they are not, and the
+    // measured stress is used.
+    EXPECT_EQ(first->fused, first->steps) << "predictor " << predictor;
+    EXPECT_EQ(second->fused, 0) << "predictor " << predictor;
+  }
+}
+
+#ifdef _OPENMP
+// Under stress control the kinetic sums are made per block of the thread split and added in
+// block order: the controlled box, and so the whole trajectory, bitwise the same for one, two
+// and three threads.
+TEST(SimpleShear, StressControlledShearIsBitwiseTheSameForOneTwoAndThreeThreads) {
+  const Units& u = units();
+  auto run_with = [&](int threads) {
+    omp_set_num_threads(threads);
+    auto sim = sheared_simulation();
+    sim->add_control(std::make_unique<StressControl>(control_params(kP, 0.2, 0.1 * u.rate), StressControl::Mode::yy));
+    sim->run(300);
+    return std::pair{sim->particles(), sim->cell().length().y};
+  };
+  const int saved = omp_get_max_threads();
+  const auto [one, ly_one] = run_with(1);
+  for (int threads : {2, 3}) {
+    const auto [many, ly_many] = run_with(threads);
+    EXPECT_EQ(ly_one, ly_many) << threads << " threads";
+    EXPECT_TRUE(test::same_motion_bits(one, many)) << threads << " threads";
+  }
+  omp_set_num_threads(saved);
+}
+#endif
 
 // A box change inside a step (from a control, as the stress control makes it) shifts every
 // particle's x velocity by gamma_dot times its change of y, so the velocity fluctuations are
