@@ -199,15 +199,42 @@ std::vector<std::uint32_t> NeighborList::spatial_order(const Particles& p, const
   return order;
 }
 
-double NeighborList::max_nonaffine_displacement(const Particles& p, const Mat3& M) const {
+namespace {
+
+// max over [0, n) of |x - b - M b|^2, x and b as packed xyz triples. Checked before every step
+// (3 % of SS4096's step as a scalar loop): compiled for AVX-512 and AVX2 as well, picked at run
+// time (target_clones; the max does not depend on the order, so every clone gives the same bits).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+[[gnu::target_clones("avx512f", "avx2", "default")]]
+#endif
+double max_nonaffine_squared(const double* __restrict x, const double* __restrict b, std::size_t n,
+                             const double (&M)[3][3]) {
+  const double m00 = M[0][0], m01 = M[0][1], m02 = M[0][2], m10 = M[1][0], m11 = M[1][1], m12 = M[1][2],
+               m20 = M[2][0], m21 = M[2][1], m22 = M[2][2];
   double m2 = 0;
-#pragma omp parallel for reduction(max : m2) schedule(static)
-  for (std::size_t i = 0; i < x_at_build_.size(); ++i) {
-    const Vec3& b = x_at_build_[i];
-    const Vec3 affine{M.m[0][0] * b.x + M.m[0][1] * b.y + M.m[0][2] * b.z,
-                      M.m[1][0] * b.x + M.m[1][1] * b.y + M.m[1][2] * b.z,
-                      M.m[2][0] * b.x + M.m[2][1] * b.y + M.m[2][2] * b.z};
-    m2 = std::max(m2, norm2(p.x[i] - b - affine));
+#pragma omp simd reduction(max : m2)
+  for (std::size_t i = 0; i < n; ++i) {
+    const double bx = b[3 * i], by = b[3 * i + 1], bz = b[3 * i + 2];
+    const double dx = x[3 * i] - bx - (m00 * bx + m01 * by + m02 * bz);
+    const double dy = x[3 * i + 1] - by - (m10 * bx + m11 * by + m12 * bz);
+    const double dz = x[3 * i + 2] - bz - (m20 * bx + m21 * by + m22 * bz);
+    m2 = std::max(m2, dx * dx + dy * dy + dz * dz);
+  }
+  return m2;
+}
+
+}  // namespace
+
+double NeighborList::max_nonaffine_displacement(const Particles& p, const Mat3& M) const {
+  static_assert(sizeof(Vec3) == 3 * sizeof(double), "positions are read as packed triples");
+  const double* x = &p.x.data()->x;
+  const double* b = &x_at_build_.data()->x;
+  const std::size_t n = x_at_build_.size();
+  double m2 = 0;
+#pragma omp parallel reduction(max : m2)
+  {
+    const auto [i0, i1] = this_thread_range(n);
+    if (i1 > i0) m2 = max_nonaffine_squared(x + 3 * i0, b + 3 * i0, i1 - i0, M.m);
   }
   return std::sqrt(m2);
 }
