@@ -598,25 +598,28 @@ const std::vector<double>& CheckpointExtras::array(const std::string& key) const
 
 CheckpointData capture_checkpoint(const Simulation& sim) {
   CheckpointData d;
+  capture_checkpoint(sim, d);
+  return d;
+}
+
+void capture_checkpoint(const Simulation& sim, CheckpointData& d) {
   const Particles& src = sim.particles();
   Particles& p = d.particles;
   const std::size_t n = src.n_owned;
-  auto owned = [n](const auto& v) { return std::vector(v.begin(), v.begin() + n); };
-  p.id = owned(src.id); p.species = owned(src.species); p.radius = owned(src.radius);
-  p.mass = owned(src.mass); p.inv_mass = owned(src.inv_mass); p.inv_inertia = owned(src.inv_inertia);
-  p.v = owned(src.v); p.w = owned(src.w); p.f = owned(src.f); p.t = owned(src.t);
-  p.x = sim.neighbors().positions_at_build();
-  p.n_owned = n;
-  d.position_now = owned(src.x);
+  auto owned = [n](auto& into, const auto& v) { into.assign(v.begin(), v.begin() + n); };
+  owned(p.species, src.species); owned(p.radius, src.radius);
+  owned(p.mass, src.mass); owned(p.inv_mass, src.inv_mass); owned(p.inv_inertia, src.inv_inertia);
+  owned(p.v, src.v); owned(p.w, src.w); owned(p.f, src.f); owned(p.t, src.t);
+  const std::vector<Vec3>& at_build = sim.neighbors().positions_at_build();
+  p.x.assign(at_build.begin(), at_build.end());
+  owned(d.position_now, src.x);
   // The pair list's partners are local indices into the live set, ghosts included: stash
-  // against its ids (stash_histories reads only ids and n_owned).
-  Particles ids;
-  ids.id = src.id;
-  ids.n_owned = n;
-  sim.neighbors().stash_histories(ids);
-  sim.stash_contribution_histories(ids);  // wall contacts, under negative partner ids
-  p.history_first = std::move(ids.history_first);
-  p.history_store = std::move(ids.history_store);
+  // against all the live ids (stash_histories reads only ids and n_owned), then keep the owned.
+  p.id.assign(src.id.begin(), src.id.end());
+  p.n_owned = n;
+  sim.neighbors().stash_histories(p);
+  sim.stash_contribution_histories(p);  // wall contacts, under negative partner ids
+  p.id.resize(n);
   d.cell_now = sim.cell().state();
   d.cell_at_build = sim.cell_at_build().state();
   d.time = sim.time();
@@ -625,7 +628,6 @@ CheckpointData capture_checkpoint(const Simulation& sim) {
   d.last_contacts = sim.last_contact_count();
   d.ranks = sim.domain().size();
   d.threads = omp_threads();
-  return d;
 }
 
 void write_checkpoint(const std::string& path, const CheckpointData& d, MPI_Comm comm) {

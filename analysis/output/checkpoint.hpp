@@ -86,6 +86,9 @@ struct CheckpointData {
 
 // This rank's part of the state after the current step (local, no communication).
 CheckpointData capture_checkpoint(const Simulation& sim);
+// The same into `d`, reusing its storage: no allocation, and so no fresh pages to fault in, once
+// d has held a state of this size (RunGuard keeps the last good state at every invariant check).
+void capture_checkpoint(const Simulation& sim, CheckpointData& d);
 
 // Collective over `comm`: gathers to rank 0, which writes `path` atomically. Throws
 // std::runtime_error (on every rank) naming the path if the write fails.

@@ -54,10 +54,16 @@ RunGuard::RunGuard(RunGuardSetup setup, MPI_Comm comm, std::function<void(Checkp
 }
 
 CheckpointData RunGuard::capture(const Simulation& sim) const {
-  CheckpointData d = capture_checkpoint(sim);
-  d.config_toml = setup_.config_toml;
-  if (extras_) extras_(d.extras);
+  CheckpointData d;
+  capture_into(sim, d);
   return d;
+}
+
+void RunGuard::capture_into(const Simulation& sim, CheckpointData& d) const {
+  capture_checkpoint(sim, d);
+  d.config_toml = setup_.config_toml;
+  d.extras = {};
+  if (extras_) extras_(d.extras);
 }
 
 void RunGuard::checkpoint(const Simulation& sim) {
@@ -193,7 +199,10 @@ void RunGuard::check_invariants(const Simulation& sim) {
       id_sum_ = gsums[0];
       id_square_sum_ = gsums[1];
     }
-    if (setup_.checkpoints) last_good_ = capture(sim);
+    if (setup_.checkpoints) {
+      if (!last_good_) last_good_.emplace();
+      capture_into(sim, *last_good_);
+    }
     return;
   }
   if (last_good_) {

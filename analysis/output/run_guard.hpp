@@ -90,6 +90,8 @@ class RunGuard : public Observer {
 
  private:
   CheckpointData capture(const Simulation& sim) const;
+  // capture() into d, reusing its storage (the last good state, at every invariant check).
+  void capture_into(const Simulation& sim, CheckpointData& d) const;
   void check_invariants(const Simulation& sim);
   bool checkpoint_due(const Simulation& sim);
   // The step tests that observe() and reads_particles() share.
