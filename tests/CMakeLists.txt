@@ -73,6 +73,14 @@ add_test(NAME test_sweep_slurm COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_sweep
 add_test(NAME test_checkpointed_job_slurm COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_checkpointed_job_slurm.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_sweep_resume test_sweep_slurm test_checkpointed_job_slurm PROPERTIES
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1" TIMEOUT 300)
+# Under the thread sanitizer the checkpointed jobs shear a shorter run (same checks): the full
+# one takes minutes there.
+if("thread" IN_LIST RHEODEM_SANITIZE)
+  foreach(_t test_checkpointed_job test_checkpointed_job_slurm)
+    get_test_property(${_t} ENVIRONMENT _env)
+    set_tests_properties(${_t} PROPERTIES ENVIRONMENT "${_env};RHEODEM_TEST_SHEAR_STRAIN=10.0")
+  endforeach()
+endif()
 # Coarse graining: serial physics tests, and 2 ranks vs serial plus the parallel HDF5 output.
 rheodem_test(test_cg test_cg.cpp)
 add_executable(test_cg_parallel test_cg_parallel.cpp mpi_test_main.cpp)

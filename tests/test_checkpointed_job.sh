@@ -11,8 +11,9 @@ trap 'rm -rf "$dir"' EXIT
 source "$src/tests/tiny_shear_scene.sh"
 # strain 50: long enough (~3 s of shear on 2 idle cores, 0.06 s per unit of strain) that the
 # signal always arrives before the end; strain 5 did not once the OpenMP runtime stopped making
-# system calls at every region (0.3 s).
-tiny_shear_scene 128 0.05 50.0 "$dir/job.h5" "quiet = true" > "$dir/job.toml"
+# system calls at every region (0.3 s). RHEODEM_TEST_SHEAR_STRAIN (set under the thread
+# sanitizer, which runs these scenes 40x slower): a shorter run with the same checks.
+tiny_shear_scene 128 0.05 "${RHEODEM_TEST_SHEAR_STRAIN:-50.0}" "$dir/job.h5" "quiet = true" > "$dir/job.toml"
 export RHEODEM="$exe" SLURM_NTASKS=2 OMPI_MCA_rmaps_base_oversubscribe=1
 bash "$src/cluster/checkpointed_job.sbatch" "$dir/job.toml" > "$dir/log1.txt" 2>&1 &
 job=$!

@@ -27,7 +27,9 @@ cleanup() {
 }
 mode=${SIGNAL:-scancel}
 case "$mode" in
-  scancel) strain=75.0 limit=(--time=00:10:00) ;;  # ~3 s of shear on an idle machine: time to signal it
+  # ~3 s of shear on an idle machine: time to signal it. RHEODEM_TEST_SHEAR_STRAIN (set under the
+  # thread sanitizer, 40x slower: strain 75 did not finish within the 180 s after the requeue).
+  scancel) strain=${RHEODEM_TEST_SHEAR_STRAIN:-75.0} limit=(--time=00:10:00) ;;
   time_limit) strain=500.0 limit=(--time=1 --signal=B:USR1@45) ;;
   *) echo "SIGNAL must be scancel or time_limit, not '$mode'" >&2; exit 2 ;;
 esac
