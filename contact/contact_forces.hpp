@@ -108,8 +108,9 @@ struct SharedContribution {
 // The chunked threaded path's plan. Chunk c is the owned particles static_range(n_owned, c,
 // n_chunks): the integrator's split of the owned particles (this_thread_range), so that one
 // thread writes each owned particle's state in the integrator and in this kernel. Each ghost
-// gets a writer thread too (GhostWriters: the first chunk whose pairs read it), which refreshes
-// it, resets its force and adds its shared contributions; then a cache line moves between cores
+// gets a writer thread too (GhostWriters: the first chunk whose pairs read it), which resets its
+// force and adds its shared contributions, and a refresher (ghost_refreshers: the owner of its
+// source), which copies the source's state into it; then a cache line moves between cores
 // only where another thread has to read it (docs/contributing.md, "Threads and cache lines").
 // Redone after every pair-list build (or change of thread count); costs one pass over the pairs.
 struct ThreadChunks {
@@ -123,6 +124,14 @@ struct ThreadChunks {
   // (records[c]: chunk c's particles and these), filled by its thread at the start of its pair
   // loop: no record is written by one thread and read by another.
   std::vector<std::vector<std::uint32_t>> reads;
+  // Which thread refreshes each ghost's position, velocity and spin (Halo::update): the thread
+  // whose chunk owns the ghost's source (an image of one of this rank's particles), so that the
+  // source's lines stay in that thread's cache and the reading chunk pulls the ghost's, which
+  // lie together (the halo orders them by position); a ghost from another rank: thread 0, which
+  // copies it from the message. Without the sources (a plan made inside the kernel):
+  // ghost_writers. SS4096, 1 rank x 2 threads, in the slow state (330 ns core to core): kick
+  // and drift 0.284 -> 0.238 s, halo refresh 0.133 -> 0.084 s per 6000 steps.
+  GhostWriters ghost_refreshers;
   struct alignas(64) ChunkRecords {  // each chunk's own, on lines of their own
     ParticleRecords records;
   };
@@ -155,8 +164,15 @@ struct ThreadChunks {
       std::sort(from.begin(), from.end());
     }
   }
-  void plan(const NeighborList& nl, std::size_t n_particles, int n_threads) {
-    if (planned(nl, n_particles, n_threads)) return;
+  // The chunk whose owned range holds owned particle i.
+  int chunk_of(std::size_t n_owned, std::size_t i) const {
+    const std::size_t size = static_range(n_owned, 0, planned_threads).second;
+    return size == 0 ? 0 : static_cast<int>(std::min<std::size_t>(i / size, planned_threads - 1));
+  }
+  // ghost_source: Halo::ghost_sources (empty: not known).
+  void plan(const NeighborList& nl, std::size_t n_particles, int n_threads,
+            const std::vector<std::int64_t>& ghost_source = {}) {
+    if (planned(nl, n_particles, n_threads) && (ghost_source.empty() || planned_with_sources)) return;
     const std::size_t n_owned = nl.n_owned();
     std::vector<int> home(n_particles, -1);
     std::vector<std::uint8_t> several(n_particles, 0);
@@ -198,7 +214,16 @@ struct ThreadChunks {
     planned_build = nl.n_rebuilds();
     planned_particles = n_particles;
     planned_threads = n_threads;
+    planned_with_sources = ghost_source.size() == n_ghosts;
+    ghost_refreshers.n_threads = n_threads;
+    ghost_refreshers.thread.resize(n_ghosts);
+    for (std::size_t g = 0; g < n_ghosts; ++g) {
+      int t = ghost_writers.thread[g];
+      if (planned_with_sources) t = ghost_source[g] >= 0 ? chunk_of(n_owned, static_cast<std::size_t>(ghost_source[g])) : 0;
+      ghost_refreshers.thread[g] = static_cast<std::uint16_t>(t);
+    }
   }
+  bool planned_with_sources = false;
 };
 
 // What the kernel keeps between evaluations.

@@ -106,8 +106,8 @@ void Simulation::rebuild() {
   for (auto& c : contributions_) c->restore_histories(p_);
   incidence_built_ = false;  // built when a step keeps its pair forces
   // The threads' plan now, not at the first force evaluation: the halo refresh before it
-  // already uses its ghost writers.
-  if (omp_threads() > 1) buffer_.chunks.plan(nl_, p_.size(), omp_threads());
+  // already uses it (which thread refreshes each ghost: the owner of its source).
+  if (omp_threads() > 1) buffer_.chunks.plan(nl_, p_.size(), omp_threads(), halo_.ghost_sources(domain_.rank()));
 }
 
 // Could a pair that is not listed have come into contact since the build? Relative to the mean
@@ -380,7 +380,7 @@ void Simulation::advance(bool may_defer) {
   cell_.advance(dt_);
   for (auto& c : controls_) c->apply(*this, dt_);
   if (pair_list_outdated()) rebuild();
-  halo_.update(p_, cell_, domain_, buffer_.chunks.ghost_writers);
+  halo_.update(p_, cell_, domain_, buffer_.chunks.ghost_refreshers);
   compute_forces(sums_wanted_next_step(), /*owned_forces_reset=*/predict_);
   time_ += dt_;
   ++step_;

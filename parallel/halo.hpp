@@ -53,6 +53,14 @@ class Halo {
   void forward_copy(std::vector<double>& values, const Domain& dom) const;
 
   std::size_t size() const { return n_ghosts_; }
+  // Per ghost (0-based among the ghosts): the owned particle it is an image of, where that is
+  // one of this rank's own; -1 for a ghost from another rank.
+  std::vector<std::int64_t> ghost_sources(int rank) const {
+    std::vector<std::int64_t> source(n_ghosts_, -1);
+    const std::vector<Entry>& self = send_[rank];
+    for (std::size_t k = 0; k < self.size(); ++k) source[recv_first_[rank] + k] = self[k].local;
+    return source;
+  }
 
  private:
   struct Entry {
