@@ -129,8 +129,9 @@ struct ThreadChunks {
   // source's lines stay in that thread's cache and the reading chunk pulls the ghost's, which
   // lie together (the halo orders them by position); a ghost from another rank: thread 0, which
   // copies it from the message. Without the sources (a plan made inside the kernel):
-  // ghost_writers. SS4096, 1 rank x 2 threads, in the slow state (330 ns core to core): kick
-  // and drift 0.284 -> 0.238 s, halo refresh 0.133 -> 0.084 s per 6000 steps.
+  // ghost_writers. SS4096, 1 rank x 2 threads, in the slow state (330 ns core to core; builds
+  // without the kick's line claims, docs/performance.md): kick and drift 0.284 -> 0.238 s, halo
+  // refresh 0.133 -> 0.084 s per 6000 steps.
   GhostWriters ghost_refreshers;
   struct alignas(64) ChunkRecords {  // each chunk's own, on lines of their own
     ParticleRecords records;

@@ -227,8 +227,8 @@ double max_nonaffine_squared(const double* __restrict x, const double* __restric
 
 double NeighborList::max_nonaffine_displacement(const Particles& p, const Mat3& M) const {
   static_assert(sizeof(Vec3) == 3 * sizeof(double), "positions are read as packed triples");
-  const double* x = &p.x.data()->x;
-  const double* b = &x_at_build_.data()->x;
+  const double* x = reinterpret_cast<const double*>(p.x.data());  // no member access: may be empty
+  const double* b = reinterpret_cast<const double*>(x_at_build_.data());
   const std::size_t n = x_at_build_.size();
   double m2 = 0;
 #pragma omp parallel reduction(max : m2)
