@@ -62,6 +62,7 @@ endif()
 add_library(rheodem_engine STATIC
   core/config.cpp
   core/config_keys.cpp
+  core/huge_pages.cpp
   core/neighbor_list.cpp
   core/particles.cpp
   core/periodic_cell.cpp

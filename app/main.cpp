@@ -25,6 +25,7 @@
 #include "cases/simple_shear/simple_shear.hpp"
 #include "cases/split_bottom/split_bottom.hpp"
 #include "core/config.hpp"
+#include "core/huge_pages.hpp"
 #include "core/threads.hpp"
 #include "core/config_keys.hpp"
 #include "cases/scene_config.hpp"
@@ -49,13 +50,14 @@ Domain scene_domain(const SceneConfig& scene, const MpiSession& mpi) {
 std::map<std::string, std::string> build_info(int ranks, const SceneConfig& scene) {
   return {{"version", RHEODEM_VERSION}, {"git", RHEODEM_GIT}, {"compiler", __VERSION__},
           {"mpi_ranks", std::to_string(ranks)}, {"omp_threads", std::to_string(omp_threads())},
-          {"openmp_runtime", RHEODEM_OPENMP_RUNTIME_NAME},
+          {"openmp_runtime", RHEODEM_OPENMP_RUNTIME_NAME}, {"huge_pages", huge_pages_state()},
           {"pair_kernel", pair_kernel_description(scene.contact, scene.kernel)}};
 }
 
 // Threads per rank, and the OpenMP runtime they run on (cmake/openmp_runtime.cmake).
 void print_threads() {
-  std::printf("threads: %d per rank (OpenMP runtime %s)\n", omp_threads(), RHEODEM_OPENMP_RUNTIME_NAME);
+  std::printf("threads: %d per rank (OpenMP runtime %s), huge pages: %s\n", omp_threads(), RHEODEM_OPENMP_RUNTIME_NAME,
+              huge_pages_state().c_str());
 }
 
 void print_steady(const SimpleShearResult& r) {
@@ -201,6 +203,7 @@ int cg_command(const std::string& run_path, const std::string& config_path, cons
 }  // namespace
 
 int main(int argc, char** argv) {
+  reexec_with_huge_pages(argv);  // first: glibc reads its setting only at program start
   MpiSession mpi(argc, argv);
   CLI::App app{"rheodem: steady-state rheology of dense granular flow (DEM)"};
   app.set_version_flag("--version", std::string("rheodem ") + RHEODEM_VERSION + " (" + RHEODEM_GIT + ")");

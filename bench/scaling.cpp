@@ -4,7 +4,7 @@
 // the same density, contact network, velocity fluctuations and shear rate (the copies' x
 // velocities follow the streaming profile gamma_dot y of the larger box). SS4096 contact
 // parameters, time step and skin. Prints one line:
-//   N=... steps=... loop_s=... ns_per_particle_step=... rss_MB=... bytes_per_particle=... steps_per_rebuild=...
+//   N=... steps=... loop_s=... ns_per_particle_step=... rss_MB=... bytes_per_particle=... steps_per_rebuild=... huge_pages=...
 // Memory is the peak resident set of the process (getrusage), so the per-particle figure
 // includes fixed costs; compare sizes to see the part that grows with N.
 //   usage: bench_scaling COPIES_PER_AXIS [steps=300] [start_file]     (N = 4096 COPIES^3)
@@ -17,6 +17,7 @@
 #include <string>
 
 #include "cases/packing.hpp"
+#include "core/huge_pages.hpp"
 #include "engine/simulation.hpp"
 
 using namespace rheodem;
@@ -41,6 +42,7 @@ Particles tiled(const Packing& start, int copies, double rate) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  reexec_with_huge_pages(argv);  // as rheodem does (RHEODEM_HUGE_PAGES=0: 4 KiB pages)
   const int copies = argc > 1 ? std::atoi(argv[1]) : 1;
   const long steps = argc > 2 ? std::atol(argv[2]) : 300;
   const std::string file = argc > 3 ? argv[3] : "bench/data/ss4096_start.txt";
@@ -66,7 +68,8 @@ int main(int argc, char** argv) {
   getrusage(RUSAGE_SELF, &ru);
   const double rss = ru.ru_maxrss * 1024.0;
   std::printf("N=%ld steps=%ld loop_s=%.3f ns_per_particle_step=%.1f rss_MB=%.1f bytes_per_particle=%.0f "
-              "pairs_per_particle=%.2f steps_per_rebuild=%.1f\n",
+              "pairs_per_particle=%.2f steps_per_rebuild=%.1f huge_pages=%s\n",
               n, steps, secs, secs / steps / n * 1e9, rss / 1e6, rss / n, double(sim.neighbors().n_pairs()) / n,
-              double(steps) / std::max<std::size_t>(1, sim.neighbors().n_rebuilds() - rebuilds_before));
+              double(steps) / std::max<std::size_t>(1, sim.neighbors().n_rebuilds() - rebuilds_before),
+              huge_pages_state().c_str());
 }

@@ -134,6 +134,11 @@ rheodem_test(test_c_model_fit test_c_model_fit.cpp)
 add_test(NAME test_split_bottom_bands COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_split_bottom_bands.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_split_bottom_bands PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1" TIMEOUT 300)
 
+# The re-execution on transparent huge pages: obeyed opt-outs, the same arguments, the same
+# trajectory on 1 and 2 ranks (tests/test_huge_pages.sh, ~10 s).
+add_test(NAME test_huge_pages COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_huge_pages.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_huge_pages PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1" TIMEOUT 120)
+
 # Every test: exit 77 means skipped.
 get_property(_all_tests DIRECTORY PROPERTY TESTS)
 set_tests_properties(${_all_tests} PROPERTIES SKIP_RETURN_CODE ${RHEODEM_SKIP_CODE})

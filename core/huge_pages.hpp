@@ -1,0 +1,30 @@
+#pragma once
+// The program's arrays on transparent huge pages (2 MiB instead of 4 KiB).
+//
+// At large N the particle, record and pair arrays span hundreds of MB (~450 MB at 262144
+// particles), and with 4 KiB pages nearly every partner the pair loop reads, and every stream
+// the integrator walks, needs a page-table walk: the processor's TLB maps a few MB. glibc
+// (2.35 and later) puts its heap and its large blocks on transparent huge pages when the
+// program starts with GLIBC_TUNABLES=glibc.malloc.hugetlb=1, a setting it reads only at start.
+// So the program re-executes itself once with that setting, before anything else happens
+// (before MPI_Init: every rank does it on its own, with its process id and environment kept).
+//
+// Measured on one rank (docs/performance.md, "Cost against size"): 262144 particles 14 % less
+// time per particle-step, 32768 6 %, 4096 2 %; the trajectory is bitwise the same (placement in
+// memory changes no arithmetic). Nothing happens when the kernel gives huge pages only to
+// everything or to nothing (/sys/kernel/mm/transparent_hugepage/enabled not "madvise"), when
+// GLIBC_TUNABLES already names the key (the user's choice stands), or with RHEODEM_HUGE_PAGES=0.
+#include <string>
+
+namespace rheodem {
+
+// Re-executes the program (/proc/self/exe, same argv and environment plus the glibc setting)
+// when huge pages are available on request and not yet asked for; returns only when it does
+// not re-execute (or the exec fails: the program then runs on 4 KiB pages).
+void reexec_with_huge_pages(char** argv);
+
+// What this process runs on, for the run header and the run file's /build: "glibc.malloc.hugetlb=1",
+// or "off (<why>)".
+std::string huge_pages_state();
+
+}  // namespace rheodem
