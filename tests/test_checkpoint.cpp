@@ -116,22 +116,38 @@ TEST(Checkpoint, SigtermAtRandomStepThenRestartIsBitwiseEqualToUninterrupted) {
   ASSERT_FALSE(a.interrupted);
 
   // Rank 0 receives SIGTERM at a random moment of the run; the ranks agree at the next step.
+  // The moment is drawn from the uninterrupted run's duration, which a loaded machine (ctest -j,
+  // sanitizers) can stretch: a run that happens to go faster may end before the signal is
+  // sent. That is not an ignored signal, so it is told apart (rank 0 compares the moment it
+  // sent the signal with the moment the run returned) and the try repeated, sooner.
   install_checkpoint_signal_handlers();
-  clear_received_signal();
   std::random_device seed;
   std::mt19937 rng(seed());
-  const double delay = std::uniform_real_distribution<double>(0.05, 0.6)(rng) * seconds;
-  std::thread killer;
-  if (world_rank() == 0)
-    killer = std::thread([delay] {
-      std::this_thread::sleep_for(std::chrono::duration<double>(delay));
-      kill(getpid(), SIGTERM);
-    });
-  const SimpleShearResult b1 = run(dir() + "/B.h5", strain, 1000000000, c0);
-  if (killer.joinable()) killer.join();
-  clear_received_signal();
-  // The signal comes at most 0.6 of the uninterrupted run's time after the start: a run that
-  // ends regardless did not act on it.
+  SimpleShearResult b1;
+  double delay = 0;
+  for (int attempt = 0;; ++attempt) {
+    clear_received_signal();
+    delay = std::uniform_real_distribution<double>(0.05, 0.6)(rng) * seconds / (1 << attempt);
+    using clock = std::chrono::steady_clock;
+    clock::time_point sent = clock::time_point::max();
+    std::thread killer;
+    if (world_rank() == 0)
+      killer = std::thread([delay, &sent] {
+        std::this_thread::sleep_for(std::chrono::duration<double>(delay));
+        sent = clock::now();
+        kill(getpid(), SIGTERM);
+      });
+    b1 = run(dir() + "/B.h5", strain, 1000000000, c0);
+    const clock::time_point returned = clock::now();
+    if (killer.joinable()) killer.join();
+    clear_received_signal();
+    int ended_first = world_rank() == 0 && !b1.interrupted && sent > returned;
+    MPI_Bcast(&ended_first, 1, MPI_INT, 0, MPI_COMM_WORLD);
+    if (!ended_first || attempt == 5) break;
+    if (world_rank() == 0) std::printf("the run ended before the signal (%.2f s): again, sooner\n", delay);
+  }
+  // The signal comes at most 0.6 of the uninterrupted run's time after the start, and before
+  // the run returned: a run that ends regardless did not act on it.
   ASSERT_TRUE(b1.interrupted) << "the run ignored SIGTERM sent after " << delay << " s of a " << seconds << " s run";
   EXPECT_EQ(b1.signal, SIGTERM);
   const CheckpointData mid = read_checkpoint(b1.checkpoint, MPI_COMM_WORLD);
