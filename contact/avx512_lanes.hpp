@@ -20,6 +20,9 @@
 #include "core/particles.hpp"
 #include "core/vec3.hpp"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>  // the streaming stores of RecordExport
+#endif
 #if RHEODEM_X86_KERNELS
 #include <immintrin.h>
 // Functions that use AVX-512 instructions: compiled for them, inlined into the kernel compiled
@@ -36,6 +39,8 @@ struct alignas(32) PositionRecord {
 struct alignas(64) MotionRecord {
   double vx, vy, vz, wx, wy, wz, r, m;
 };
+
+struct RecordExport;
 
 // The records of every particle (owned and ghosts), refilled before each evaluation.
 struct ParticleRecords {
@@ -54,15 +59,68 @@ struct ParticleRecords {
   void fill(const Particles& p, const std::vector<std::uint32_t>& which) {
     for (const std::uint32_t a : which) fill_one(p, a);
   }
+  // The listed particles, from records that another thread packed (RecordExport).
+  void fill(const std::vector<std::uint32_t>& which, const RecordExport& from);
+
+  static PositionRecord position_of(const Particles& p, std::size_t a) {
+    const Vec3& x = p.x[a];
+    return {x.x, x.y, x.z, p.radius[a]};
+  }
+  static MotionRecord motion_of(const Particles& p, std::size_t a) {
+    const Vec3 &v = p.v[a], &w = p.w[a];
+    return {v.x, v.y, v.z, w.x, w.y, w.z, p.radius[a], p.mass[a]};
+  }
 
  private:
   void fill_one(const Particles& p, std::size_t a) {
-    const Vec3 &x = p.x[a], &v = p.v[a], &w = p.w[a];
-    const double r = p.radius[a];
-    position[a] = {x.x, x.y, x.z, r};
-    motion[a] = {v.x, v.y, v.z, w.x, w.y, w.z, r, p.mass[a]};
+    position[a] = position_of(p, a);
+    motion[a] = motion_of(p, a);
   }
 };
+
+// The records of some particles, packed by the thread that writes those particles for a thread
+// that reads them (ThreadChunks: the boundary exchange), in the reader's order. The packing
+// writes with streaming stores where the processor has them (x86): the lines go to memory
+// whole, without first being fetched back from the reader's cache, where the reader's copy of
+// the last step still lies; a plain store would have to wait for that line at every step.
+struct RecordExport {
+  std::vector<PositionRecord> position;
+  std::vector<MotionRecord> motion;
+
+  // Packs the records of the listed particles; the reader may copy them once this thread has
+  // passed a barrier after this call (the streaming stores are fenced at the end).
+  void pack(const Particles& p, const std::vector<std::uint32_t>& which) {
+    position.resize(which.size());
+    motion.resize(which.size());
+    for (std::size_t q = 0; q < which.size(); ++q) {
+      store(&position[q], ParticleRecords::position_of(p, which[q]));
+      store(&motion[q], ParticleRecords::motion_of(p, which[q]));
+    }
+#if defined(__SSE2__)
+    _mm_sfence();  // streaming stores are weakly ordered: visible before the barrier that follows
+#endif
+  }
+
+ private:
+  template <class Record>
+  static void store(Record* to, const Record& r) {
+    static_assert(sizeof(Record) % 16 == 0 && alignof(Record) >= 16);
+#if defined(__SSE2__)
+    const double* from = reinterpret_cast<const double*>(&r);
+    double* into = reinterpret_cast<double*>(to);
+    for (std::size_t k = 0; k < sizeof(Record) / sizeof(double); k += 2) _mm_stream_pd(into + k, _mm_loadu_pd(from + k));
+#else
+    *to = r;
+#endif
+  }
+};
+
+inline void ParticleRecords::fill(const std::vector<std::uint32_t>& which, const RecordExport& from) {
+  for (std::size_t q = 0; q < which.size(); ++q) {
+    position[which[q]] = from.position[q];
+    motion[which[q]] = from.motion[q];
+  }
+}
 
 // One block of listed pairs (at most kPairs) through the 8-lane kernel: the distance test
 // compresses the touching pairs here, field by field (structure of arrays, 8 contacts per

@@ -104,6 +104,10 @@ struct SharedContribution {
   std::uint32_t target;
   Vec3 force, torque;
 };
+// A chunk's list of them for one writing thread, on a cache line of its own: the vector's end
+// moves at every append, and two chunks' lists side by side in memory (as a plan's allocations
+// come) would pass that line between the cores at every append of either.
+struct alignas(64) ContributionList : std::vector<SharedContribution> {};
 
 // The chunked threaded path's plan. Chunk c is the owned particles static_range(n_owned, c,
 // n_chunks): the integrator's split of the owned particles (this_thread_range), so that one
@@ -118,7 +122,7 @@ struct ThreadChunks {
   std::vector<std::uint16_t> shared;
   GhostWriters ghost_writers;  // per ghost: the chunk that writes it
   // listed[c][d]: chunk c's contributions to the shared particles that thread d writes, in pair order.
-  std::vector<std::vector<std::vector<SharedContribution>>> listed;
+  std::vector<std::vector<ContributionList>> listed;
   // reads[c]: the particles outside chunk c's owned range that its pairs read (owned by other
   // chunks, or ghosts), in increasing order. The 8-lane kernel's records of chunk c are its own
   // (records[c]: chunk c's particles and these), filled by its thread at the start of its pair
@@ -223,8 +227,34 @@ struct ThreadChunks {
       if (planned_with_sources) t = ghost_source[g] >= 0 ? chunk_of(n_owned, static_cast<std::size_t>(ghost_source[g])) : 0;
       ghost_refreshers.thread[g] = static_cast<std::uint16_t>(t);
     }
+    plan_boundary_exchange(n_owned, n_threads);
   }
   bool planned_with_sources = false;
+
+  // The boundary exchange. imports[c][d]: the particles of reads[c] that thread d writes (the
+  // owned particles of chunk d, the ghosts it refreshes: ghost_refreshers), in the order of
+  // reads[c]; imports[c][c], those that c writes itself, come from the particle arrays.
+  // exports[d][c]: the records of imports[c][d], packed by thread d at the start of each
+  // evaluation (RecordExport, streaming stores), from which chunk c fills its own. So no thread
+  // reads a line of the particle arrays that another thread rewrites at every step (the kick,
+  // the ghost refresh), which cost a wait on the other core for every such line at the next
+  // write; as ranks exchange their halos, the data cross between the cores once a step, as the
+  // whole lines of one buffer. SS4096, 1 rank x 2 threads, in the slow state (~400 ns core to
+  // core, 6000 steps; docs/performance.md): the kick 0.21 -> 0.11 s, the ghost refresh 0.083 ->
+  // 0.064 s, the pair-force region (now with the packing, 0.05 s, and a barrier) 0.91 -> 0.95 s;
+  // the step 1.48-1.53 -> 1.37 s.
+  std::vector<std::vector<std::vector<std::uint32_t>>> imports;
+  std::vector<std::vector<RecordExport>> exports;  // [writer][reader]
+  void plan_boundary_exchange(std::size_t n_owned, int n_threads) {
+    imports.assign(n_threads, std::vector<std::vector<std::uint32_t>>(n_threads));
+    for (int c = 0; c < n_threads; ++c)
+      for (const std::uint32_t a : reads[c]) {
+        const int d = a < n_owned ? chunk_of(n_owned, a) : ghost_refreshers.thread[a - n_owned];
+        imports[c][d].push_back(a);
+      }
+    exports.resize(n_threads);
+    for (auto& to : exports) to.resize(n_threads);
+  }
 };
 
 // What the kernel keeps between evaluations.
@@ -383,7 +413,7 @@ class ContactForceKernel {
   struct alignas(64) Scratch {  // threads' scratches on separate cache lines
     ContactStage stage;
     PairBlockStage pairs;  // the 8-lane kernel's stage
-    std::vector<std::vector<SharedContribution>> listed;
+    std::vector<ContributionList> listed;
   };
 
   // The next block's partners asked from memory into L2 while this block runs. At large N
@@ -495,6 +525,15 @@ class ContactForceKernel {
         // Normally one chunk per thread; a smaller team than planned takes several each.
         const int me = omp_thread_id(), team = omp_team_size();
         Scratch& scratch = scratch_of_thread[me];
+        const bool with_records = isa == KernelIsa::avx512;  // the same for every thread
+        if (with_records) {
+          // The boundary exchange (ThreadChunks::exports): each thread packs what the other
+          // chunks read of the particles it writes, before any chunk fills its records.
+          for (int d = me; d < n_chunks; d += team)
+            for (int c = 0; c < n_chunks; ++c)
+              if (c != d) chunks.exports[d][c].pack(p, chunks.imports[c][d]);
+#pragma omp barrier
+        }
         for (int c = me; c < n_chunks; c += team) {
           scratch.listed.swap(chunks.listed[c]);  // its storage, kept from the last evaluation
           // Other threads read these lines last evaluation: take them back before the pair loop
@@ -507,11 +546,13 @@ class ContactForceKernel {
           // This thread's copies, on its own stack: no line that another thread writes.
           Arrays mine = a;
           const Prepared law_mine = law;
-          if (isa == KernelIsa::avx512) {
+          if (with_records) {
             ParticleRecords& records = chunks.records[c].records;
             records.resize(p.size());
             records.fill(p, i0, i1);
-            records.fill(p, chunks.reads[c]);
+            records.fill(p, chunks.imports[c][c]);
+            for (int d = 0; d < n_chunks; ++d)
+              if (d != c) records.fill(chunks.imports[c][d], chunks.exports[d][c]);
             mine.position = records.position.data();
             mine.motion = records.motion.data();
           }

@@ -240,8 +240,11 @@ Mat3 Simulation::stress_tensor() const {
 }
 
 // The integrator's loops split the owned particles by this_thread_range, as the pair loop's
-// chunks and the force return do, and first claim the lines they rewrite that other threads may
-// have read since: the chunk boundaries and the ghosts' sources (for_each_in_thread_ranges).
+// chunks and the force return do. The kicks that end a step first claim the lines of v and w
+// that other threads may have read since (for_each_in_thread_ranges; observers read them all).
+// The kick and drift that starts a step does not: since the pair loop's records of another
+// thread's particles come packed by that thread (ThreadChunks::exports), no other thread has
+// read its x, v, w at every step (docs/contributing.md, "Threads and cache lines").
 void Simulation::kick(double h) {
   kinetic_sums_valid_ = false;
   for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
@@ -257,7 +260,7 @@ void Simulation::kick_and_drift(double h, double dt) {
     p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
     p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
     p_.x[i] += dt * p_.v[i];
-  }, p_.x, p_.v, p_.w);
+  });
 }
 
 // With the predictor, the first half kick, the drift and the prediction for this step's dashpots
@@ -283,7 +286,7 @@ void Simulation::kick_drift_and_predict(double h, double dt) {
     p_.w[i] = w_half + dw;
     p_.f[i] = p_.mass[i] * gravity_;
     p_.t[i] = {};
-  }, p_.x, p_.v, p_.w);
+  });
   velocities_predicted_ = true;
 }
 
@@ -355,7 +358,7 @@ void Simulation::final_kick_then_kick_and_drift(double h, double dt) {
     p_.v[i] = (p_.v[i] + dv) + dv;
     p_.w[i] = (p_.w[i] + dw) + dw;
     p_.x[i] += dt * p_.v[i];
-  }, p_.x, p_.v, p_.w);
+  });
 }
 
 bool Simulation::observers_read_particles() const {
