@@ -123,11 +123,6 @@ struct ThreadChunks {
   GhostWriters ghost_writers;  // per ghost: the chunk that writes it
   // listed[c][d]: chunk c's contributions to the shared particles that thread d writes, in pair order.
   std::vector<std::vector<ContributionList>> listed;
-  // reads[c]: the particles outside chunk c's owned range that its pairs read (owned by other
-  // chunks, or ghosts), in increasing order. The 8-lane kernel's records of chunk c are its own
-  // (records[c]: chunk c's particles and these), filled by its thread at the start of its pair
-  // loop: no record is written by one thread and read by another.
-  std::vector<std::vector<std::uint32_t>> reads;
   // Which thread refreshes each ghost's position, velocity and spin (Halo::update): the thread
   // whose chunk owns the ghost's source (an image of one of this rank's particles), so that the
   // source's lines stay in that thread's cache and the reading chunk pulls the ghost's, which
@@ -153,13 +148,17 @@ struct ThreadChunks {
   bool planned(const NeighborList& nl, std::size_t n_particles, int n_threads) const {
     return planned_build == nl.n_rebuilds() && planned_particles == n_particles && planned_threads == n_threads;
   }
-  void plan_reads(const NeighborList& nl, std::size_t n_particles, int n_threads) {
-    reads.resize(n_threads);
+  // reads[c]: the particles outside chunk c's owned range that its pairs read (owned by other
+  // chunks, or ghosts), in increasing order. The 8-lane kernel's records of chunk c are its own
+  // (records[c]: chunk c's particles and these), filled by its thread at the start of its pair
+  // loop, those of the particles another thread writes through the boundary exchange (imports).
+  static std::vector<std::vector<std::uint32_t>> plan_reads(const NeighborList& nl, std::size_t n_particles,
+                                                           int n_threads) {
+    std::vector<std::vector<std::uint32_t>> reads(n_threads);
     std::vector<int> seen(n_particles, -1);
     for (int c = 0; c < n_threads; ++c) {
       const auto [i0, i1] = static_range(nl.n_owned(), c, n_threads);
       std::vector<std::uint32_t>& from = reads[c];
-      from.clear();
       for (std::uint32_t k = nl.first(i0); k < nl.first(i1); ++k) {
         const std::uint32_t j = nl.partner(k);
         if ((j >= i0 && j < i1) || seen[j] == c) continue;
@@ -168,6 +167,7 @@ struct ThreadChunks {
       }
       std::sort(from.begin(), from.end());
     }
+    return reads;
   }
   // The chunk whose owned range holds owned particle i.
   int chunk_of(std::size_t n_owned, std::size_t i) const {
@@ -214,7 +214,6 @@ struct ThreadChunks {
       if (several[n_owned + g]) shared[n_owned + g] = static_cast<std::uint16_t>(1 + ghost_writers.thread[g]);
     listed.resize(n_threads);
     for (auto& to : listed) to.resize(n_threads);
-    plan_reads(nl, n_particles, n_threads);
     records.resize(n_threads);
     planned_build = nl.n_rebuilds();
     planned_particles = n_particles;
@@ -227,13 +226,13 @@ struct ThreadChunks {
       if (planned_with_sources) t = ghost_source[g] >= 0 ? chunk_of(n_owned, static_cast<std::size_t>(ghost_source[g])) : 0;
       ghost_refreshers.thread[g] = static_cast<std::uint16_t>(t);
     }
-    plan_boundary_exchange(n_owned, n_threads);
+    plan_boundary_exchange(n_owned, n_threads, plan_reads(nl, n_particles, n_threads));
   }
   bool planned_with_sources = false;
 
-  // The boundary exchange. imports[c][d]: the particles of reads[c] that thread d writes (the
-  // owned particles of chunk d, the ghosts it refreshes: ghost_refreshers), in the order of
-  // reads[c]; imports[c][c], those that c writes itself, come from the particle arrays.
+  // The boundary exchange. imports[c][d]: the particles of reads[c] (plan_reads) that thread d
+  // writes (the owned particles of chunk d, the ghosts it refreshes: ghost_refreshers), in the
+  // order of reads[c]; imports[c][c], those that c writes itself, come from the particle arrays.
   // exports[d][c]: the records of imports[c][d], packed by thread d at the start of each
   // evaluation (RecordExport, streaming stores), from which chunk c fills its own. So no thread
   // reads a line of the particle arrays that another thread rewrites at every step (the kick,
@@ -245,7 +244,8 @@ struct ThreadChunks {
   // the step 1.48-1.53 -> 1.37 s.
   std::vector<std::vector<std::vector<std::uint32_t>>> imports;
   std::vector<std::vector<RecordExport>> exports;  // [writer][reader]
-  void plan_boundary_exchange(std::size_t n_owned, int n_threads) {
+  void plan_boundary_exchange(std::size_t n_owned, int n_threads,
+                              const std::vector<std::vector<std::uint32_t>>& reads) {
     imports.assign(n_threads, std::vector<std::vector<std::uint32_t>>(n_threads));
     for (int c = 0; c < n_threads; ++c)
       for (const std::uint32_t a : reads[c]) {

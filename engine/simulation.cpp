@@ -182,11 +182,11 @@ void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
 // velocities and positions it leaves (the half-step ones: v_half with the predictor, else v):
 // the controls read it before anything moves them again, and a pass over all the particles by
 // one thread (measure_stress(), 9 % of a stress-controlled run) is saved.
-template <class Body, class... Arrays>
-void Simulation::kick_pass(const Body& body, Arrays&... rewritten) {
+template <class Body>
+void Simulation::kick_pass(const Body& body) {
   kinetic_sums_valid_ = false;
   if (!kinetic_wanted_) {
-    for_each_in_thread_ranges(p_.n_owned, body, rewritten...);
+    for_each_in_thread_ranges(p_.n_owned, body);
     return;
   }
   kinetic_blocks_.resize((p_.n_owned + kThreadGrain - 1) / kThreadGrain);
@@ -206,7 +206,7 @@ void Simulation::kick_pass(const Body& body, Arrays&... rewritten) {
       s.moment[3] += mu.x * u.y; s.moment[4] += mu.x * u.z; s.moment[5] += mu.y * u.z;
     }
     kinetic_blocks_[i0 / kThreadGrain] = s;
-  }, rewritten...);
+  });
   kinetic_sums_valid_ = true;
 }
 

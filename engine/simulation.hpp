@@ -222,8 +222,8 @@ class Simulation {
   void final_kick(double half_dt);
   // One pass of the kick and drift: body(i) for every owned particle; when kinetic_wanted_, the
   // same pass sums what the kinetic stress needs (KineticBlock) from the velocities it leaves.
-  template <class Body, class... Arrays>
-  void kick_pass(const Body& body, Arrays&... rewritten);
+  template <class Body>
+  void kick_pass(const Body& body);
   bool controls_need_stress() const;
   // step(): with `may_defer` (inside run(), another step follows), the final half kick waits for
   // the next step when no observer reads the particles at this one.
