@@ -29,6 +29,8 @@
 //  - Kept pair forces (observers that read every contact's force): each pair force is stored,
 //    then every particle gathers its pair forces in increasing pair order.
 #include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <cstring>
 #include <cstdint>
 #include <vector>
@@ -110,8 +112,9 @@ struct SharedContribution {
 struct alignas(64) ContributionList : std::vector<SharedContribution> {};
 
 // The chunked threaded path's plan. Chunk c is the owned particles static_range(n_owned, c,
-// n_chunks): the integrator's split of the owned particles (this_thread_range), so that one
-// thread writes each owned particle's state in the integrator and in this kernel. Each ghost
+// n_chunks): the integrator's split of the owned particles (this_thread_range; its bounds set
+// by balance() at each plan), so that one thread writes each owned particle's state in the
+// integrator and in this kernel. Each ghost
 // gets a writer thread too (GhostWriters: the first chunk whose pairs read it), which resets its
 // force and adds its shared contributions, and a refresher (ghost_refreshers: the owner of its
 // source), which copies the source's state into it; then a cache line moves between cores
@@ -134,6 +137,7 @@ struct ThreadChunks {
   GhostWriters ghost_refreshers;
   struct alignas(64) ChunkRecords {  // each chunk's own, on lines of their own
     ParticleRecords records;
+    double seconds = 0;  // its thread's time in its pair loop (records, pairs) since the plan
   };
   std::vector<ChunkRecords> records;
   std::size_t planned_build = 0;  // NeighborList::n_rebuilds() of the plan (0: none yet)
@@ -171,14 +175,63 @@ struct ThreadChunks {
   }
   // The chunk whose owned range holds owned particle i.
   int chunk_of(std::size_t n_owned, std::size_t i) const {
-    const std::size_t size = static_range(n_owned, 0, planned_threads).second;
-    return size == 0 ? 0 : static_cast<int>(std::min<std::size_t>(i / size, planned_threads - 1));
+    for (int c = 0; c + 1 < planned_threads; ++c)
+      if (i < owned_range(n_owned, c).second) return c;
+    return planned_threads - 1;
+  }
+
+  // The balance: where the owned split (core/threads.hpp) puts its bounds for the coming pair
+  // list. The time each chunk's thread spent in its pair loop under the last list, per particle,
+  // gives each chunk a cost density; the new bounds cut the particles, still in nearly the same
+  // (Morton) order, into ranges of equal cost, moved half way there from the old ones (one list's
+  // times are noisy). Without such times (the first list, another team): the old fractions, at
+  // first even. The chunks' loops take different times where their threads do not run alike,
+  // e.g. when one core waits longer for the lines the other writes (docs/performance.md,
+  // "Balanced chunks").
+  std::vector<double> cut;  // cumulative fractions of the owned particles, 0 ... 1
+  void balance(std::size_t n_owned, int n_threads) {
+    OwnedSplit& split = owned_split();
+    const std::size_t n_cuts = static_cast<std::size_t>(n_threads) + 1;
+    bool measured = split.n_threads == n_threads && split.bounds.size() == n_cuts && split.n > 0 &&
+                    records.size() == static_cast<std::size_t>(n_threads) && cut.size() == n_cuts;
+    for (int c = 0; measured && c < n_threads; ++c)
+      measured = records[c].seconds > 0 && split.bounds[c + 1] > split.bounds[c];
+    if (cut.size() != n_cuts) {
+      cut.resize(n_cuts);
+      for (std::size_t t = 0; t < n_cuts; ++t) cut[t] = static_cast<double>(t) / n_threads;
+    }
+    if (measured) {
+      // Cumulative cost at the old bounds; the particle index where it reaches t / n_threads of
+      // the whole, interpolated within its chunk.
+      std::vector<double> cost(n_cuts, 0.0);
+      for (int c = 0; c < n_threads; ++c) cost[c + 1] = cost[c] + records[c].seconds;
+      for (int t = 1; t < n_threads; ++t) {
+        const double target = cost[n_threads] * t / n_threads;
+        int c = 0;
+        while (c + 1 < n_threads && cost[c + 1] < target) ++c;
+        const double width = static_cast<double>(split.bounds[c + 1] - split.bounds[c]);
+        const double at = split.bounds[c] + width * (target - cost[c]) / records[c].seconds;
+        cut[t] = 0.5 * (cut[t] + at / static_cast<double>(split.n));
+      }
+    }
+    for (auto& r : records) r.seconds = 0;
+    const std::vector<double>& use = split.pinned.size() == n_cuts ? split.pinned : cut;
+    split.n = n_owned;
+    split.n_threads = n_threads;
+    split.bounds.assign(n_cuts, n_owned);
+    split.bounds[0] = 0;
+    for (int t = 1; t < n_threads; ++t) {
+      const double grains = std::round(use[t] * static_cast<double>(n_owned) / kThreadGrain);
+      const std::size_t b = static_cast<std::size_t>(std::max(0.0, grains)) * kThreadGrain;
+      split.bounds[t] = std::clamp(b, split.bounds[t - 1], n_owned);
+    }
   }
   // ghost_source: Halo::ghost_sources (empty: not known).
   void plan(const NeighborList& nl, std::size_t n_particles, int n_threads,
             const std::vector<std::int64_t>& ghost_source = {}) {
     if (planned(nl, n_particles, n_threads) && (ghost_source.empty() || planned_with_sources)) return;
     const std::size_t n_owned = nl.n_owned();
+    if (!planned(nl, n_particles, n_threads)) balance(n_owned, n_threads);
     std::vector<int> home(n_particles, -1);
     std::vector<std::uint8_t> several(n_particles, 0);
     auto touch = [&](std::size_t a, int c) {
@@ -542,6 +595,7 @@ class ContactForceKernel {
             claim_for_writing(to.data(), to.data() + to.size());
             to.clear();
           }
+          const auto started = std::chrono::steady_clock::now();  // for the balance
           const auto [i0, i1] = chunks.owned_range(a.n_owned, c);
           // This thread's copies, on its own stack: no line that another thread writes.
           Arrays mine = a;
@@ -560,6 +614,7 @@ class ContactForceKernel {
           run_blocks<mode, want_sums>(isa, mine, law_mine, dt, sums, i0, i1, scratch);
           if constexpr (want_sums) sums.reduce(i0, i1);
           scratch.listed.swap(chunks.listed[c]);
+          chunks.records[c].seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
         }
 #pragma omp barrier
         // The listed contributions, chunk after chunk, each added by the thread that writes

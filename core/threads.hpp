@@ -40,16 +40,44 @@ inline int omp_team_size() {
 // (ContactSums::kBlock), which therefore adds up alike for any number of threads.
 inline constexpr std::size_t kThreadGrain = 64;
 
-// The split of n iterations into contiguous ranges, one per thread in thread order, of
+// The even split of n iterations into contiguous ranges, one per thread in thread order, of
 // ceil(n / n_threads) iterations each rounded up to a multiple of kThreadGrain: thread t's range
-// [first, second) (the last threads' may be short or empty). The loops whose threads must agree
-// on who writes what (the integrator, the pair-loop chunks, the force return, the line claims)
-// all take their ranges from here rather than from an OpenMP schedule(static), whose split of
-// the remainder differs between implementations.
-inline std::pair<std::size_t, std::size_t> static_range(std::size_t n, int t, int n_threads) {
+// [first, second) (the last threads' may be short or empty).
+inline std::pair<std::size_t, std::size_t> even_range(std::size_t n, int t, int n_threads) {
   const std::size_t even = (n + n_threads - 1) / n_threads;
   const std::size_t size = (even + kThreadGrain - 1) / kThreadGrain * kThreadGrain;
   return {std::min(n, size * t), std::min(n, size * (t + 1))};
+}
+
+// The split of the owned particles that the threads' loops use while a pair list lasts, set at
+// each build by the pair loop's balance (ThreadChunks::balance) for the n owned particles and
+// the team then: bounds[t] .. bounds[t + 1] is thread t's range, every bound but the last a
+// multiple of kThreadGrain. Results do not depend on where the bounds lie (the contact sums add
+// up per block of kThreadGrain, contributions in pair order), only the threads' waits do.
+// One per process, as the team is: several simulations in a process share it, which costs them
+// balance at most, never results.
+struct OwnedSplit {
+  std::size_t n = 0;
+  int n_threads = 0;
+  std::vector<std::size_t> bounds;
+  // Cumulative fractions of the particles (0, ..., 1) to use instead of the balance's, for a
+  // team of pinned.size() - 1 threads: tests that need a given split set it.
+  std::vector<double> pinned;
+};
+inline OwnedSplit& owned_split() {
+  static OwnedSplit split;
+  return split;
+}
+
+// Thread t's range of n iterations in a team of n_threads: the owned split's where it was set
+// for n and this team, else even_range. The loops whose threads must agree on who writes what
+// (the integrator, the pair-loop chunks, the force return, the line claims) all take their
+// ranges from here rather than from an OpenMP schedule(static), whose split of the remainder
+// differs between implementations.
+inline std::pair<std::size_t, std::size_t> static_range(std::size_t n, int t, int n_threads) {
+  const OwnedSplit& split = owned_split();
+  if (n == split.n && n_threads == split.n_threads) return {split.bounds[t], split.bounds[t + 1]};
+  return even_range(n, t, n_threads);
 }
 
 // Which thread writes each ghost (0-based among the ghosts): planned with the pair list for a

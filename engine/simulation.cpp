@@ -131,7 +131,7 @@ bool Simulation::pair_list_outdated() const {
 
 void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
   // Owned and ghost ranges apart, each particle reset by the thread that writes it in the pair
-  // loop and the integrator (the static split; GhostWriters), so the lines stay in its cache.
+  // loop and the integrator (the owned split, OwnedSplit; GhostWriters), so the lines stay in its cache.
   // The kernel's particle records (if it reads them) are filled here too, by the same split.
   const std::size_t n_owned = owned_forces_reset ? 0 : p_.n_owned, n_ghosts = p_.size() - p_.n_owned;
   const bool fill_records = buffer_.records_wanted;

@@ -140,7 +140,55 @@ TEST(KernelIsa, EveryKernelIsBitwiseTheSameForOneTwoAndThreeThreads) {
   }
   omp_set_num_threads(saved);
 }
+
+// Where the threads' split of the owned particles lies (the balance moves it, OwnedSplit) changes
+// no result: a split far from even, with 2 and 3 threads, gives the one-thread trajectory.
+TEST(KernelIsa, EveryKernelIsBitwiseTheSameForUnevenThreadSplits) {
+  const int saved = omp_get_max_threads();
+  for (KernelIsa isa : supported_kernel_isas()) {
+    auto run_with = [&](int threads, std::vector<double> pinned) {
+      omp_set_num_threads(threads);
+      owned_split() = OwnedSplit{};
+      owned_split().pinned = std::move(pinned);
+      Simulation sim = ss4096(isa);
+      sim.run(kWarmSteps);
+      EXPECT_EQ(owned_split().bounds.size(), static_cast<std::size_t>(threads > 1 ? threads + 1 : 0));
+      return sim.particles();
+    };
+    const Particles one = run_with(1, {});
+    ASSERT_TRUE(test::same_motion_bits(one, run_with(2, {0.0, 0.2, 1.0}))) << kernel_isa_name(isa) << ", 2 threads";
+    ASSERT_TRUE(test::same_motion_bits(one, run_with(3, {0.0, 0.05, 0.6, 1.0}))) << kernel_isa_name(isa) << ", 3 threads";
+  }
+  owned_split() = OwnedSplit{};
+  omp_set_num_threads(saved);
+}
 #endif
+
+// The balance (ThreadChunks::balance) moves the bound half way to where the chunks' measured
+// pair-loop times, per particle, make the two ranges cost the same; without times it keeps the
+// split it has; bounds are whole grains.
+TEST(ThreadBalance, MovesTheBoundHalfWayToEqualMeasuredCost) {
+  ThreadChunks chunks;
+  owned_split() = OwnedSplit{};
+  chunks.balance(1000, 2);  // nothing measured: even
+  EXPECT_EQ(owned_split().bounds, (std::vector<std::size_t>{0, 512, 1000}));
+  chunks.records.resize(2);
+  chunks.records[0].seconds = 3.0;  // 3 s on particles 0 .. 511, 1 s on 512 .. 999
+  chunks.records[1].seconds = 1.0;
+  chunks.balance(1000, 2);
+  // Equal cost at 512 * 2/3 = 341.3, i.e. the fraction 0.3413; half way from 0.5: 0.4207, so
+  // 420.7 particles, rounded to the grain (64): 448.
+  EXPECT_NEAR(chunks.cut[1], 0.5 * (0.5 + 512.0 * 2.0 / 3.0 / 1000.0), 1e-12);
+  EXPECT_EQ(owned_split().bounds, (std::vector<std::size_t>{0, 448, 1000}));
+  EXPECT_EQ(chunks.records[0].seconds, 0.0);  // the times start again for the next list
+  chunks.balance(1000, 2);  // no new times: the same split
+  EXPECT_EQ(owned_split().bounds, (std::vector<std::size_t>{0, 448, 1000}));
+  for (std::size_t i : {0ul, 447ul, 448ul, 999ul}) {
+    chunks.planned_threads = 2;
+    EXPECT_EQ(chunks.chunk_of(1000, i), i < 448 ? 0 : 1) << i;
+  }
+  owned_split() = OwnedSplit{};
+}
 
 // The contact sums' totals are added per block of ContactSums::kBlock particles, each block by
 // the thread whose range holds it. A thread with no particles (more threads than blocks) has the
