@@ -64,10 +64,8 @@ struct OwnedSplit {
   // team of pinned.size() - 1 threads: tests that need a given split set it.
   std::vector<double> pinned;
 };
-inline OwnedSplit& owned_split() {
-  static OwnedSplit split;
-  return split;
-}
+inline OwnedSplit the_owned_split;  // a variable, not a function's static: no guard to test at each use
+inline OwnedSplit& owned_split() { return the_owned_split; }
 
 // Thread t's range of n iterations in a team of n_threads: the owned split's where it was set
 // for n and this team, else even_range. The loops whose threads must agree on who writes what
@@ -87,6 +85,7 @@ struct GhostWriters {
   std::vector<std::uint16_t> thread;  // per ghost
 
   bool writes(std::size_t g, std::size_t n_ghosts, int me, int team) const {
+    if (team == 1) return true;  // (called per ghost: the one-thread case without a split's tests)
     if (team == n_threads && thread.size() == n_ghosts) return thread[g] == me;
     const auto [g0, g1] = static_range(n_ghosts, me, team);
     return g >= g0 && g < g1;
