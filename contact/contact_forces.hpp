@@ -111,10 +111,13 @@ struct SharedContribution {
 // come) would pass that line between the cores at every append of either.
 struct alignas(64) ContributionList : std::vector<SharedContribution> {};
 
-// The chunked threaded path's plan. Chunk c is the owned particles static_range(n_owned, c,
-// n_chunks): the integrator's split of the owned particles (this_thread_range; its bounds set
-// by balance() at each plan), so that one thread writes each owned particle's state in the
-// integrator and in this kernel. Each ghost
+// The chunked threaded path's plan. Chunk c is the owned particles bounds[c] .. bounds[c + 1],
+// set by balance() at each plan and published as the integrator's split of the owned particles
+// (OwnedSplit, this_thread_range), so that one thread writes each owned particle's state in the
+// integrator and in this kernel. The plan keeps its own bounds: what it planned (which
+// particles are shared, the boundary exchange) holds for them, whatever another simulation in
+// the process publishes meanwhile (the integrator's split only decides whose cache a line is
+// in, never a result). Each ghost
 // gets a writer thread too (GhostWriters: the first chunk whose pairs read it), which resets its
 // force and adds its shared contributions, and a refresher (ghost_refreshers: the owner of its
 // source), which copies the source's state into it; then a cache line moves between cores
@@ -145,10 +148,9 @@ struct ThreadChunks {
   int planned_threads = 0;
 
   int n_chunks() const { return planned_threads; }
+  std::vector<std::size_t> bounds;  // chunk c: owned particles bounds[c] .. bounds[c + 1]
   // Owned particles [first, second) of chunk c.
-  std::pair<std::size_t, std::size_t> owned_range(std::size_t n_owned, int c) const {
-    return static_range(n_owned, c, planned_threads);
-  }
+  std::pair<std::size_t, std::size_t> owned_range(int c) const { return {bounds[c], bounds[c + 1]}; }
   bool planned(const NeighborList& nl, std::size_t n_particles, int n_threads) const {
     return planned_build == nl.n_rebuilds() && planned_particles == n_particles && planned_threads == n_threads;
   }
@@ -156,12 +158,12 @@ struct ThreadChunks {
   // chunks, or ghosts), in increasing order. The 8-lane kernel's records of chunk c are its own
   // (records[c]: chunk c's particles and these), filled by its thread at the start of its pair
   // loop, those of the particles another thread writes through the boundary exchange (imports).
-  static std::vector<std::vector<std::uint32_t>> plan_reads(const NeighborList& nl, std::size_t n_particles,
-                                                           int n_threads) {
+  std::vector<std::vector<std::uint32_t>> plan_reads(const NeighborList& nl, std::size_t n_particles,
+                                                    int n_threads) const {
     std::vector<std::vector<std::uint32_t>> reads(n_threads);
     std::vector<int> seen(n_particles, -1);
     for (int c = 0; c < n_threads; ++c) {
-      const auto [i0, i1] = static_range(nl.n_owned(), c, n_threads);
+      const auto [i0, i1] = owned_range(c);
       std::vector<std::uint32_t>& from = reads[c];
       for (std::uint32_t k = nl.first(i0); k < nl.first(i1); ++k) {
         const std::uint32_t j = nl.partner(k);
@@ -174,10 +176,11 @@ struct ThreadChunks {
     return reads;
   }
   // The chunk whose owned range holds owned particle i.
-  int chunk_of(std::size_t n_owned, std::size_t i) const {
-    for (int c = 0; c + 1 < planned_threads; ++c)
-      if (i < owned_range(n_owned, c).second) return c;
-    return planned_threads - 1;
+  int chunk_of(std::size_t i) const {
+    const int n = static_cast<int>(bounds.size()) - 1;
+    for (int c = 0; c + 1 < n; ++c)
+      if (i < bounds[c + 1]) return c;
+    return n - 1;
   }
 
   // The balance: where the owned split (core/threads.hpp) puts its bounds for the coming pair
@@ -192,10 +195,9 @@ struct ThreadChunks {
   void balance(std::size_t n_owned, int n_threads) {
     OwnedSplit& split = owned_split();
     const std::size_t n_cuts = static_cast<std::size_t>(n_threads) + 1;
-    bool measured = split.n_threads == n_threads && split.bounds.size() == n_cuts && split.n > 0 &&
-                    records.size() == static_cast<std::size_t>(n_threads) && cut.size() == n_cuts;
-    for (int c = 0; measured && c < n_threads; ++c)
-      measured = records[c].seconds > 0 && split.bounds[c + 1] > split.bounds[c];
+    bool measured = bounds.size() == n_cuts && records.size() == static_cast<std::size_t>(n_threads) &&
+                    cut.size() == n_cuts;
+    for (int c = 0; measured && c < n_threads; ++c) measured = records[c].seconds > 0 && bounds[c + 1] > bounds[c];
     if (cut.size() != n_cuts) {
       cut.resize(n_cuts);
       for (std::size_t t = 0; t < n_cuts; ++t) cut[t] = static_cast<double>(t) / n_threads;
@@ -209,22 +211,23 @@ struct ThreadChunks {
         const double target = cost[n_threads] * t / n_threads;
         int c = 0;
         while (c + 1 < n_threads && cost[c + 1] < target) ++c;
-        const double width = static_cast<double>(split.bounds[c + 1] - split.bounds[c]);
-        const double at = split.bounds[c] + width * (target - cost[c]) / records[c].seconds;
-        cut[t] = 0.5 * (cut[t] + at / static_cast<double>(split.n));
+        const double width = static_cast<double>(bounds[c + 1] - bounds[c]);
+        const double at = bounds[c] + width * (target - cost[c]) / records[c].seconds;
+        cut[t] = 0.5 * (cut[t] + at / static_cast<double>(bounds[n_threads]));
       }
     }
     for (auto& r : records) r.seconds = 0;
     const std::vector<double>& use = split.pinned.size() == n_cuts ? split.pinned : cut;
-    split.n = n_owned;
-    split.n_threads = n_threads;
-    split.bounds.assign(n_cuts, n_owned);
-    split.bounds[0] = 0;
+    bounds.assign(n_cuts, n_owned);
+    bounds[0] = 0;
     for (int t = 1; t < n_threads; ++t) {
       const double grains = std::round(use[t] * static_cast<double>(n_owned) / kThreadGrain);
       const std::size_t b = static_cast<std::size_t>(std::max(0.0, grains)) * kThreadGrain;
-      split.bounds[t] = std::clamp(b, split.bounds[t - 1], n_owned);
+      bounds[t] = std::clamp(b, bounds[t - 1], n_owned);
     }
+    split.n = n_owned;
+    split.n_threads = n_threads;
+    split.bounds = bounds;
   }
   // ghost_source: Halo::ghost_sources (empty: not known).
   void plan(const NeighborList& nl, std::size_t n_particles, int n_threads,
@@ -239,7 +242,7 @@ struct ThreadChunks {
       else if (home[a] != c) several[a] = 1;
     };
     for (int c = 0; c < n_threads; ++c) {
-      const auto [i0, i1] = static_range(n_owned, c, n_threads);
+      const auto [i0, i1] = owned_range(c);
       for (std::size_t i = i0; i < i1; ++i)
         for (std::uint32_t k = nl.first(i); k < nl.first(i + 1); ++k) {
           touch(i, c);
@@ -259,7 +262,7 @@ struct ThreadChunks {
     }
     shared.assign(n_particles, 0);
     for (int c = 0; c < n_threads; ++c) {
-      const auto [i0, i1] = static_range(n_owned, c, n_threads);
+      const auto [i0, i1] = owned_range(c);
       for (std::size_t i = i0; i < i1; ++i)
         if (several[i]) shared[i] = static_cast<std::uint16_t>(1 + c);
     }
@@ -276,7 +279,7 @@ struct ThreadChunks {
     ghost_refreshers.thread.resize(n_ghosts);
     for (std::size_t g = 0; g < n_ghosts; ++g) {
       int t = ghost_writers.thread[g];
-      if (planned_with_sources) t = ghost_source[g] >= 0 ? chunk_of(n_owned, static_cast<std::size_t>(ghost_source[g])) : 0;
+      if (planned_with_sources) t = ghost_source[g] >= 0 ? chunk_of(static_cast<std::size_t>(ghost_source[g])) : 0;
       ghost_refreshers.thread[g] = static_cast<std::uint16_t>(t);
     }
     plan_boundary_exchange(n_owned, n_threads, plan_reads(nl, n_particles, n_threads));
@@ -302,7 +305,7 @@ struct ThreadChunks {
     imports.assign(n_threads, std::vector<std::vector<std::uint32_t>>(n_threads));
     for (int c = 0; c < n_threads; ++c)
       for (const std::uint32_t a : reads[c]) {
-        const int d = a < n_owned ? chunk_of(n_owned, a) : ghost_refreshers.thread[a - n_owned];
+        const int d = a < n_owned ? chunk_of(a) : ghost_refreshers.thread[a - n_owned];
         imports[c][d].push_back(a);
       }
     exports.resize(n_threads);
@@ -596,7 +599,7 @@ class ContactForceKernel {
             to.clear();
           }
           const auto started = std::chrono::steady_clock::now();  // for the balance
-          const auto [i0, i1] = chunks.owned_range(a.n_owned, c);
+          const auto [i0, i1] = chunks.owned_range(c);
           // This thread's copies, on its own stack: no line that another thread writes.
           Arrays mine = a;
           const Prepared law_mine = law;

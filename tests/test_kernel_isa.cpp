@@ -162,6 +162,29 @@ TEST(KernelIsa, EveryKernelIsBitwiseTheSameForUnevenThreadSplits) {
   owned_split() = OwnedSplit{};
   omp_set_num_threads(saved);
 }
+
+// Two simulations of the same size in one process, taking turns on 2 threads: the second one's
+// plans publish other bounds (a pinned 20/80 split) while the first one's pair list still holds;
+// the first one keeps evaluating with its own plan's bounds and gives the one-thread trajectory.
+TEST(KernelIsa, SimulationsTakingTurnsKeepTheirOwnThreadSplits) {
+  const int saved = omp_get_max_threads();
+  const KernelIsa isa = supported_kernel_isas().back();
+  owned_split() = OwnedSplit{};
+  omp_set_num_threads(1);
+  Simulation alone = ss4096(isa);
+  alone.run(kWarmSteps);
+  omp_set_num_threads(2);
+  Simulation first = ss4096(isa);
+  first.run(kWarmSteps / 2);
+  owned_split().pinned = {0.0, 0.2, 1.0};
+  Simulation second = ss4096(isa);
+  second.run(10);
+  EXPECT_EQ(owned_split().bounds[1], 832u);  // 0.2 of 4096 in grains of 64
+  first.run(kWarmSteps - kWarmSteps / 2);
+  EXPECT_TRUE(test::same_motion_bits(alone.particles(), first.particles()));
+  owned_split() = OwnedSplit{};
+  omp_set_num_threads(saved);
+}
 #endif
 
 // The balance (ThreadChunks::balance) moves the bound half way to where the chunks' measured
@@ -183,10 +206,10 @@ TEST(ThreadBalance, MovesTheBoundHalfWayToEqualMeasuredCost) {
   EXPECT_EQ(chunks.records[0].seconds, 0.0);  // the times start again for the next list
   chunks.balance(1000, 2);  // no new times: the same split
   EXPECT_EQ(owned_split().bounds, (std::vector<std::size_t>{0, 448, 1000}));
-  for (std::size_t i : {0ul, 447ul, 448ul, 999ul}) {
-    chunks.planned_threads = 2;
-    EXPECT_EQ(chunks.chunk_of(1000, i), i < 448 ? 0 : 1) << i;
-  }
+  for (std::size_t i : {0ul, 447ul, 448ul, 999ul}) EXPECT_EQ(chunks.chunk_of(i), i < 448 ? 0 : 1) << i;
+  // The plan keeps its own bounds: what another simulation publishes does not move them.
+  owned_split().bounds = {0, 64, 1000};
+  EXPECT_EQ(chunks.owned_range(0), (std::pair<std::size_t, std::size_t>{0, 448}));
   owned_split() = OwnedSplit{};
 }
 
