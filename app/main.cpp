@@ -43,7 +43,7 @@ struct MpiSession {
 
 // The ranks' domain decomposition that the scene's [parallel] table asks for (serial on 1 rank).
 Domain scene_domain(const SceneConfig& scene, const MpiSession& mpi) {
-  return mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks, scene.balance, scene.shared_memory_halo) : Domain{};
+  return mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks, scene.balance, scene.shared_memory_halo, scene.balance_by_time) : Domain{};
 }
 
 // The run file's /build attributes: the program, and how this run executes it.

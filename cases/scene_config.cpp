@@ -85,6 +85,10 @@ const KeyTable& scene_keys() {
           K::integer("parallel.ranks_z", 0, 0, 1 << 20).means("MPI ranks along z; 0: automatic"),
           K::boolean("parallel.balance", true)
               .means("move the planes between ranks to equal particle counts at each rebuild"),
+          K::choice("parallel.balance_by", "particles", {"particles", "time"})
+              .means("what the balance equalises: the ranks' particle counts (the planes depend on the positions "
+                     "alone), or their measured work time (a slower core or a denser region gets fewer particles; "
+                     "runs on the same ranks then agree to round-off, not bitwise)"),
           K::boolean("parallel.shared_memory_halo", true)
               .means("halo messages through MPI-3 shared memory when all ranks share a node"),
           K::choice("parallel.kernel", "auto", {"auto", "scalar", "sse2", "avx2", "avx512"})
@@ -317,6 +321,7 @@ void read_time(Config& cfg, SceneConfig& s) {
   for (int d = 0; d < 3; ++d)
     s.ranks[d] = static_cast<int>(k.integer(std::string("parallel.ranks_") + "xyz"[d]));
   s.balance = k.flag("parallel.balance");
+  s.balance_by_time = k.choice("parallel.balance_by") == "time";
   s.shared_memory_halo = k.flag("parallel.shared_memory_halo");
   s.kernel = read_kernel_isa(k);
   s.skin = s.particles.mean_diameter * k.number("neighbor.skin_over_diameter");

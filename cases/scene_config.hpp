@@ -57,6 +57,7 @@ struct SceneConfig {
   bool velocity_predictor = true;
   std::array<int, 3> ranks{0, 0, 0};  // MPI ranks per axis, 0 = automatic (MPI_Dims_create)
   bool balance = true;                // move the ranks' planes to equal particle counts (Domain::balance)
+  bool balance_by_time = false;       // ... to equal measured work times instead (parallel.balance_by)
   bool shared_memory_halo = true;     // halo messages through shared memory on one node (SharedMailbox)
   KernelIsa kernel = best_kernel_isa();  // the pair kernel's instruction set (parallel.kernel)
 

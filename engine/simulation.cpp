@@ -1,6 +1,7 @@
 #include "engine/simulation.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <numbers>
 #include <stdexcept>
 
@@ -11,6 +12,11 @@
 namespace rheodem {
 
 namespace {
+
+using WorkClock = std::chrono::steady_clock;
+double seconds_since(WorkClock::time_point t0) {
+  return std::chrono::duration<double>(WorkClock::now() - t0).count();
+}
 
 // The elastic energy of the listed contacts, and (links) the contacts as Simulation::contact_links
 // lists them, from the same pass over the pairs.
@@ -91,7 +97,7 @@ void Simulation::rebuild() {
   for (auto& c : contributions_) c->stash_histories(p_);
   p_.drop_ghosts();
   wrap_owned(p_, cell_);  // in a wedge: rotates spins and the stashed histories too
-  domain_.balance(p_.x, p_.n_owned, cell_.length(), halo_width_);
+  domain_.balance(p_.x, p_.n_owned, cell_.length(), halo_width_, balance_weight());
   migrate(p_, domain_, cell_.length());
   p_.permute(NeighborList::spatial_order(p_, domain_.lo(cell_.length()), domain_.hi(cell_.length()), halo_width_));
   cell_.start_halo_build();
@@ -108,6 +114,20 @@ void Simulation::rebuild() {
   // The threads' plan now, not at the first force evaluation: the halo refresh before it
   // already uses it (which thread refreshes each ghost: the owner of its source).
   if (omp_threads() > 1) buffer_.chunks.plan(nl_, p_.size(), omp_threads(), halo_.ghost_sources(domain_.rank()));
+}
+
+// Every rank rebuilds at the same step, so all of them have a measurement or none has; the
+// estimate follows each interval half way, so that one interval's jitter (a descheduled core)
+// moves the planes by half of what it would.
+double Simulation::balance_weight() {
+  if (!domain_.balances_by_time()) return 1.0;
+  if (work_steps_ > 0 && p_.n_owned > 0) {
+    const double measured = work_scale_ * work_seconds_ / (static_cast<double>(work_steps_) * p_.n_owned);
+    work_per_particle_step_ = work_per_particle_step_ > 0 ? 0.5 * (work_per_particle_step_ + measured) : measured;
+  }
+  work_seconds_ = 0;
+  work_steps_ = 0;
+  return work_per_particle_step_ > 0 ? work_per_particle_step_ : 1.0;
 }
 
 // Could a pair that is not listed have come into contact since the build? Relative to the mean
@@ -136,6 +156,7 @@ void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
   const std::size_t n_owned = owned_forces_reset ? 0 : p_.n_owned, n_ghosts = p_.size() - p_.n_owned;
   const bool fill_records = buffer_.records_wanted;
   if (fill_records) buffer_.records.resize(p_.size());
+  const WorkClock::time_point work_start = WorkClock::now();  // the local work, for the time balance
 #pragma omp parallel
   {
     const auto [i0, i1] = this_thread_range(n_owned);
@@ -167,6 +188,7 @@ void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
   }
   kernel_(p_, nl_, contact_, dt_, sums_, buffer_);
   pair_forces_step_ = buffer_.keep ? completes : -1;
+  work_seconds_ += seconds_since(work_start);
   halo_.reverse_forces(p_, cell_, domain_);
   for (auto& c : contributions_) c->add_forces(*this);
   if (want_sums) {
@@ -371,6 +393,7 @@ void Simulation::advance(bool may_defer) {
   initialise();
   // After set_velocity_predictor (never while a final kick is pending): size or drop v_half.
   if (p_.half_step != predict_) p_.keep_half_step(predict_);
+  const WorkClock::time_point kick_start = WorkClock::now();
   kinetic_wanted_ = controls_need_stress();
   if (predict_) {
     if (final_kick_pending_) kick_drift_and_predict<true>(0.5 * dt_, dt_);
@@ -380,6 +403,8 @@ void Simulation::advance(bool may_defer) {
     else kick_and_drift(0.5 * dt_, dt_);
   }
   final_kick_pending_ = false;
+  work_seconds_ += seconds_since(kick_start);
+  ++work_steps_;
   cell_.advance(dt_);
   for (auto& c : controls_) c->apply(*this, dt_);
   if (pair_list_outdated()) rebuild();

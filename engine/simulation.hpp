@@ -205,8 +205,15 @@ class Simulation {
   // Changes box length d to L, moving particles affinely (x_d scaled about 0). Along y in
   // shear, v_x changes by gamma_dot * (change of y), so velocity fluctuations are kept.
   void remap_length(int d, double L);
+  // Tests: this rank's measured work counts `factor` times in the ranks' time balance
+  // (parallel.balance_by = "time"), as if its core were that much slower.
+  void scale_measured_work(double factor) { work_scale_ = factor; }
 
  private:
+  // This rank's cost per owned particle for Domain::balance: 1 (balance the particle counts),
+  // or, with parallel.balance_by = "time", its measured seconds of local work (integrator and
+  // pair forces, no waits) per particle and step, averaged over the last rebuild intervals.
+  double balance_weight();
   void rebuild();
   bool pair_list_outdated() const;
   // owned_forces_reset: the owned particles' forces hold gravity and their torques zero already
@@ -258,6 +265,12 @@ class Simulation {
   // From kick_drift_and_predict to the final half kick, p_.v and p_.w hold the predicted
   // velocities and p_.v_half, p_.w_half the integrator's (what the kinetic stress reads).
   bool velocities_predicted_ = false;
+  // The ranks' time balance: seconds of local work and steps since the last rebuild, and the
+  // running estimate of seconds per particle-step (0: none yet).
+  double work_seconds_ = 0;
+  long work_steps_ = 0;
+  double work_per_particle_step_ = 0;
+  double work_scale_ = 1;
 
   std::function<void(Particles&, NeighborList&, const ContactParams&, double, ContactSums&, KernelBuffers&)> kernel_;
   std::function<double(const Particles&, const NeighborList&, const ContactParams&,

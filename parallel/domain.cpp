@@ -7,8 +7,8 @@
 
 namespace rheodem {
 
-Domain::Domain(MPI_Comm comm, std::array<int, 3> dims, bool balancing, bool shared_memory_halo)
-    : comm_(comm), balancing_(balancing), shared_memory_halo_(shared_memory_halo) {
+Domain::Domain(MPI_Comm comm, std::array<int, 3> dims, bool balancing, bool shared_memory_halo, bool by_time)
+    : comm_(comm), balancing_(balancing), by_time_(by_time), shared_memory_halo_(shared_memory_halo) {
   MPI_Comm_rank(comm, &rank_);
   MPI_Comm_size(comm, &size_);
   int d[3] = {dims[0], dims[1], dims[2]};
@@ -39,18 +39,18 @@ int Domain::owner_of(const Vec3& x, const Vec3& box) const {
   return rank_of({slab_of(x.x / box.x, 0), slab_of(x.y / box.y, 1), slab_of(x.z / box.z, 2)});
 }
 
-// A histogram of the coordinate along each split axis (counts are exact in doubles), summed
-// over ranks; each plane goes where the cumulative count reaches its share, interpolated
-// within its bin, then is held min_width clear of its neighbours (an equal split when the box
-// is too short for that).
-void Domain::balance(const std::vector<Vec3>& x, std::size_t n, const Vec3& box, double min_width) {
+// A histogram of the coordinate along each split axis (counts, or weights, summed over ranks;
+// counts of 1 are exact in doubles); each plane goes where the cumulative count reaches its
+// share, interpolated within its bin, then is held min_width clear of its neighbours (an equal
+// split when the box is too short for that).
+void Domain::balance(const std::vector<Vec3>& x, std::size_t n, const Vec3& box, double min_width, double weight) {
   if (!balancing_ || !parallel()) return;
   constexpr int kBins = 512;
   for (int d = 0; d < 3; ++d) {
     if (dims_[d] == 1) continue;
     std::vector<double> count(kBins, 0.0);
     for (std::size_t i = 0; i < n; ++i)
-      count[std::clamp(static_cast<int>(std::floor(x[i][d] / box[d] * kBins)), 0, kBins - 1)] += 1;
+      count[std::clamp(static_cast<int>(std::floor(x[i][d] / box[d] * kBins)), 0, kBins - 1)] += weight;
     sum_in_place(count.data(), kBins);
     double total = 0;
     for (double c : count) total += c;

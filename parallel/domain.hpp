@@ -22,7 +22,9 @@ class Domain {
   Domain() = default;  // serial, no MPI
   // dims: ranks per axis, 0 = let MPI_Dims_create choose. shared_memory_halo: the halo's
   // messages may go through shared memory when all ranks share a node (parallel/shared_mailbox).
-  Domain(MPI_Comm comm, std::array<int, 3> dims, bool balancing = true, bool shared_memory_halo = true);
+  // by_time: balance() is to be given each rank's measured seconds per particle (parallel.balance_by).
+  Domain(MPI_Comm comm, std::array<int, 3> dims, bool balancing = true, bool shared_memory_halo = true,
+         bool by_time = false);
 
   bool parallel() const { return size_ > 1; }
   int rank() const { return rank_; }
@@ -49,8 +51,13 @@ class Domain {
   // Collective. With balancing on, moves the grid's planes along every axis split over several
   // ranks to the quantiles of the particles' coordinates along it (all ranks' owned particles
   // x[0, n)), so that each slab holds 1/dims of them, keeping every slab at least min_width
-  // wide. The planes depend only on the set of positions, not on which rank holds which.
-  void balance(const std::vector<Vec3>& x, std::size_t n, const Vec3& box, double min_width);
+  // wide. Each of this rank's particles counts `weight` (every rank passes its own): 1 balances
+  // the particle counts, and the planes then depend only on the set of positions, not on which
+  // rank holds which; a rank's measured seconds per particle balances the ranks' times instead
+  // (balances_by_time()), so that a slower core or a denser region gets fewer particles.
+  void balance(const std::vector<Vec3>& x, std::size_t n, const Vec3& box, double min_width, double weight = 1.0);
+  // parallel.balance_by = "time": the caller passes its measured cost per particle as the weight.
+  bool balances_by_time() const { return balancing_ && by_time_; }
   // The grid's planes along axis d, as fractions of the box: dims[d] + 1 values from 0 to 1.
   const std::vector<double>& planes(int d) const { return planes_[d]; }
 
@@ -67,6 +74,7 @@ class Domain {
   std::array<int, 3> dims_{1, 1, 1}, coords_{0, 0, 0};
   std::array<std::vector<double>, 3> planes_{{{0.0, 1.0}, {0.0, 1.0}, {0.0, 1.0}}};
   bool balancing_ = false;
+  bool by_time_ = false;
   bool shared_memory_halo_ = false;
 };
 

@@ -220,6 +220,58 @@ TEST(Parallel, BalancedPlaneSplitsAnUnevenClusterInHalvesAndSurvivesACheckpoint)
   EXPECT_TRUE(states_agree(gather_state(parallel), gather_state(resumed), 0.0)) << "bitwise";
 }
 
+// Weighted balance: rank 0 holds particles spread evenly over [0, L/2) that count 3 each, rank
+// 1 as many over [L/2, L) that count 1: half the total weight lies below x = L/3, where the
+// plane must go (to the histogram's resolution), not at the median L/2.
+TEST(Parallel, WeightedBalancePutsThePlaneAtHalfTheTotalWeight) {
+  const Vec3 box{6.0, 2.0, 2.0};
+  Domain dom(MPI_COMM_WORLD, {2, 1, 1}, /*balancing=*/true, /*shared_memory_halo=*/false, /*by_time=*/true);
+  EXPECT_TRUE(dom.balances_by_time());
+  const int n = 3000;
+  std::vector<Vec3> x;
+  for (int i = 0; i < n; ++i) x.push_back({(world_rank() + (i + 0.5) / n) * 0.5 * box.x, 1.0, 1.0});
+  dom.balance(x, x.size(), box, 0.5, world_rank() == 0 ? 3.0 : 1.0);
+  EXPECT_NEAR(dom.planes(0)[1], 1.0 / 3.0, 1.0 / 512);
+  dom.balance(x, x.size(), box, 0.5, 1.0);
+  EXPECT_NEAR(dom.planes(0)[1], 0.5, 1.0 / 512) << "equal weights: the median";
+}
+
+// parallel.balance_by = "time": a rank whose measured work counts 4 times per particle (as on
+// a core 4 times slower) ends up with fewer particles than the other, after a few rebuilds,
+// while the run stays the serial trajectory to round-off (the planes change no physics).
+TEST(Parallel, TimeBalanceGivesTheSlowerRankFewerParticles) {
+  const double rate = 1.0, tc = contact_time();
+  auto make = [&](Domain dom) {
+    Packing pk = dense_scene(21);
+    PeriodicCell cell(pk.box, {true, true, true});
+    cell.enable_lees_edwards(rate, 0.3 * pk.box.x);
+    for (std::size_t i = 0; i < pk.particles.n_owned; ++i) pk.particles.v[i].x += rate * pk.particles.x[i].y;
+    Simulation sim(std::move(pk.particles), cell, frictional(), tc / 50, 0.1, dom);
+    sim.set_streaming_profile(rate);
+    return sim;
+  };
+  Simulation serial = make(Domain{});
+  Simulation parallel = make(Domain(MPI_COMM_WORLD, {2, 1, 1}, true, true, /*by_time=*/true));
+  if (world_rank() == 0) parallel.scale_measured_work(4.0);
+  const long n = serial.global_count();
+  for (int s = 0; s < 300; ++s) {
+    serial.step();
+    parallel.step();
+    ASSERT_EQ(parallel.global_count(), n) << "step " << s;
+  }
+  EXPECT_GT(parallel.neighbors().n_rebuilds(), 4u);
+  // Equal costs per particle would give rank 0 a fifth; timing noise of the two cores moves that.
+  const double share = static_cast<double>(parallel.particles().n_owned) / n;
+  if (world_rank() == 0) {
+    EXPECT_LT(share, 0.4) << "the slower rank keeps " << share << " of the particles";
+  } else {
+    EXPECT_GT(share, 0.6);
+  }
+  test::Difference dx;
+  EXPECT_TRUE(states_agree(gather_state(serial), gather_state(parallel), 1e-10 * serial.cell().length().x, 6, &dx));
+  if (world_rank() == 0) std::printf("time balance: rank 0 holds %.3f of the particles, state difference %.2e\n", share, dx.largest);
+}
+
 // The halo's shared-memory mailbox delivers every message intact, round after round, with the
 // sizes changing between rounds (as after a rebuild), and falls back to MPI for messages that
 // do not fit its window: contents that name round, sender and position, so that a stale or
