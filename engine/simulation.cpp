@@ -116,18 +116,29 @@ void Simulation::rebuild() {
   if (omp_threads() > 1) buffer_.chunks.plan(nl_, p_.size(), omp_threads(), halo_.ghost_sources(domain_.rank()));
 }
 
-// Every rank rebuilds at the same step, so all of them have a measurement or none has; the
-// estimate follows each interval half way, so that one interval's jitter (a descheduled core)
-// moves the planes by half of what it would.
+// Every rank rebuilds at the same step, so all of them have a measurement or none has. The
+// median step of the interval: a step in which the core was taken away (another process, an
+// interrupt) does not count, while a slower core or a denser region slows every step. The
+// estimate then follows each interval half way.
 double Simulation::balance_weight() {
   if (!domain_.balances_by_time()) return 1.0;
-  if (work_steps_ > 0 && p_.n_owned > 0) {
-    const double measured = work_scale_ * work_seconds_ / (static_cast<double>(work_steps_) * p_.n_owned);
+  if (!step_work_.empty() && p_.n_owned > 0) {
+    auto mid = step_work_.begin() + static_cast<std::ptrdiff_t>(step_work_.size() / 2);
+    std::nth_element(step_work_.begin(), mid, step_work_.end());
+    const double measured = work_scale_ * *mid / static_cast<double>(p_.n_owned);
     work_per_particle_step_ = work_per_particle_step_ > 0 ? 0.5 * (work_per_particle_step_ + measured) : measured;
   }
-  work_seconds_ = 0;
-  work_steps_ = 0;
+  step_work_.clear();
   return work_per_particle_step_ > 0 ? work_per_particle_step_ : 1.0;
+}
+
+void Simulation::record_step_work() {
+  if (domain_.balances_by_time()) {
+    // A list that is not rebuilt for a long time (a resting packing) keeps the newest steps.
+    if (step_work_.size() >= 4096) step_work_.erase(step_work_.begin(), step_work_.begin() + 2048);
+    step_work_.push_back(work_seconds_);
+  }
+  work_seconds_ = 0;
 }
 
 // Could a pair that is not listed have come into contact since the build? Relative to the mean
@@ -404,12 +415,12 @@ void Simulation::advance(bool may_defer) {
   }
   final_kick_pending_ = false;
   work_seconds_ += seconds_since(kick_start);
-  ++work_steps_;
   cell_.advance(dt_);
   for (auto& c : controls_) c->apply(*this, dt_);
   if (pair_list_outdated()) rebuild();
   halo_.update(p_, cell_, domain_, buffer_.chunks.ghost_refreshers);
   compute_forces(sums_wanted_next_step(), /*owned_forces_reset=*/predict_);
+  record_step_work();
   time_ += dt_;
   ++step_;
   if (may_defer && !observers_read_particles()) final_kick_pending_ = true;

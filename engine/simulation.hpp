@@ -212,8 +212,9 @@ class Simulation {
  private:
   // This rank's cost per owned particle for Domain::balance: 1 (balance the particle counts),
   // or, with parallel.balance_by = "time", its measured seconds of local work (integrator and
-  // pair forces, no waits) per particle and step, averaged over the last rebuild intervals.
+  // pair forces, no waits) per particle in the median step of each rebuild interval, averaged.
   double balance_weight();
+  void record_step_work();  // the step's work seconds into step_work_ (with the time balance)
   void rebuild();
   bool pair_list_outdated() const;
   // owned_forces_reset: the owned particles' forces hold gravity and their torques zero already
@@ -265,10 +266,10 @@ class Simulation {
   // From kick_drift_and_predict to the final half kick, p_.v and p_.w hold the predicted
   // velocities and p_.v_half, p_.w_half the integrator's (what the kinetic stress reads).
   bool velocities_predicted_ = false;
-  // The ranks' time balance: seconds of local work and steps since the last rebuild, and the
-  // running estimate of seconds per particle-step (0: none yet).
+  // The ranks' time balance: seconds of local work in this step, per step since the last
+  // rebuild, and the running estimate of seconds per particle-step (0: none yet).
   double work_seconds_ = 0;
-  long work_steps_ = 0;
+  std::vector<double> step_work_;
   double work_per_particle_step_ = 0;
   double work_scale_ = 1;
 
