@@ -45,19 +45,21 @@ Packing dense_scene(std::uint64_t seed) {
 using rheodem::test::gather_state;
 using rheodem::test::states_agree;
 
+// The dense packing under Lees-Edwards shear at rate 1 (streaming profile set), on `dom`.
+Simulation sheared_dense_scene(Domain dom) {
+  const double rate = 1.0;
+  Packing pk = dense_scene(21);
+  PeriodicCell cell(pk.box, {true, true, true});
+  cell.enable_lees_edwards(rate, 0.3 * pk.box.x);
+  for (std::size_t i = 0; i < pk.particles.n_owned; ++i) pk.particles.v[i].x += rate * pk.particles.x[i].y;
+  Simulation sim(std::move(pk.particles), cell, frictional(), contact_time() / 50, 0.1, dom);
+  sim.set_streaming_profile(rate);
+  return sim;
+}
+
 void compare_with_serial(std::array<int, 3> dims) {
-  const double rate = 1.0, tc = contact_time();
-  auto make = [&](Domain dom) {
-    Packing pk = dense_scene(21);
-    PeriodicCell cell(pk.box, {true, true, true});
-    cell.enable_lees_edwards(rate, 0.3 * pk.box.x);
-    for (std::size_t i = 0; i < pk.particles.n_owned; ++i) pk.particles.v[i].x += rate * pk.particles.x[i].y;
-    Simulation sim(std::move(pk.particles), cell, frictional(), tc / 50, 0.1, dom);
-    sim.set_streaming_profile(rate);
-    return sim;
-  };
-  Simulation serial = make(Domain{});
-  Simulation parallel = make(Domain(MPI_COMM_WORLD, dims));
+  Simulation serial = sheared_dense_scene(Domain{});
+  Simulation parallel = sheared_dense_scene(Domain(MPI_COMM_WORLD, dims));
   const long n = serial.global_count();
   for (int s = 0; s < 200; ++s) {
     serial.step();
@@ -240,18 +242,8 @@ TEST(Parallel, WeightedBalancePutsThePlaneAtHalfTheTotalWeight) {
 // a core 4 times slower) ends up with fewer particles than the other, after a few rebuilds,
 // while the run stays the serial trajectory to round-off (the planes change no physics).
 TEST(Parallel, TimeBalanceGivesTheSlowerRankFewerParticles) {
-  const double rate = 1.0, tc = contact_time();
-  auto make = [&](Domain dom) {
-    Packing pk = dense_scene(21);
-    PeriodicCell cell(pk.box, {true, true, true});
-    cell.enable_lees_edwards(rate, 0.3 * pk.box.x);
-    for (std::size_t i = 0; i < pk.particles.n_owned; ++i) pk.particles.v[i].x += rate * pk.particles.x[i].y;
-    Simulation sim(std::move(pk.particles), cell, frictional(), tc / 50, 0.1, dom);
-    sim.set_streaming_profile(rate);
-    return sim;
-  };
-  Simulation serial = make(Domain{});
-  Simulation parallel = make(Domain(MPI_COMM_WORLD, {2, 1, 1}, true, true, /*by_time=*/true));
+  Simulation serial = sheared_dense_scene(Domain{});
+  Simulation parallel = sheared_dense_scene(Domain(MPI_COMM_WORLD, {2, 1, 1}, true, true, /*by_time=*/true));
   if (world_rank() == 0) parallel.scale_measured_work(4.0);
   const long n = serial.global_count();
   for (int s = 0; s < 300; ++s) {
