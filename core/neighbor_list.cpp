@@ -57,7 +57,11 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
 
   // The partners of owned particle i, in cell order: appended to `out`. The three cells of a
   // row along x are adjacent in member order, so each (dy, dz) is one run of members. A partner
-  // must have the higher id and lie within the cut-off. Both tests are made for every member
+  // must lie within the cut-off and come before i in memory (an owned particle: lower index) or
+  // have the higher id (a ghost: the rule the ranks share, header). So the pair loop meets each
+  // particle first as the owner of its pairs, in memory order, and as a partner only after that:
+  // at 262144 particles its lines are then still in cache where a partner of higher index would
+  // be a first touch out of order (docs/performance.md, "Cost against system size"). Both tests are made for every member
   // and the member is written to `found` whether it passes or not, the count advancing only if
   // it does: no branch on the outcome, which is a coin flip for the branch predictor (most
   // members of the 27 cells lie beyond the cut-off, in no predictable order).
@@ -91,8 +95,9 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
         for (std::uint32_t m = cell_first[row + x0]; m < m1; ++m) {
           const double cut = ri + member_r[m] + skin;
           const Vec3 d = member_x[m] - xi;
-          const bool keep = (norm2(d) < cut * cut) & (member_id[m] > id_i);
-          into[n_found] = member[m];
+          const std::uint32_t a = member[m];
+          const bool keep = (norm2(d) < cut * cut) & (a < n_owned ? a < i : member_id[m] > id_i);
+          into[n_found] = a;
           n_found += keep;
         }
       }
@@ -251,42 +256,64 @@ void NeighborList::renumber_ghost_partners(std::size_t n_owned, const std::vecto
     if (j >= n_owned) j = slot[j - n_owned];
 }
 
+// A history is stored with the particle of lower id, as seen from it (Particles::history_store),
+// whichever of the two the list holds the pair at: the store does not depend on the order of
+// the particles in memory, and travels with that particle to its next rank. The tangential
+// spring is odd under exchanging the two particles (it integrates the relative tangential
+// velocity); the rolling and torsion springs and the largest overlap are even.
+namespace {
+ContactHistory seen_from_partner(ContactHistory h) {
+  h.tangential_spring = -1.0 * h.tangential_spring;
+  return h;
+}
+}  // namespace
+
 void NeighborList::stash_histories(Particles& p) const {
-  p.history_first.assign(p.n_owned + 1, 0);
-  p.history_store.clear();
   const std::size_t n_listed = first_.empty() ? 0 : std::min(p.n_owned, first_.size() - 1);
-  for (std::size_t i = 0; i < p.n_owned; ++i) {
-    if (i < n_listed) {
-      for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k) {
-        if (!touching_[k]) continue;  // not in contact: a fresh history (cleared when it broke)
-        const ContactHistory h = history(k);
-        if (h.is_fresh()) continue;
-        p.history_store.push_back({p.id[partner_[k]], h});
-      }
+  // The particle that keeps pair k's history, or -1 for none (not in contact, or fresh).
+  auto keeper = [&](std::size_t i, std::uint32_t k) -> std::int64_t {
+    if (!touching_[k] || history(k).is_fresh()) return -1;
+    const std::uint32_t j = partner_[k];
+    return p.id[j] < p.id[i] ? static_cast<std::int64_t>(j) : static_cast<std::int64_t>(i);
+  };
+  p.history_first.assign(p.n_owned + 1, 0);
+  for (std::size_t i = 0; i < n_listed; ++i)
+    for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k)
+      if (const std::int64_t at = keeper(i, k); at >= 0) ++p.history_first[at + 1];
+  for (std::size_t i = 0; i < p.n_owned; ++i) p.history_first[i + 1] += p.history_first[i];
+  p.history_store.resize(p.history_first[p.n_owned]);
+  std::vector<std::uint32_t> fill(p.history_first.begin(), p.history_first.end() - 1);
+  for (std::size_t i = 0; i < n_listed; ++i)
+    for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k) {
+      const std::int64_t at = keeper(i, k);
+      if (at < 0) continue;
+      const std::uint32_t j = partner_[k];
+      p.history_store[fill[at]++] = static_cast<std::size_t>(at) == i ? StoredHistory{p.id[j], history(k)}
+                                                                       : StoredHistory{p.id[i], seen_from_partner(history(k))};
     }
-    p.history_first[i + 1] = static_cast<std::uint32_t>(p.history_store.size());
-  }
 }
 
-// Each thread restores the pairs of its range of particles (a pair belongs to its owner i).
+// Each thread restores the pairs of its range of particles (a pair belongs to its owner i); the
+// history of a pair listed at the particle of higher id lies with its partner (owned: only ghost
+// partners follow the id rule).
 void NeighborList::restore_histories(const Particles& p) {
   if (p.history_first.size() != p.n_owned + 1) return;  // nothing stashed
 #pragma omp parallel
   {
     const auto [i0, i1] = this_thread_range(p.n_owned);
-    for (std::size_t i = i0; i < i1; ++i) {
-      const std::uint32_t h0 = p.history_first[i], h1 = p.history_first[i + 1];
-      if (h0 == h1) continue;
+    for (std::size_t i = i0; i < i1; ++i)
       for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k) {
-        const std::int64_t gid = p.id[partner_[k]];
-        for (std::uint32_t h = h0; h < h1; ++h)
+        const std::uint32_t j = partner_[k];
+        const bool kept_here = p.id[i] < p.id[j];
+        const std::size_t keeper = kept_here ? i : j, other = kept_here ? j : i;
+        const std::int64_t gid = p.id[other];
+        for (std::uint32_t h = p.history_first[keeper]; h < p.history_first[keeper + 1]; ++h)
           if (p.history_store[h].partner == gid) {
-            set_history(k, p.history_store[h].history);
+            set_history(k, kept_here ? p.history_store[h].history : seen_from_partner(p.history_store[h].history));
             touching_[k] = 1;
             break;
           }
       }
-    }
   }
 }
 

@@ -1,8 +1,10 @@
 #pragma once
 // Verlet pair list built from linked cells over owned particles and their ghosts.
 //
-// - Half list: a pair (i, j) is stored once, at the particle with the lower global id, which
-//   must be owned; j may be owned or a ghost. The same rule decides which rank computes a pair.
+// - Half list: a pair (i, j) is stored once. A pair of two owned particles is stored at the one
+//   of higher index (its partner comes earlier in memory); a pair of an owned particle and a
+//   ghost at the owned one where it has the lower global id, the rule that decides which rank
+//   computes a pair across ranks (or which image's pair across a periodic face).
 // - Per-pair cut-off r_i + r_j + skin, so a wide size distribution (w = 3) costs what its
 //   actual neighbours cost, not what a cell sized by the largest particle would suggest.
 // - Rebuilt only when a pair not listed could have come into contact (Simulation decides, from
@@ -47,7 +49,8 @@ class NeighborList {
   std::vector<std::uint8_t> ghosts_in_pairs(std::size_t n_owned, std::size_t n_ghosts) const;
   void renumber_ghost_partners(std::size_t n_owned, const std::vector<std::uint32_t>& slot);
 
-  // Moves the active histories into p.history_* (keyed by partner id), and back.
+  // Moves the active histories into p.history_* (with the particle of lower id, keyed by the
+  // partner's id), and back.
   void stash_histories(Particles& p) const;
   void restore_histories(const Particles& p);
 

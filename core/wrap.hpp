@@ -3,10 +3,11 @@
 // of its position. Across a wedge face the particle is rotated, and so is its spin and every
 // contact history it carries.
 //
-// Which frame a stored spring lives in: a pair is evaluated, and its history stored, at the
-// particle with the lower global id (i), with i at its own position and the partner j wherever
-// its copy near i is (j itself, or a rotated image of j). The springs are therefore vectors of
-// i's frame. When i is wrapped by a rotation R, the contact is seen from then on from R x_i,
+// Which frame a stored spring lives in: a pair's history is stored with the particle of lower
+// global id (i), as seen from i, with i at its own position and the partner j wherever its copy
+// near i is (j itself, or a rotated image of j). The springs are therefore vectors of i's frame
+// (a pair of two owned particles is evaluated at either, in the frame they share; the stash
+// turns it to i's view, NeighborList::stash_histories). When i is wrapped by a rotation R, the contact is seen from then on from R x_i,
 // with the partner's copy rotated by R too: the springs turn with i (R xi). When j is wrapped,
 // i's frame does not change (the contact just uses another copy of j): nothing to do.
 // Histories are stashed in Particles::history_store before wrapping (Simulation::rebuild), so

@@ -77,7 +77,7 @@ TEST(CoarseGraining, ContactStressIsTheLineIntegralOfTheKernel) {
     ASSERT_EQ(contacts.size(), 1u);
     const Vec3 f = contacts[0].force, r = contacts[0].branch;
     ASSERT_GT(norm(f), 0);
-    // The contact's two ends, in the order of the record (i is the particle with the lower id).
+    // The contact's two ends, in the order of the record (i: the particle whose pair list holds it).
     const Vec3 xi = sim.particles().x[contacts[0].i];
     const double norm3 = cg::Kernel(k, w, 3).value(0) / shape_value(k, w, 0);
     const double norm1 = cg::Kernel(k, w, 1).value(0) / shape_value(k, w, 0);

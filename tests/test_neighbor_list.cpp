@@ -245,3 +245,93 @@ TEST(NeighborList, NoContactMissedBetweenRebuildsUnderShearAndRemap) {
   EXPECT_GT(compared_contacts, 1500L * 400) << "the overlapping packing must be dense";
   EXPECT_GE(rebuilds, 5) << "the test must cross rebuilds";
 }
+
+// The pair loop's cache order (core/neighbor_list.hpp): a pair of two owned particles is listed
+// at the one later in memory, a pair with a ghost at the owned particle where it has the lower
+// id (the rule ranks share: a pair across a rank boundary is computed once).
+TEST(NeighborList, PairsAreListedAtTheLaterOwnedParticleOrTheLowerIdWithAGhost) {
+  Vec3 box;
+  Particles p = polydisperse_gas(2.0, 0.35, 3, box);
+  // Memory order unrelated to the ids, as after a spatial sort.
+  std::vector<std::uint32_t> order(p.n_owned);
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<std::uint32_t>(i);
+  std::shuffle(order.begin(), order.end(), std::mt19937_64(4));
+  p.permute(order);
+  PeriodicCell cell(box, {true, true, true});
+  double r_max = 0;
+  for (double r : p.radius) r_max = std::max(r_max, r);
+  const double skin = 0.15, width = 2 * r_max + skin;
+  Halo halo;
+  halo.build(p, cell, Domain{}, width);
+  NeighborList nl(skin);
+  nl.build(p, Vec3{-width, -width, -width}, cell.length() + Vec3{width, width, width});
+  long owned_pairs = 0, ghost_pairs = 0;
+  for (std::size_t i = 0; i < p.n_owned; ++i)
+    for (std::uint32_t k = nl.first(i); k < nl.first(i + 1); ++k) {
+      const std::size_t j = nl.partner(k);
+      if (j < p.n_owned) {
+        EXPECT_LT(j, i) << "owned pair listed at the earlier particle";
+        ++owned_pairs;
+      } else {
+        EXPECT_GT(p.id[j], p.id[i]) << "pair with a ghost listed at the higher id";
+        ++ghost_pairs;
+      }
+    }
+  EXPECT_GT(owned_pairs, 1000);
+  EXPECT_GT(ghost_pairs, 100);
+}
+
+// A contact's history is stored with the particle of lower id, as seen from it, whichever
+// particle lists the pair; after the particles change order (a rebuild's sort) the other one may
+// list it, and must get the same history from its own view: the tangential spring, which
+// integrates the relative tangential velocity, with the opposite sign; the rolling and torsion
+// springs and the largest overlap unchanged (both factors of their velocities change sign).
+TEST(NeighborList, HistoryFollowsThePairWhicheverParticleListsIt) {
+  Particles p;
+  p.add(9, 0.5, 1.0, {2.0, 2.0, 2.0});
+  p.add(5, 0.5, 1.0, {2.9, 2.1, 2.0});
+  p.add(7, 0.5, 1.0, {2.1, 2.9, 2.05});  // touches id 9 only
+  const ContactHistory h{{0.01, -0.02, 0.003}, {0.004, 0.005, -0.006}, 0.007, 0.02};
+  auto same = [](const Vec3& a, const Vec3& b) { return a.x == b.x && a.y == b.y && a.z == b.z; };
+  auto only_pair = [](const NeighborList& nl, const Particles& q, std::int64_t a, std::int64_t b) {
+    for (std::size_t i = 0; i < q.n_owned; ++i)
+      for (std::uint32_t k = nl.first(i); k < nl.first(i + 1); ++k)
+        if (std::minmax(q.id[i], q.id[nl.partner(k)]) == std::minmax(a, b)) return std::pair<std::size_t, std::uint32_t>{i, k};
+    ADD_FAILURE() << "pair " << a << "-" << b << " not listed";
+    return std::pair<std::size_t, std::uint32_t>{0, 0};
+  };
+  const Vec3 lo{0, 0, 0}, hi{5, 5, 5};
+  NeighborList nl(0.1);
+  nl.build(p, lo, hi);
+  auto [i, k] = only_pair(nl, p, 9, 5);
+  ASSERT_EQ(p.id[i], 5) << "listed at the later particle, id 5";  // its view is the lower id's
+  nl.set_history(k, h);
+  nl.touching(k) = 1;
+  nl.stash_histories(p);
+  ASSERT_EQ(p.history_store.size(), 1u);
+  EXPECT_EQ(p.history_first[1] - p.history_first[0], 0u);  // id 9 keeps nothing
+  EXPECT_EQ(p.history_store[0].partner, 9);
+  EXPECT_TRUE(same(p.history_store[0].history.tangential_spring, h.tangential_spring));
+
+  // Reverse the order: id 9 is now the later particle and lists the pair, from its own view.
+  p.permute({2, 1, 0});
+  nl.build(p, lo, hi);
+  std::tie(i, k) = only_pair(nl, p, 9, 5);
+  ASSERT_EQ(p.id[i], 9);
+  nl.restore_histories(p);
+  ASSERT_TRUE(nl.is_touching(k));
+  const ContactHistory got = nl.history(k);
+  EXPECT_TRUE(same(got.tangential_spring, -1.0 * h.tangential_spring));
+  EXPECT_TRUE(same(got.rolling_spring, h.rolling_spring));
+  EXPECT_EQ(got.torsion_spring, h.torsion_spring);
+  EXPECT_EQ(got.max_overlap, h.max_overlap);
+  // The untouched pair 9-7 stays fresh.
+  std::tie(i, k) = only_pair(nl, p, 9, 7);
+  EXPECT_FALSE(nl.is_touching(k));
+
+  // Stashed again from id 9's view, it is back with id 5, as first stored.
+  nl.stash_histories(p);
+  ASSERT_EQ(p.history_store.size(), 1u);
+  EXPECT_EQ(p.history_store[0].partner, 9);
+  EXPECT_TRUE(same(p.history_store[0].history.tangential_spring, h.tangential_spring));
+}
