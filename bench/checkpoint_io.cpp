@@ -16,17 +16,10 @@
 
 #include "analysis/output/checkpoint.hpp"
 #include "cases/packing.hpp"
+#include "core/work_clock.hpp"
 #include "engine/simulation.hpp"
 
 using namespace rheodem;
-
-namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);

@@ -42,6 +42,7 @@
 #include "core/neighbor_list.hpp"
 #include "core/particles.hpp"
 #include "core/threads.hpp"
+#include "core/work_clock.hpp"
 
 
 namespace rheodem {
@@ -617,7 +618,7 @@ class ContactForceKernel {
           run_blocks<mode, want_sums>(isa, mine, law_mine, dt, sums, i0, i1, scratch);
           if constexpr (want_sums) sums.reduce(i0, i1);
           scratch.listed.swap(chunks.listed[c]);
-          chunks.records[c].seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+          chunks.records[c].seconds += seconds_since(started);
         }
 #pragma omp barrier
         // The listed contributions, chunk after chunk, each added by the thread that writes

@@ -8,15 +8,13 @@
 #include "core/wrap.hpp"
 #include "contact/contact_law.hpp"
 #include "parallel/migration.hpp"
+#include "core/work_clock.hpp"
 
 namespace rheodem {
 
 namespace {
 
 using WorkClock = std::chrono::steady_clock;
-double seconds_since(WorkClock::time_point t0) {
-  return std::chrono::duration<double>(WorkClock::now() - t0).count();
-}
 
 // The elastic energy of the listed contacts, and (links) the contacts as Simulation::contact_links
 // lists them, from the same pass over the pairs.

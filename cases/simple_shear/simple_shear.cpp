@@ -16,14 +16,11 @@
 #include "boundaries/stress_control.hpp"
 #include "cases/packing.hpp"
 #include "engine/progress.hpp"
+#include "core/work_clock.hpp"
 
 namespace rheodem {
 
 namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 Packing initial_packing(const SceneConfig& s) {
   const ParticleInputs& pi = s.particles;

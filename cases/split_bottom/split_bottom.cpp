@@ -17,14 +17,11 @@
 #include "cases/split_bottom/split_bottom_fields.hpp"
 #include "engine/progress.hpp"
 #include "engine/simulation.hpp"
+#include "core/work_clock.hpp"
 
 namespace rheodem {
 
 namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 // Mean grain volume for diameters uniform in [d_min, d_max].
 double mean_grain_volume(const ParticleInputs& p) {
