@@ -9,9 +9,9 @@ curve. With ~4 particles per cell (SS4096's density, cells of 2 r_max + skin), a
 than ~1000 cells back in memory is ~4000 particles back: out of the core's L2 cache by the time
 the pair loop reaches it (docs/performance.md, "Cost against system size").
 
-usage: tools/curve_locality.py [CELLS_PER_SIDE=40]   (40: the 262144-particle bench_scaling box)
+usage: tools/curve_locality.py [CELLS_PER_SIDE]   (default 40: the 262144-particle bench_scaling box)
 """
-import sys
+import argparse
 
 import numpy as np
 
@@ -74,7 +74,13 @@ def neighbour_distances(rank, n):
 
 
 def main():
-    n = int(sys.argv[1]) if len(sys.argv) > 1 else 40
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("cells_per_side", nargs="?", type=int, default=40,
+                    help="cells along each side of the cubic grid (default 40: the 262144-particle box)")
+    n = ap.parse_args().cells_per_side
+    if n < 2:
+        ap.error(f"cells_per_side = {n}: must be at least 2")
     bits = max(1, int(np.ceil(np.log2(n))))
     g = np.arange(n, dtype=np.int64)
     X, Y, Z = (a.ravel() for a in np.meshgrid(g, g, g, indexing="ij"))
