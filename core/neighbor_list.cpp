@@ -270,27 +270,32 @@ ContactHistory seen_from_partner(ContactHistory h) {
 
 void NeighborList::stash_histories(Particles& p) const {
   const std::size_t n_listed = first_.empty() ? 0 : std::min(p.n_owned, first_.size() - 1);
-  // The particle that keeps pair k's history, or -1 for none (not in contact, or fresh).
-  auto keeper = [&](std::size_t i, std::uint32_t k) -> std::int64_t {
-    if (!touching_[k] || history(k).is_fresh()) return -1;
-    const std::uint32_t j = partner_[k];
-    return p.id[j] < p.id[i] ? static_cast<std::int64_t>(j) : static_cast<std::int64_t>(i);
+  // One pass over the pairs: the active ones (in contact, not fresh) with the particle that
+  // keeps each, counted per keeper; then they are written in keeper order.
+  struct Kept {
+    std::uint32_t keeper, pair;
   };
+  std::vector<Kept> kept;
+  kept.reserve(n_pairs() / 2);
   p.history_first.assign(p.n_owned + 1, 0);
-  for (std::size_t i = 0; i < n_listed; ++i)
-    for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k)
-      if (const std::int64_t at = keeper(i, k); at >= 0) ++p.history_first[at + 1];
+  for (std::size_t i = 0; i < n_listed; ++i) {
+    const std::int64_t id_i = p.id[i];
+    for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k) {
+      if (!touching_[k] || history(k).is_fresh()) continue;
+      const std::uint32_t j = partner_[k];
+      const std::uint32_t keeper = p.id[j] < id_i ? j : static_cast<std::uint32_t>(i);
+      kept.push_back({keeper, k});
+      ++p.history_first[keeper + 1];
+    }
+  }
   for (std::size_t i = 0; i < p.n_owned; ++i) p.history_first[i + 1] += p.history_first[i];
   p.history_store.resize(p.history_first[p.n_owned]);
   std::vector<std::uint32_t> fill(p.history_first.begin(), p.history_first.end() - 1);
-  for (std::size_t i = 0; i < n_listed; ++i)
-    for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k) {
-      const std::int64_t at = keeper(i, k);
-      if (at < 0) continue;
-      const std::uint32_t j = partner_[k];
-      p.history_store[fill[at]++] = static_cast<std::size_t>(at) == i ? StoredHistory{p.id[j], history(k)}
-                                                                       : StoredHistory{p.id[i], seen_from_partner(history(k))};
-    }
+  for (const Kept& e : kept) {
+    const std::uint32_t i = owner_[e.pair], j = partner_[e.pair];
+    p.history_store[fill[e.keeper]++] = e.keeper == i ? StoredHistory{p.id[j], history(e.pair)}
+                                                      : StoredHistory{p.id[i], seen_from_partner(history(e.pair))};
+  }
 }
 
 // Each thread restores the pairs of its range of particles (a pair belongs to its owner i); the
@@ -298,22 +303,28 @@ void NeighborList::stash_histories(Particles& p) const {
 // partners follow the id rule).
 void NeighborList::restore_histories(const Particles& p) {
   if (p.history_first.size() != p.n_owned + 1) return;  // nothing stashed
+  const std::uint32_t* stored_first = p.history_first.data();
+  const StoredHistory* store = p.history_store.data();
+  const std::int64_t* id = p.id.data();
 #pragma omp parallel
   {
     const auto [i0, i1] = this_thread_range(p.n_owned);
-    for (std::size_t i = i0; i < i1; ++i)
+    for (std::size_t i = i0; i < i1; ++i) {
+      const std::int64_t id_i = id[i];
       for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k) {
         const std::uint32_t j = partner_[k];
-        const bool kept_here = p.id[i] < p.id[j];
-        const std::size_t keeper = kept_here ? i : j, other = kept_here ? j : i;
-        const std::int64_t gid = p.id[other];
-        for (std::uint32_t h = p.history_first[keeper]; h < p.history_first[keeper + 1]; ++h)
-          if (p.history_store[h].partner == gid) {
-            set_history(k, kept_here ? p.history_store[h].history : seen_from_partner(p.history_store[h].history));
+        const std::int64_t id_j = id[j];
+        const bool kept_here = id_i < id_j;
+        const std::size_t keeper = kept_here ? i : j;
+        const std::int64_t other = kept_here ? id_j : id_i;
+        for (std::uint32_t h = stored_first[keeper]; h < stored_first[keeper + 1]; ++h)
+          if (store[h].partner == other) {
+            set_history(k, kept_here ? store[h].history : seen_from_partner(store[h].history));
             touching_[k] = 1;
             break;
           }
       }
+    }
   }
 }
 
