@@ -57,15 +57,20 @@ Simulation sheared_dense_scene(Domain dom) {
   return sim;
 }
 
-void compare_with_serial(std::array<int, 3> dims) {
-  Simulation serial = sheared_dense_scene(Domain{});
-  Simulation parallel = sheared_dense_scene(Domain(MPI_COMM_WORLD, dims));
+// Steps both runs side by side; no particle may be lost or doubled between the ranks.
+void step_side_by_side(Simulation& serial, Simulation& parallel, int steps) {
   const long n = serial.global_count();
-  for (int s = 0; s < 200; ++s) {
+  for (int s = 0; s < steps; ++s) {
     serial.step();
     parallel.step();
     ASSERT_EQ(parallel.global_count(), n) << "step " << s;
   }
+}
+
+void compare_with_serial(std::array<int, 3> dims) {
+  Simulation serial = sheared_dense_scene(Domain{});
+  Simulation parallel = sheared_dense_scene(Domain(MPI_COMM_WORLD, dims));
+  ASSERT_NO_FATAL_FAILURE(step_side_by_side(serial, parallel, 200));
   EXPECT_GT(serial.neighbors().n_rebuilds(), 3u);
   test::Difference dx;
   EXPECT_TRUE(states_agree(gather_state(serial), gather_state(parallel), 1e-10 * serial.cell().length().x, 6, &dx));
@@ -106,10 +111,8 @@ TEST(Parallel, ContactHistoriesMigrateWithTheirParticles) {
     return std::set<std::int64_t>(q.id.begin(), q.id.begin() + q.n_owned);
   };
   const std::set<std::int64_t> before = owned_ids();
-  for (int s = 0; s < 600; ++s) {  // drift 0.6 along x: ~15 % of the grains change rank
-    serial.step();
-    parallel.step();
-  }
+  // Drift 0.6 along x: ~15 % of the grains change rank.
+  ASSERT_NO_FATAL_FAILURE(step_side_by_side(serial, parallel, 600));
   const std::set<std::int64_t> after = owned_ids();
   long moved = 0;
   for (std::int64_t id : before) moved += after.count(id) == 0;
@@ -140,11 +143,8 @@ TEST(Parallel, ParticleCrossingShearedFaceAndRankBoundaryArrivesOnce) {
   for (std::array<int, 3> dims : {std::array<int, 3>{2, 1, 1}, std::array<int, 3>{1, 2, 1}}) {
     Simulation serial = make(Domain{});
     Simulation parallel = make(Domain(MPI_COMM_WORLD, dims));
-    for (int s = 0; s < 10; ++s) {
-      serial.step();
-      parallel.step();
-      ASSERT_EQ(parallel.global_count(), 2);
-    }
+    ASSERT_EQ(serial.global_count(), 2);
+    ASSERT_NO_FATAL_FAILURE(step_side_by_side(serial, parallel, 10));
     const auto a = gather_state(serial), b = gather_state(parallel);
     ASSERT_EQ(b.size(), 2u);
     const auto& q = b.at(7);
@@ -178,12 +178,7 @@ TEST(Parallel, RankWithEmptySubDomainFollowsSerialTrajectory) {
   if (world_rank() == 1) {
     EXPECT_EQ(owned, 0) << "rank 1 should start empty";
   }
-  const long n = serial.global_count();
-  for (int s = 0; s < 200; ++s) {
-    serial.step();
-    parallel.step();
-    ASSERT_EQ(parallel.global_count(), n) << "step " << s;
-  }
+  ASSERT_NO_FATAL_FAILURE(step_side_by_side(serial, parallel, 200));
   test::Difference diff;
   EXPECT_TRUE(states_agree(gather_state(serial), gather_state(parallel), 1e-10, 6, &diff));
   const Measurement ms = serial.measure(), mp = parallel.measure();
@@ -207,11 +202,7 @@ TEST(Parallel, BalancedPlaneSplitsAnUnevenClusterInHalvesAndSurvivesACheckpoint)
   const double plane = parallel.domain().planes(0)[1];
   EXPECT_GT(plane, 0.0);
   EXPECT_LT(plane, 1.0 / 3.0) << "the plane lies inside the cluster";
-  for (int s = 0; s < 200; ++s) {
-    serial.step();
-    parallel.step();
-    ASSERT_EQ(parallel.global_count(), n) << "step " << s;
-  }
+  ASSERT_NO_FATAL_FAILURE(step_side_by_side(serial, parallel, 200));
   EXPECT_TRUE(states_agree(gather_state(serial), gather_state(parallel), 1e-10));
 
   CheckpointData d = capture_checkpoint(parallel);
@@ -246,11 +237,7 @@ TEST(Parallel, TimeBalanceGivesTheSlowerRankFewerParticles) {
   Simulation parallel = sheared_dense_scene(Domain(MPI_COMM_WORLD, {2, 1, 1}, true, true, /*by_time=*/true));
   if (world_rank() == 0) parallel.scale_measured_work(4.0);
   const long n = serial.global_count();
-  for (int s = 0; s < 300; ++s) {
-    serial.step();
-    parallel.step();
-    ASSERT_EQ(parallel.global_count(), n) << "step " << s;
-  }
+  ASSERT_NO_FATAL_FAILURE(step_side_by_side(serial, parallel, 300));
   EXPECT_GT(parallel.neighbors().n_rebuilds(), 4u);
   // Equal costs per particle would give rank 0 a fifth; timing noise of the two cores moves that.
   const double share = static_cast<double>(parallel.particles().n_owned) / n;
