@@ -61,10 +61,11 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
   // have the higher id (a ghost: the rule the ranks share, header). So the pair loop meets each
   // particle first as the owner of its pairs, in memory order, and as a partner only after that:
   // at 262144 particles its lines are then still in cache where a partner of higher index would
-  // be a first touch out of order (docs/performance.md, "Cost against system size"). Both tests are made for every member
-  // and the member is written to `found` whether it passes or not, the count advancing only if
-  // it does: no branch on the outcome, which is a coin flip for the branch predictor (most
-  // members of the 27 cells lie beyond the cut-off, in no predictable order).
+  // be a first touch out of order (docs/performance.md, "Cost against system size"). Both tests
+  // are made for every member and the member is written to `found` whether it passes or not,
+  // the count advancing only if it does: no branch on the outcome, which is a coin flip for the
+  // branch predictor (most members of the 27 cells lie beyond the cut-off, in no predictable
+  // order).
   const Vec3* __restrict member_x = cell_x_.data();
   const double* __restrict member_r = cell_r_.data();
   const std::int64_t* __restrict member_id = cell_id_.data();

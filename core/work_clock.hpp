@@ -6,8 +6,10 @@
 
 namespace rheodem {
 
-inline double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+using WorkClock = std::chrono::steady_clock;
+
+inline double seconds_since(WorkClock::time_point t0) {
+  return std::chrono::duration<double>(WorkClock::now() - t0).count();
 }
 
 }  // namespace rheodem

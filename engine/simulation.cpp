@@ -1,20 +1,17 @@
 #include "engine/simulation.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <numbers>
 #include <stdexcept>
 
+#include "core/work_clock.hpp"
 #include "core/wrap.hpp"
 #include "contact/contact_law.hpp"
 #include "parallel/migration.hpp"
-#include "core/work_clock.hpp"
 
 namespace rheodem {
 
 namespace {
-
-using WorkClock = std::chrono::steady_clock;
 
 // The elastic energy of the listed contacts, and (links) the contacts as Simulation::contact_links
 // lists them, from the same pass over the pairs.

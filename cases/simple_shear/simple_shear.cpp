@@ -15,8 +15,8 @@
 #include "analysis/series/target_error.hpp"
 #include "boundaries/stress_control.hpp"
 #include "cases/packing.hpp"
-#include "engine/progress.hpp"
 #include "core/work_clock.hpp"
+#include "engine/progress.hpp"
 
 namespace rheodem {
 

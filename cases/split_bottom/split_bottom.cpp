@@ -15,9 +15,9 @@
 #include "cases/split_bottom/erf_fit.hpp"
 #include "cases/split_bottom/split_bottom_checkpoint.hpp"
 #include "cases/split_bottom/split_bottom_fields.hpp"
+#include "core/work_clock.hpp"
 #include "engine/progress.hpp"
 #include "engine/simulation.hpp"
-#include "core/work_clock.hpp"
 
 namespace rheodem {
 
