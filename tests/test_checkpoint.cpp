@@ -100,7 +100,13 @@ const std::string& prepared() {
 void expect_bitwise_equal(const CheckpointData& a, const CheckpointData& b) {
   test::expect_same_engine_state(a, b);
   EXPECT_EQ(std::memcmp(&a.last_virial, &b.last_virial, sizeof a.last_virial), 0) << "virial";
-  EXPECT_EQ(a.extras.numbers, b.extras.numbers) << "stress control, energy bookkeeping, counters";
+  // All but the wall seconds of the shear phase, which no two runs share.
+  auto state_numbers = [](const CheckpointData& c) {
+    std::map<std::string, double> n = c.extras.numbers;
+    n.erase("scene.shear_seconds");
+    return n;
+  };
+  EXPECT_EQ(state_numbers(a), state_numbers(b)) << "stress control, energy bookkeeping, counters";
   for (const auto& [k, v] : a.extras.arrays) EXPECT_TRUE(same_bits(v, b.extras.array(k))) << k;
 }
 
@@ -165,6 +171,37 @@ TEST(Checkpoint, SigtermAtRandomStepThenRestartIsBitwiseEqualToUninterrupted) {
 
 // 2 ranks write, 1 rank (rank 0 alone) continues: the same particles with the same histories,
 // and 200 steps later the same trajectory as the 2-rank continuation up to round-off.
+// A run resumed from a checkpoint reports the wall seconds of its whole shear phase: the earlier
+// legs' (which the checkpoint carries) and its own; its own checkpoints carry the sum on. The
+// checkpoint is told that the earlier legs took 1000 s, far more than any leg here takes, so a
+// run that counted only its own leg fails.
+TEST(Checkpoint, AResumedRunCountsTheShearSecondsOfEveryLeg) {
+  const std::string c0 = prepared();
+  ASSERT_FALSE(c0.empty());
+  auto restart = std::make_shared<CheckpointData>(read_checkpoint(c0, MPI_COMM_WORLD));
+  EXPECT_GT(restart->extras.number("scene.shear_seconds"), 0.0) << "the prepared run's shear leg";
+  const double earlier = 1000.0;
+  restart->extras.numbers["scene.shear_seconds"] = earlier;
+
+  const Loaded l = load(scene_toml(dir() + "/legs.h5", 0.04, 1000000000));
+  ShearRunOptions o;
+  o.comm = MPI_COMM_WORLD;
+  o.config_toml = l.resolved;
+  o.restart_file = c0;
+  o.restart = restart;
+  const auto t0 = std::chrono::steady_clock::now();
+  const SimpleShearResult r = run_simple_shear(l.scene, nullptr, world_domain(), o);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_FALSE(r.interrupted);
+  EXPECT_GT(r.shear_steps, 0);
+  EXPECT_GT(r.shear_seconds, earlier);
+  EXPECT_LE(r.shear_seconds, earlier + wall);
+  ASSERT_FALSE(r.checkpoint.empty());
+  const double carried = read_checkpoint(r.checkpoint, MPI_COMM_WORLD).extras.number("scene.shear_seconds");
+  EXPECT_GT(carried, earlier);
+  EXPECT_LE(carried, earlier + wall);
+}
+
 TEST(Checkpoint, RestartOnAnotherRankCountKeepsParticlesAndHistories) {
   if (world_size() < 2) GTEST_SKIP() << "needs 2 ranks (ctest runs this under mpirun -np 2)";
   const std::string c0 = prepared();

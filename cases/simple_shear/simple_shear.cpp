@@ -108,6 +108,7 @@ Simulation prepare(const SceneConfig& s, const Domain& domain, SimpleShearResult
 SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile> file, Domain domain,
                                    const ShearRunOptions& options) {
   SimpleShearResult result;
+  double shear_seconds_before = 0;
   const bool guarded = options.comm != MPI_COMM_NULL;
   CheckpointData* ck = options.restart.get();
   if (ck) {
@@ -118,6 +119,10 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
     result.resumed_from_step = ck->step;
     result.preparation_steps = static_cast<long>(ck->extras.number("scene.preparation_steps"));
     result.preparation_seconds = ck->extras.number("scene.preparation_seconds");
+    // The shear phase's wall seconds before this leg (absent in checkpoints that did not record
+    // them: only this leg's then count).
+    const auto before = ck->extras.numbers.find("scene.shear_seconds");
+    if (before != ck->extras.numbers.end()) shear_seconds_before = before->second;
   }
   Simulation sim = ck ? resume_simulation(*ck, s.contact, s.dt, s.skin, domain) : prepare(s, domain, result);
   if (ck) {
@@ -157,6 +162,7 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
   const long remaining = target->met() ? 0L : std::max(0L, steps - (sim.step_count() - shear_start_step));
   sim.add_observer(std::make_shared<ProgressObserver>("shear", remaining, s.quiet || domain.rank() != 0));
   std::shared_ptr<RunGuard> guard;
+  const auto t0 = std::chrono::steady_clock::now();  // the shear phase of this leg
   if (guarded) {
     RunGuardSetup g;
     g.inputs = s.checkpoint;
@@ -169,6 +175,7 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
       x.numbers["scene.shear_start_step"] = static_cast<double>(shear_start_step);
       x.numbers["scene.preparation_steps"] = static_cast<double>(result.preparation_steps);
       x.numbers["scene.preparation_seconds"] = result.preparation_seconds;
+      x.numbers["scene.shear_seconds"] = shear_seconds_before + seconds_since(t0);
       x.numbers["scene.seed"] = static_cast<double>(s.seed);  // the only random numbers: the packing
       x.numbers["stress_control.integral"] = control ? control->integral() : 0.0;
       x.numbers["stress_control.last_error"] = control ? control->last_error() : 0.0;
@@ -179,11 +186,11 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
     });
     sim.add_observer(guard);
   }
-  auto t0 = std::chrono::steady_clock::now();
   // Every rank holds the same samples (global sums), so all decide the same step.
   sim.run(remaining, [&] { return (guard && guard->stop_requested()) || target->met(series->samples()); });
   result.shear_steps = sim.step_count() - shear_start_step;
-  result.shear_seconds = seconds_since(t0);
+  const double leg_seconds = seconds_since(t0);
+  result.shear_seconds = shear_seconds_before + leg_seconds;  // all legs of a resumed run
   if (guard) {
     guard->checkpoint_at_end(sim);  // lets a finished run be extended (a longer run.strain on restart)
     result.checkpoint = guard->last_checkpoint();
@@ -198,10 +205,10 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
     if (file)
       file->write_attributes("/cg/" + o->cg().definition().name,
                              {{"evaluations", static_cast<double>(o->evaluations())}, {"seconds", secs},
-                              {"fraction_of_shear_phase", secs / result.shear_seconds}});
+                              {"fraction_of_shear_phase", secs / leg_seconds}});
     if (!s.quiet && domain.rank() == 0)
       std::printf("cg %s: %ld evaluations, %.3g s (%.2g%% of the shear phase)\n", o->cg().definition().name.c_str(),
-                  o->evaluations(), secs, 100 * secs / result.shear_seconds);
+                  o->evaluations(), secs, 100 * secs / leg_seconds);
   }
 
   const double end_strain = series->samples().empty() ? 0.0 : series->samples().back().strain;
