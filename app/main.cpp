@@ -204,6 +204,7 @@ int cg_command(const std::string& run_path, const std::string& config_path, cons
 
 int main(int argc, char** argv) {
   reexec_with_huge_pages(argv);  // first: glibc reads its setting only at program start
+  keep_freed_memory();
   MpiSession mpi(argc, argv);
   CLI::App app{"rheodem: steady-state rheology of dense granular flow (DEM)"};
   app.set_version_flag("--version", std::string("rheodem ") + RHEODEM_VERSION + " (" + RHEODEM_GIT + ")");

@@ -43,6 +43,7 @@ Particles tiled(const Packing& start, int copies, double rate) {
 
 int main(int argc, char** argv) {
   reexec_with_huge_pages(argv);  // as rheodem does (RHEODEM_HUGE_PAGES=0: 4 KiB pages)
+  keep_freed_memory();
   const int copies = argc > 1 ? std::atoi(argv[1]) : 1;
   const long steps = argc > 2 ? std::atol(argv[2]) : 300;
   const std::string file = argc > 3 ? argv[3] : "bench/data/ss4096_start.txt";

@@ -1,11 +1,13 @@
 #include "core/huge_pages.hpp"
 
 #include <gnu/libc-version.h>
+#include <malloc.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 
 namespace rheodem {
 
@@ -52,6 +54,11 @@ void reexec_with_huge_pages(char** argv) {
     unsetenv("GLIBC_TUNABLES");
   else
     setenv("GLIBC_TUNABLES", current.c_str(), 1);
+}
+
+void keep_freed_memory() {
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
 }
 
 std::string huge_pages_state() {

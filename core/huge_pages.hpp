@@ -23,6 +23,15 @@ namespace rheodem {
 // not re-execute (or the exec fails: the program then runs on 4 KiB pages).
 void reexec_with_huge_pages(char** argv);
 
+// Keeps the memory that the program frees for its next allocations instead of giving it back to
+// the kernel: blocks up to 32 MiB (glibc's largest mmap threshold) come from the heap, and the
+// heap's free top is never trimmed. Each pair-list rebuild frees and allocates its temporaries
+// (history stash, permutation, pair arrays); given back, every one of them came back as fresh
+// pages that the kernel faulted in and zeroed (2 MiB at a time on huge pages). Shear loop, one
+// thread, A/B against the build before (docs/performance.md, "Memory kept across rebuilds"):
+// 262144 particles -5 %, 32768 and 4096 -2.5 %; peak memory at 32768 116 -> 127 MB.
+void keep_freed_memory();
+
 // What this process runs on, for the run header and the run file's /build: "glibc.malloc.hugetlb=1",
 // or "off (<why>)".
 std::string huge_pages_state();
