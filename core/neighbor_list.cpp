@@ -269,33 +269,87 @@ ContactHistory seen_from_partner(ContactHistory h) {
 }
 }  // namespace
 
+// The active pairs (in contact, not fresh) with the particle that keeps each (the lower id), in
+// pair order, and each keeper's count; written in keeper order, within a keeper in pair order.
+// With several threads each lists and counts the pairs of its range of owned particles; a
+// keeper's slots then go to the ranges in range order, i.e. again in pair order: the same store
+// for any number of threads. (SS4096 on two threads: the stash was the largest serial part of
+// the rebuild, docs/performance.md.)
 void NeighborList::stash_histories(Particles& p) const {
   const std::size_t n_listed = first_.empty() ? 0 : std::min(p.n_owned, first_.size() - 1);
-  // One pass over the pairs: the active ones (in contact, not fresh) with the particle that
-  // keeps each, counted per keeper; then they are written in keeper order.
-  struct Kept {
-    std::uint32_t keeper, pair;
+  const std::size_t n = p.n_owned;
+  const int n_threads = std::max(1, std::min(omp_threads(), static_cast<int>(n / kThreadGrain)));
+  stash_kept_.resize(n_threads);
+  stash_slot_.resize(n_threads);
+  stash_total_.assign(n, 0);
+  std::vector<std::size_t> block_start(n_threads + 1, 0);
+  p.history_first.assign(n + 1, 0);
+  auto keeper_of = [&](std::size_t i, std::uint32_t k) {
+    const std::uint32_t j = partner_[k];
+    return p.id[j] < p.id[i] ? j : static_cast<std::uint32_t>(i);
   };
-  std::vector<Kept> kept;
-  kept.reserve(n_pairs() / 2);
-  p.history_first.assign(p.n_owned + 1, 0);
-  for (std::size_t i = 0; i < n_listed; ++i) {
-    const std::int64_t id_i = p.id[i];
-    for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k) {
-      if (!touching_[k] || history(k).is_fresh()) continue;
-      const std::uint32_t j = partner_[k];
-      const std::uint32_t keeper = p.id[j] < id_i ? j : static_cast<std::uint32_t>(i);
-      kept.push_back({keeper, k});
-      ++p.history_first[keeper + 1];
+#pragma omp parallel num_threads(n_threads)
+  {
+    const int t = omp_thread_id(), team = omp_team_size();
+    // 1. List and count the active pairs of each range.
+    for (int r = t; r < n_threads; r += team) {
+      const auto [i0, i1] = even_range(n_listed, r, n_threads);
+      std::vector<Kept>& kept = stash_kept_[r];
+      std::vector<std::uint32_t>& slot = stash_slot_[r];
+      kept.clear();
+      slot.assign(n, 0);
+      for (std::size_t i = i0; i < i1; ++i)
+        for (std::uint32_t k = first_[i]; k < first_[i + 1]; ++k) {
+          if (!touching_[k] || history(k).is_fresh()) continue;
+          const std::uint32_t keeper = keeper_of(i, k);
+          kept.push_back({keeper, k});
+          ++slot[keeper];
+        }
     }
-  }
-  for (std::size_t i = 0; i < p.n_owned; ++i) p.history_first[i + 1] += p.history_first[i];
-  p.history_store.resize(p.history_first[p.n_owned]);
-  std::vector<std::uint32_t> fill(p.history_first.begin(), p.history_first.end() - 1);
-  for (const Kept& e : kept) {
-    const std::uint32_t i = owner_[e.pair], j = partner_[e.pair];
-    p.history_store[fill[e.keeper]++] = e.keeper == i ? StoredHistory{p.id[j], history(e.pair)}
-                                                      : StoredHistory{p.id[i], seen_from_partner(history(e.pair))};
+#pragma omp barrier
+    // 2. Per keeper: each range's first slot relative to the keeper's (ranges in order), and the
+    // keeper's total; per block of keepers, its total.
+    for (int b = t; b < n_threads; b += team) {
+      const auto [k0, k1] = even_range(n, b, n_threads);
+      std::size_t block = 0;
+      for (std::size_t keeper = k0; keeper < k1; ++keeper) {
+        std::uint32_t before = 0;
+        for (int r = 0; r < n_threads; ++r) {
+          const std::uint32_t c = stash_slot_[r][keeper];
+          stash_slot_[r][keeper] = before;
+          before += c;
+        }
+        stash_total_[keeper] = before;
+        block += before;
+      }
+      block_start[b + 1] = block;
+    }
+#pragma omp barrier
+#pragma omp single
+    {
+      for (int b = 0; b < n_threads; ++b) block_start[b + 1] += block_start[b];
+      p.history_store.resize(block_start[n_threads]);
+    }
+    // 3. The keepers' first slots, and each range's slots made absolute.
+    for (int b = t; b < n_threads; b += team) {
+      const auto [k0, k1] = even_range(n, b, n_threads);
+      std::uint32_t at = static_cast<std::uint32_t>(block_start[b]);
+      for (std::size_t keeper = k0; keeper < k1; ++keeper) {
+        for (int r = 0; r < n_threads; ++r) stash_slot_[r][keeper] += at;
+        at += stash_total_[keeper];
+        p.history_first[keeper + 1] = at;
+      }
+    }
+#pragma omp barrier
+    // 4. Each range writes its pairs into its slots.
+    for (int r = t; r < n_threads; r += team) {
+      std::vector<std::uint32_t>& slot = stash_slot_[r];
+      for (const Kept& e : stash_kept_[r]) {
+        const std::uint32_t i = owner_[e.pair], j = partner_[e.pair];
+        p.history_store[slot[e.keeper]++] = e.keeper == i ? StoredHistory{p.id[j], history(e.pair)}
+                                                          : StoredHistory{p.id[i], seen_from_partner(history(e.pair))};
+      }
+    }
   }
 }
 

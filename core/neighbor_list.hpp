@@ -101,6 +101,15 @@ class NeighborList {
   std::vector<Vec3> cell_x_;           // members' positions, in member order
   std::vector<double> cell_r_;         // members' radii
   std::vector<std::int64_t> cell_id_;  // members' global ids
+  // stash_histories' scratch, per range of owned particles: the active pairs with the particle
+  // that keeps each, and per keeper first the range's count, then its next slot; per keeper the
+  // total. Kept between rebuilds.
+  struct Kept {
+    std::uint32_t keeper, pair;
+  };
+  mutable std::vector<std::vector<Kept>> stash_kept_;
+  mutable std::vector<std::vector<std::uint32_t>> stash_slot_;
+  mutable std::vector<std::uint32_t> stash_total_;
 };
 
 }  // namespace rheodem

@@ -13,7 +13,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <string>
+#include <vector>
 
 #include "cases/packing.hpp"
 #include "contact/contact_forces.hpp"
@@ -136,6 +138,54 @@ TEST(KernelIsa, EveryKernelIsBitwiseTheSameForOneTwoAndThreeThreads) {
     const Particles one = run_with(1);
     for (int threads : {2, 3}) {
       ASSERT_TRUE(test::same_motion_bits(one, run_with(threads))) << kernel_isa_name(isa) << ", " << threads << " threads";
+    }
+  }
+  omp_set_num_threads(saved);
+}
+
+// The history stash of a rebuild (NeighborList::stash_histories, threaded over ranges of owned
+// particles) on the sheared SS4096 state: for 1, 2, 3 and 5 threads the store that a list written
+// here from the pair list's own accessors gives: each active pair (touching, not fresh) with the
+// particle of lower id, as seen from it (tangential spring negated when that is the partner),
+// the keepers in memory order, each keeper's pairs in pair order.
+TEST(HistoryStash, EveryThreadCountGivesTheStoreOfThePairsInPairOrder) {
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  Simulation sim = ss4096(best_kernel_isa());
+  sim.run(kWarmSteps);
+  const NeighborList& nl = sim.neighbors();
+  const Particles& now = sim.particles();
+  std::vector<std::vector<StoredHistory>> expected(now.n_owned);
+  for (std::size_t i = 0; i < now.n_owned; ++i)
+    for (std::uint32_t k = nl.first(i); k < nl.first(i + 1); ++k) {
+      const ContactHistory h = nl.history(k);
+      if (!nl.is_touching(k) || h.is_fresh()) continue;
+      const std::size_t j = nl.partner(k);
+      if (now.id[i] < now.id[j]) {
+        expected[i].push_back({now.id[j], h});
+      } else {
+        ContactHistory seen = h;
+        seen.tangential_spring = -1.0 * seen.tangential_spring;
+        expected[j].push_back({now.id[i], seen});
+      }
+    }
+  std::size_t n_expected = 0;
+  for (const auto& e : expected) n_expected += e.size();
+  ASSERT_GT(n_expected, now.n_owned);  // the sheared state has more than one contact per particle to keep
+  for (int threads : {1, 2, 3, 5}) {
+    omp_set_num_threads(threads);
+    Particles p = now;
+    nl.stash_histories(p);
+    ASSERT_EQ(p.history_first.size(), now.n_owned + 1) << threads << " threads";
+    ASSERT_EQ(p.history_store.size(), n_expected) << threads << " threads";
+    for (std::size_t a = 0; a < now.n_owned; ++a) {
+      ASSERT_EQ(p.history_first[a + 1] - p.history_first[a], expected[a].size()) << threads << " threads, keeper " << a;
+      for (std::size_t q = 0; q < expected[a].size(); ++q) {
+        const StoredHistory& got = p.history_store[p.history_first[a] + q];
+        EXPECT_EQ(got.partner, expected[a][q].partner) << threads << " threads, keeper " << a;
+        EXPECT_EQ(std::memcmp(&got.history, &expected[a][q].history, sizeof got.history), 0)
+            << threads << " threads, keeper " << a << ", partner " << got.partner;
+      }
     }
   }
   omp_set_num_threads(saved);
