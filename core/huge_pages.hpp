@@ -29,7 +29,7 @@ void reexec_with_huge_pages(char** argv);
 // (history stash, permutation, pair arrays); given back, every one of them came back as fresh
 // pages that the kernel faulted in and zeroed (2 MiB at a time on huge pages). Shear loop, one
 // thread, A/B against the build before (docs/performance.md, "Memory kept across rebuilds"):
-// 262144 particles -5 %, 32768 and 4096 -2.5 %; peak memory at 32768 116 -> 127 MB.
+// 262144 particles -5 %, 32768 -2.5 %, 4096 within the spread; peak memory at 32768 116 -> 127 MB.
 void keep_freed_memory();
 
 // What this process runs on, for the run header and the run file's /build: "glibc.malloc.hugetlb=1",
