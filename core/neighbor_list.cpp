@@ -142,16 +142,40 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
         const std::size_t i0 = n_owned * r / n_threads, i1 = n_owned * (r + 1) / n_threads;
         for (std::size_t i = i0; i < i1; ++i) first_[i + 1] += static_cast<std::uint32_t>(range[r]);
       }
+#pragma omp barrier
+#pragma omp single
+      resize_pair_arrays();
+      // The per-pair arrays of each range set by its thread (the rebuild's largest serial part
+      // otherwise: ~70 bytes per pair).
+      for (int r = t; r < n_threads; r += team)
+        start_pair_arrays(n_owned * r / n_threads, n_owned * (r + 1) / n_threads);
     }
   }
-  spring_.assign(partner_.size(), Vec3{});
-  rest_.assign(partner_.size(), HistoryRest{});
-  touching_.assign(partner_.size(), 0);
-  owner_.resize(partner_.size());
-  for (std::size_t i = 0; i < n_owned; ++i)
-    std::fill(owner_.begin() + first_[i], owner_.begin() + first_[i + 1], static_cast<std::uint32_t>(i));
+  if (n_threads == 1) {
+    resize_pair_arrays();
+    start_pair_arrays(0, n_owned);
+  }
   x_at_build_.assign(p.x.begin(), p.x.begin() + n_owned);
   ++rebuilds_;
+}
+
+// Sized to the pairs found; resize leaves the elements that were there already as they are
+// (start_pair_arrays sets them), so no serial pass over the arrays.
+void NeighborList::resize_pair_arrays() {
+  spring_.resize(partner_.size());
+  rest_.resize(partner_.size());
+  touching_.resize(partner_.size());
+  owner_.resize(partner_.size());
+}
+
+// The pairs of owned particles [i0, i1): no history, not touching, their owner.
+void NeighborList::start_pair_arrays(std::size_t i0, std::size_t i1) {
+  const std::uint32_t k0 = first_[i0], k1 = first_[i1];
+  std::fill(spring_.begin() + k0, spring_.begin() + k1, Vec3{});
+  std::fill(rest_.begin() + k0, rest_.begin() + k1, HistoryRest{});
+  std::fill(touching_.begin() + k0, touching_.begin() + k1, std::uint8_t{0});
+  for (std::size_t i = i0; i < i1; ++i)
+    std::fill(owner_.begin() + first_[i], owner_.begin() + first_[i + 1], static_cast<std::uint32_t>(i));
 }
 
 namespace {

@@ -88,6 +88,8 @@ class NeighborList {
   void build_incidence(std::size_t n_particles);
 
  private:
+  void resize_pair_arrays();
+  void start_pair_arrays(std::size_t i0, std::size_t i1);
   double skin_;
   std::vector<std::uint32_t> first_, partner_, owner_;
   std::vector<Vec3> spring_;        // tangential spring per pair

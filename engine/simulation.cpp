@@ -4,6 +4,7 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "core/threads.hpp"
 #include "core/work_clock.hpp"
 #include "core/wrap.hpp"
 #include "contact/contact_law.hpp"
@@ -14,27 +15,49 @@ namespace rheodem {
 namespace {
 
 // The elastic energy of the listed contacts, and (links) the contacts as Simulation::contact_links
-// lists them, from the same pass over the pairs.
+// lists them, from the same pass over the pairs. Threads take whole blocks of kThreadGrain owned
+// particles; the energy is summed per block and the blocks' sums in block order, the links joined
+// in block order: the same bits and the same list for any number of threads.
 template <class Law>
 double sum_elastic_energy(const Particles& p, const NeighborList& nl, const ContactParams& cp,
                           std::vector<std::pair<std::uint32_t, std::uint32_t>>& links) {
-  double e = 0;
-  links.clear();
-  for (std::size_t i = 0; i < p.n_owned; ++i)
-    for (std::uint32_t k = nl.first(i); k < nl.first(i + 1); ++k) {
-      const std::uint32_t j = nl.partner(k);
-      const Vec3 rij = p.x[i] - p.x[j];
-      const double d2 = norm2(rij), rsum = p.radius[i] + p.radius[j];
-      if (d2 < rsum * rsum) links.emplace_back(static_cast<std::uint32_t>(i), j);  // as contact_links()
-      const double dist = std::sqrt(d2);
-      if (dist >= rsum) continue;
-      ContactInput c;
-      c.n = (1.0 / dist) * rij;
-      c.overlap = rsum - dist;
-      c.r_i = p.radius[i];
-      c.r_j = p.radius[j];
-      e += Law::elastic_energy(c, nl.history(k), cp);
+  using Link = std::pair<std::uint32_t, std::uint32_t>;
+  const std::size_t n_blocks = (p.n_owned + kThreadGrain - 1) / kThreadGrain;
+  const int n_threads = std::max(1, std::min(omp_threads(), static_cast<int>(n_blocks)));
+  std::vector<double> block_energy(n_blocks, 0.0);
+  std::vector<std::vector<Link>> range_links(n_threads);
+#pragma omp parallel num_threads(n_threads)
+  {
+    const int t = omp_thread_id(), team = omp_team_size();
+    for (int r = t; r < n_threads; r += team) {
+      const std::size_t b0 = n_blocks * r / n_threads, b1 = n_blocks * (r + 1) / n_threads;
+      std::vector<Link>& mine = range_links[r];
+      for (std::size_t b = b0; b < b1; ++b) {
+        double e = 0;
+        const std::size_t i1 = std::min(p.n_owned, (b + 1) * kThreadGrain);
+        for (std::size_t i = b * kThreadGrain; i < i1; ++i)
+          for (std::uint32_t k = nl.first(i); k < nl.first(i + 1); ++k) {
+            const std::uint32_t j = nl.partner(k);
+            const Vec3 rij = p.x[i] - p.x[j];
+            const double d2 = norm2(rij), rsum = p.radius[i] + p.radius[j];
+            if (d2 < rsum * rsum) mine.emplace_back(static_cast<std::uint32_t>(i), j);  // as contact_links()
+            const double dist = std::sqrt(d2);
+            if (dist >= rsum) continue;
+            ContactInput c;
+            c.n = (1.0 / dist) * rij;
+            c.overlap = rsum - dist;
+            c.r_i = p.radius[i];
+            c.r_j = p.radius[j];
+            e += Law::elastic_energy(c, nl.history(k), cp);
+          }
+        block_energy[b] = e;
+      }
     }
+  }
+  links.clear();
+  for (const auto& r : range_links) links.insert(links.end(), r.begin(), r.end());
+  double e = 0;
+  for (double b : block_energy) e += b;
   return e;
 }
 

@@ -143,6 +143,29 @@ TEST(KernelIsa, EveryKernelIsBitwiseTheSameForOneTwoAndThreeThreads) {
   omp_set_num_threads(saved);
 }
 
+// The whole-system measurement of the sheared SS4096 state (the elastic energy and the contact
+// network, threaded over blocks of owned particles) is bitwise the same for 1, 2, 3 and 5 threads.
+TEST(Measurement, EveryThreadCountGivesTheSameBits) {
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  Simulation sim = ss4096(best_kernel_isa());
+  sim.run(kWarmSteps);
+  const Measurement one = sim.measure();
+  ASSERT_GT(one.elastic_energy, 0.0);
+  ASSERT_GT(one.contacts, static_cast<long>(sim.particles().n_owned));
+  for (int threads : {2, 3, 5}) {
+    omp_set_num_threads(threads);
+    const Measurement m = sim.measure();
+    EXPECT_EQ(std::memcmp(&m.elastic_energy, &one.elastic_energy, sizeof(double)), 0)
+        << threads << " threads: " << m.elastic_energy << " against " << one.elastic_energy;
+    EXPECT_EQ(m.contacts, one.contacts) << threads << " threads";
+    EXPECT_EQ(std::memcmp(&m.coordination_no_rattlers, &one.coordination_no_rattlers, sizeof(double)), 0)
+        << threads << " threads";
+    EXPECT_EQ(std::memcmp(&m.rattler_fraction, &one.rattler_fraction, sizeof(double)), 0) << threads << " threads";
+  }
+  omp_set_num_threads(saved);
+}
+
 // The history stash of a rebuild (NeighborList::stash_histories, threaded over ranges of owned
 // particles) on the sheared SS4096 state: for 1, 2, 3 and 5 threads the store that a list written
 // here from the pair list's own accessors gives: each active pair (touching, not fresh) with the
