@@ -202,6 +202,45 @@ TEST(SplitBottomCheckpoint, RestartsInFillingAndRotationAreBitwiseEqualToTheUnin
   }
 }
 
+// A resumed run reports the wall seconds of every leg of each phase: its checkpoints count the
+// phase's seconds so far, and a run resumed in the rotation adds its own to the earlier legs'.
+// The checkpoint is told that the earlier rotation took 1000 s, far more than any leg here, so a
+// run that counted only its own leg fails.
+TEST(SplitBottomCheckpoint, AResumedRunCountsTheSecondsOfEveryLeg) {
+  const SplitBottomResult& a = whole();
+  ASSERT_FALSE(a.checkpoint.empty());
+  std::string in_rotation;
+  for (const auto& [path, d] : checkpoints_of_whole()) {
+    if (d.extras.string("scene.phase") == "fill") {
+      EXPECT_GT(d.extras.number("scene.fill_seconds"), 0.0) << path << ": the filling so far";
+    } else if (in_rotation.empty()) {
+      in_rotation = path;
+      EXPECT_GT(d.extras.number("scene.rotation_seconds"), 0.0) << path << ": the rotation so far";
+    }
+  }
+  ASSERT_FALSE(in_rotation.empty());
+  const double earlier = 1000.0;
+  auto restart = std::make_shared<CheckpointData>(read_checkpoint(in_rotation, MPI_COMM_WORLD));
+  restart->extras.numbers["scene.rotation_seconds"] = earlier;
+  const Loaded l = load(dir() + "/legs.h5");
+  RunOptions o;
+  o.comm = MPI_COMM_WORLD;
+  o.config_toml = l.resolved;
+  o.restart_file = in_rotation;
+  o.restart = restart;
+  const auto t0 = std::chrono::steady_clock::now();
+  const SplitBottomResult r = run_split_bottom(l.c, nullptr, world_domain(), o);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_FALSE(r.interrupted);
+  EXPECT_GT(r.rotation_seconds, earlier);
+  EXPECT_LE(r.rotation_seconds, earlier + wall);
+  EXPECT_GT(r.particle_steps_per_second, 1e3) << "this leg's rate, not the rate over all legs";
+  ASSERT_FALSE(r.checkpoint.empty());
+  const double carried = read_checkpoint(r.checkpoint, MPI_COMM_WORLD).extras.number("scene.rotation_seconds");
+  EXPECT_GT(carried, earlier);
+  EXPECT_LE(carried, earlier + wall);
+}
+
 // 2 ranks write, rank 0 alone continues: the same particles with the same pair and wall
 // histories, and 200 steps later the same trajectory as the 2-rank continuation up to round-off.
 TEST(SplitBottomCheckpoint, RestartOnAnotherRankCountKeepsParticlesAndHistories) {

@@ -330,9 +330,13 @@ SplitBottomResult run_split_bottom(const SplitBottomConfig& c, std::shared_ptr<R
     series->load(ck->extras);
     fields->load(ck->extras);
   }
-  const std::shared_ptr<RunGuard> guard =
-      split_bottom_guard(c, options, setup.wall_particles, [&progress, series, fields](CheckpointExtras& x) {
-        progress.save(x);
+  // The start of this leg of the current phase: a checkpoint counts the phase's seconds so far.
+  auto leg_start = std::chrono::steady_clock::now();
+  const std::shared_ptr<RunGuard> guard = split_bottom_guard(
+      c, options, setup.wall_particles, [&progress, &leg_start, series, fields](CheckpointExtras& x) {
+        SplitBottomProgress now = progress;
+        (now.phase == "fill" ? now.fill_seconds : now.rotation_seconds) += seconds_since(leg_start);
+        now.save(x);
         series->save(x);
         fields->save(x);
       });
@@ -347,10 +351,10 @@ SplitBottomResult run_split_bottom(const SplitBottomConfig& c, std::shared_ptr<R
   const bool restarted_in_rotation = ck && progress.phase == "rotation";
   if (progress.phase == "fill") {
     if (guard) sim.add_observer(guard);
-    const auto t0 = std::chrono::steady_clock::now();
+    leg_start = std::chrono::steady_clock::now();
     const bool settled = settle(sim, c, progress.quiet_checks, stop);
-    progress.fill_seconds += seconds_since(t0);
-    if (!settled) return interrupted();
+    if (!settled) return interrupted();  // its checkpoint counted this leg's seconds
+    progress.fill_seconds += seconds_since(leg_start);
     progress.fill_steps = sim.step_count();
     progress.settled_height = 2 * grain_totals(sim).mean_z;
     progress.phase = "rotation";
@@ -378,7 +382,7 @@ SplitBottomResult run_split_bottom(const SplitBottomConfig& c, std::shared_ptr<R
   series->t0 = t_start;
   sim.add_observer(torque);
   sim.add_observer(series);
-  auto t0 = std::chrono::steady_clock::now();
+  leg_start = std::chrono::steady_clock::now();
   sim.add_observer(std::make_shared<ProgressObserver>("rotation", remaining, !talk));
   sim.add_observer(std::make_shared<FieldSampler>(fields, sample_every, t_start + (measure_from - 0.5) * c.common.dt));
   // Last: a checkpoint taken at a step holds what every other observer did at that step.
@@ -392,10 +396,11 @@ SplitBottomResult run_split_bottom(const SplitBottomConfig& c, std::shared_ptr<R
   }
   res.final_count = sim.global_count();
   res.rotation_steps = steps;
-  res.rotation_seconds = seconds_since(t0);
+  const double leg_seconds = seconds_since(leg_start);
+  res.rotation_seconds = progress.rotation_seconds + leg_seconds;  // all legs of a resumed run
   const double n_all = static_cast<double>(res.grains + res.wall_particles);
   const double steps_here = static_cast<double>(sim.step_count() - step_before);
-  res.particle_steps_per_second = res.rotation_seconds > 0 ? n_all * steps_here / res.rotation_seconds : 0;
+  res.particle_steps_per_second = leg_seconds > 0 ? n_all * steps_here / leg_seconds : 0;  // this leg's
 
   // Measurements.
   const RZFields f = fields->fields(sim);

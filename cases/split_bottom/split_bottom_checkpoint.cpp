@@ -15,6 +15,7 @@ void SplitBottomProgress::save(CheckpointExtras& x) const {
   x.numbers["scene.settled_height"] = settled_height;
   x.numbers["scene.rotation_start_step"] = static_cast<double>(rotation_start_step);
   x.numbers["scene.rotation_start_time"] = rotation_start_time;
+  x.numbers["scene.rotation_seconds"] = rotation_seconds;
 }
 
 SplitBottomProgress SplitBottomProgress::load(const CheckpointExtras& x, const std::string& path) {
@@ -31,6 +32,8 @@ SplitBottomProgress SplitBottomProgress::load(const CheckpointExtras& x, const s
   p.settled_height = x.number("scene.settled_height");
   p.rotation_start_step = static_cast<long>(x.number("scene.rotation_start_step"));
   p.rotation_start_time = x.number("scene.rotation_start_time");
+  const auto rotated = x.numbers.find("scene.rotation_seconds");
+  if (rotated != x.numbers.end()) p.rotation_seconds = rotated->second;
   return p;
 }
 

@@ -28,6 +28,9 @@ struct SplitBottomProgress {
   double fill_seconds = 0, settled_height = 0;
   long rotation_start_step = 0;
   double rotation_start_time = 0;
+  // Wall seconds of the rotation before this leg of the run (0 in checkpoints that did not
+  // record them). fill_seconds likewise counts the filling's legs.
+  double rotation_seconds = 0;
 
   void save(CheckpointExtras& x) const;
   // Throws CheckpointError naming `path` for a checkpoint of another scene or an unknown phase.
