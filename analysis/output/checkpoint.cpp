@@ -585,6 +585,10 @@ double CheckpointExtras::number(const std::string& key) const {
   if (it == numbers.end()) throw CheckpointError("checkpoint lacks state value '" + key + "'");
   return it->second;
 }
+double CheckpointExtras::number_or(const std::string& key, double fallback) const {
+  auto it = numbers.find(key);
+  return it == numbers.end() ? fallback : it->second;
+}
 const std::string& CheckpointExtras::string(const std::string& key) const {
   auto it = strings.find(key);
   if (it == strings.end()) throw CheckpointError("checkpoint lacks state string '" + key + "'");

@@ -65,6 +65,8 @@ struct CheckpointExtras {
   std::map<std::string, std::vector<double>> arrays;
   // Each throws CheckpointError naming the key when it is missing.
   double number(const std::string& key) const;
+  // A value that checkpoints of older builds lack: `fallback` when it is missing.
+  double number_or(const std::string& key, double fallback) const;
   const std::string& string(const std::string& key) const;
   const std::vector<double>& array(const std::string& key) const;
 };

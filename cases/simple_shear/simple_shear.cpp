@@ -121,8 +121,7 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
     result.preparation_seconds = ck->extras.number("scene.preparation_seconds");
     // The shear phase's wall seconds before this leg (absent in checkpoints that did not record
     // them: only this leg's then count).
-    const auto before = ck->extras.numbers.find("scene.shear_seconds");
-    if (before != ck->extras.numbers.end()) shear_seconds_before = before->second;
+    shear_seconds_before = ck->extras.number_or("scene.shear_seconds", 0.0);
   }
   Simulation sim = ck ? resume_simulation(*ck, s.contact, s.dt, s.skin, domain) : prepare(s, domain, result);
   if (ck) {

@@ -32,8 +32,7 @@ SplitBottomProgress SplitBottomProgress::load(const CheckpointExtras& x, const s
   p.settled_height = x.number("scene.settled_height");
   p.rotation_start_step = static_cast<long>(x.number("scene.rotation_start_step"));
   p.rotation_start_time = x.number("scene.rotation_start_time");
-  const auto rotated = x.numbers.find("scene.rotation_seconds");
-  if (rotated != x.numbers.end()) p.rotation_seconds = rotated->second;
+  p.rotation_seconds = x.number_or("scene.rotation_seconds", 0.0);
   return p;
 }
 
