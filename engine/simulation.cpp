@@ -18,10 +18,34 @@ namespace {
 // lists them, from the same pass over the pairs. Threads take whole blocks of kThreadGrain owned
 // particles; the energy is summed per block and the blocks' sums in block order, the links joined
 // in block order: the same bits and the same list for any number of threads.
+using Link = std::pair<std::uint32_t, std::uint32_t>;
+
+// The elastic energy of the pairs of owned particles [i0, i1); their contacts appended to links.
+template <class Law>
+double elastic_energy_of(const Particles& p, const NeighborList& nl, const ContactParams& cp, std::size_t i0,
+                         std::size_t i1, std::vector<Link>& links) {
+  double e = 0;
+  for (std::size_t i = i0; i < i1; ++i)
+    for (std::uint32_t k = nl.first(i); k < nl.first(i + 1); ++k) {
+      const std::uint32_t j = nl.partner(k);
+      const Vec3 rij = p.x[i] - p.x[j];
+      const double d2 = norm2(rij), rsum = p.radius[i] + p.radius[j];
+      if (d2 < rsum * rsum) links.emplace_back(static_cast<std::uint32_t>(i), j);  // as contact_links()
+      const double dist = std::sqrt(d2);
+      if (dist >= rsum) continue;
+      ContactInput c;
+      c.n = (1.0 / dist) * rij;
+      c.overlap = rsum - dist;
+      c.r_i = p.radius[i];
+      c.r_j = p.radius[j];
+      e += Law::elastic_energy(c, nl.history(k), cp);
+    }
+  return e;
+}
+
 template <class Law>
 double sum_elastic_energy(const Particles& p, const NeighborList& nl, const ContactParams& cp,
-                          std::vector<std::pair<std::uint32_t, std::uint32_t>>& links) {
-  using Link = std::pair<std::uint32_t, std::uint32_t>;
+                          std::vector<Link>& links) {
   const std::size_t n_blocks = (p.n_owned + kThreadGrain - 1) / kThreadGrain;
   const int n_threads = std::max(1, std::min(omp_threads(), static_cast<int>(n_blocks)));
   std::vector<double> block_energy(n_blocks, 0.0);
@@ -32,26 +56,9 @@ double sum_elastic_energy(const Particles& p, const NeighborList& nl, const Cont
     for (int r = t; r < n_threads; r += team) {
       const std::size_t b0 = n_blocks * r / n_threads, b1 = n_blocks * (r + 1) / n_threads;
       std::vector<Link>& mine = range_links[r];
-      for (std::size_t b = b0; b < b1; ++b) {
-        double e = 0;
-        const std::size_t i1 = std::min(p.n_owned, (b + 1) * kThreadGrain);
-        for (std::size_t i = b * kThreadGrain; i < i1; ++i)
-          for (std::uint32_t k = nl.first(i); k < nl.first(i + 1); ++k) {
-            const std::uint32_t j = nl.partner(k);
-            const Vec3 rij = p.x[i] - p.x[j];
-            const double d2 = norm2(rij), rsum = p.radius[i] + p.radius[j];
-            if (d2 < rsum * rsum) mine.emplace_back(static_cast<std::uint32_t>(i), j);  // as contact_links()
-            const double dist = std::sqrt(d2);
-            if (dist >= rsum) continue;
-            ContactInput c;
-            c.n = (1.0 / dist) * rij;
-            c.overlap = rsum - dist;
-            c.r_i = p.radius[i];
-            c.r_j = p.radius[j];
-            e += Law::elastic_energy(c, nl.history(k), cp);
-          }
-        block_energy[b] = e;
-      }
+      for (std::size_t b = b0; b < b1; ++b)
+        block_energy[b] = elastic_energy_of<Law>(p, nl, cp, b * kThreadGrain,
+                                                 std::min(p.n_owned, (b + 1) * kThreadGrain), mine);
     }
   }
   links.clear();
