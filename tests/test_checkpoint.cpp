@@ -75,14 +75,16 @@ Loaded load(const std::string& toml) {
 
 Domain world_domain() { return world_size() > 1 ? Domain(MPI_COMM_WORLD, {0, 0, 0}) : Domain{}; }
 
-SimpleShearResult run(const std::string& output, double strain, long interval, const std::string& restart = "") {
+// restart_data: the checkpoint at `restart` as read and then altered by the test (default: read).
+SimpleShearResult run(const std::string& output, double strain, long interval, const std::string& restart = "",
+                      std::shared_ptr<CheckpointData> restart_data = nullptr) {
   const Loaded l = load(scene_toml(output, strain, interval));
   ShearRunOptions o;
   o.comm = MPI_COMM_WORLD;
   o.config_toml = l.resolved;
   if (!restart.empty()) {
     o.restart_file = restart;
-    o.restart = std::make_shared<CheckpointData>(read_checkpoint(restart, MPI_COMM_WORLD));
+    o.restart = restart_data ? restart_data : std::make_shared<CheckpointData>(read_checkpoint(restart, MPI_COMM_WORLD));
   }
   return run_simple_shear(l.scene, nullptr, world_domain(), o);
 }
@@ -183,14 +185,8 @@ TEST(Checkpoint, AResumedRunCountsTheShearSecondsOfEveryLeg) {
   const double earlier = 1000.0;
   restart->extras.numbers["scene.shear_seconds"] = earlier;
 
-  const Loaded l = load(scene_toml(dir() + "/legs.h5", 0.04, 1000000000));
-  ShearRunOptions o;
-  o.comm = MPI_COMM_WORLD;
-  o.config_toml = l.resolved;
-  o.restart_file = c0;
-  o.restart = restart;
   const auto t0 = std::chrono::steady_clock::now();
-  const SimpleShearResult r = run_simple_shear(l.scene, nullptr, world_domain(), o);
+  const SimpleShearResult r = run(dir() + "/legs.h5", 0.04, 1000000000, c0, restart);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_FALSE(r.interrupted);
   EXPECT_GT(r.shear_steps, 0);

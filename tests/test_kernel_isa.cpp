@@ -143,13 +143,23 @@ TEST(KernelIsa, EveryKernelIsBitwiseTheSameForOneTwoAndThreeThreads) {
   omp_set_num_threads(saved);
 }
 
+namespace {
+// The sheared SS4096 state after the warm-up, run on one thread (the reference of the
+// thread-count tests below, which then set their own counts).
+Simulation warmed_on_one_thread() {
+  omp_set_num_threads(1);
+  Simulation sim = ss4096(best_kernel_isa());
+  sim.run(kWarmSteps);
+  return sim;
+}
+
+}  // namespace
+
 // The whole-system measurement of the sheared SS4096 state (the elastic energy and the contact
 // network, threaded over blocks of owned particles) is bitwise the same for 1, 2, 3 and 5 threads.
 TEST(Measurement, EveryThreadCountGivesTheSameBits) {
   const int saved = omp_get_max_threads();
-  omp_set_num_threads(1);
-  Simulation sim = ss4096(best_kernel_isa());
-  sim.run(kWarmSteps);
+  Simulation sim = warmed_on_one_thread();
   const Measurement one = sim.measure();
   ASSERT_GT(one.elastic_energy, 0.0);
   ASSERT_GT(one.contacts, static_cast<long>(sim.particles().n_owned));
@@ -173,9 +183,7 @@ TEST(Measurement, EveryThreadCountGivesTheSameBits) {
 // the keepers in memory order, each keeper's pairs in pair order.
 TEST(HistoryStash, EveryThreadCountGivesTheStoreOfThePairsInPairOrder) {
   const int saved = omp_get_max_threads();
-  omp_set_num_threads(1);
-  Simulation sim = ss4096(best_kernel_isa());
-  sim.run(kWarmSteps);
+  Simulation sim = warmed_on_one_thread();
   const NeighborList& nl = sim.neighbors();
   const Particles& now = sim.particles();
   std::vector<std::vector<StoredHistory>> expected(now.n_owned);

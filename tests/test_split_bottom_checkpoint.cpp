@@ -110,14 +110,16 @@ Loaded load(const std::string& output) {
 
 Domain world_domain() { return world_size() > 1 ? Domain(MPI_COMM_WORLD, {2, 1, 1}) : Domain{}; }
 
-SplitBottomResult run(const std::string& output, const std::string& restart = "") {
+// restart_data: the checkpoint at `restart` as read and then altered by the test (default: read).
+SplitBottomResult run(const std::string& output, const std::string& restart = "",
+                      std::shared_ptr<CheckpointData> restart_data = nullptr) {
   const Loaded l = load(output);
   RunOptions o;
   o.comm = MPI_COMM_WORLD;
   o.config_toml = l.resolved;
   if (!restart.empty()) {
     o.restart_file = restart;
-    o.restart = std::make_shared<CheckpointData>(read_checkpoint(restart, MPI_COMM_WORLD));
+    o.restart = restart_data ? restart_data : std::make_shared<CheckpointData>(read_checkpoint(restart, MPI_COMM_WORLD));
   }
   return run_split_bottom(l.c, nullptr, world_domain(), o);
 }
@@ -222,14 +224,8 @@ TEST(SplitBottomCheckpoint, AResumedRunCountsTheSecondsOfEveryLeg) {
   const double earlier = 1000.0;
   auto restart = std::make_shared<CheckpointData>(read_checkpoint(in_rotation, MPI_COMM_WORLD));
   restart->extras.numbers["scene.rotation_seconds"] = earlier;
-  const Loaded l = load(dir() + "/legs.h5");
-  RunOptions o;
-  o.comm = MPI_COMM_WORLD;
-  o.config_toml = l.resolved;
-  o.restart_file = in_rotation;
-  o.restart = restart;
   const auto t0 = std::chrono::steady_clock::now();
-  const SplitBottomResult r = run_split_bottom(l.c, nullptr, world_domain(), o);
+  const SplitBottomResult r = run(dir() + "/legs.h5", in_rotation, restart);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_FALSE(r.interrupted);
   EXPECT_GT(r.rotation_seconds, earlier);
