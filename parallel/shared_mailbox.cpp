@@ -2,7 +2,6 @@
 
 #include <atomic>
 #include <chrono>
-#include <chrono>
 #include <cstring>
 #include <stdexcept>
 #include <string>

@@ -36,11 +36,13 @@ class SharedMailbox {
 
  private:
   SharedMailbox() = default;
-  // Header of each rank's window, per peer r: seq[r] (messages written for r), ack[r] (messages
-  // read from r), offset[r] and count[r] of the latest message for r (count -1: sent by MPI).
+  // How a reader waits for a counter (shared_mailbox.cpp): spins up to kLongSpin, or kShortSpin
+  // while more than kMostlyShort of its waits outlast kLongSpin, then yields.
   static constexpr std::chrono::microseconds kLongSpin{50}, kShortSpin{2};
   static constexpr double kMostlyShort = 1.0 / 16;
   void wait_until_at_least(std::int64_t* p, std::int64_t value);
+  // Header of each rank's window, per peer r: seq[r] (messages written for r), ack[r] (messages
+  // read from r), offset[r] and count[r] of the latest message for r (count -1: sent by MPI).
   std::int64_t* slot(int owner, int field, int peer) const;
   const double* data(int owner) const;
   double* my_data() const;
