@@ -73,6 +73,7 @@ add_library(rheodem_engine STATIC
   parallel/halo.cpp
   parallel/migration.cpp
   parallel/shared_mailbox.cpp
+  parallel/thread_team.cpp
   engine/progress.cpp
   engine/simulation.cpp
   boundaries/stress_control.cpp
@@ -133,6 +134,8 @@ if(RHEODEM_BENCH)
   target_link_libraries(bench_omp_overhead PRIVATE rheodem_engine)
   add_executable(bench_thread_layout bench/thread_layout.cpp)
   target_link_libraries(bench_thread_layout PRIVATE rheodem_engine)
+  add_executable(bench_thread_domains bench/thread_domains.cpp)
+  target_link_libraries(bench_thread_domains PRIVATE rheodem_engine Threads::Threads)
   add_executable(bench_checkpoint_io bench/checkpoint_io.cpp)
   target_link_libraries(bench_checkpoint_io PRIVATE rheodem_engine)
 endif()

@@ -16,30 +16,12 @@
 #include <cstdlib>
 #include <string>
 
+#include "bench/tiled_start.hpp"
 #include "cases/packing.hpp"
 #include "core/huge_pages.hpp"
 #include "engine/simulation.hpp"
 
 using namespace rheodem;
-
-namespace {
-
-Particles tiled(const Packing& start, int copies, double rate) {
-  const Particles& s = start.particles;
-  const Vec3 L = start.box;
-  Particles p;
-  std::int64_t next_id = 0;
-  for (int c = 0; c < copies; ++c)
-    for (int b = 0; b < copies; ++b)
-      for (int a = 0; a < copies; ++a)
-        for (std::size_t i = 0; i < s.n_owned; ++i) {
-          const Vec3 shift{a * L.x, b * L.y, c * L.z};
-          p.add(next_id++, s.radius[i], 1.0, s.x[i] + shift, s.v[i] + Vec3{rate * shift.y, 0, 0}, s.w[i]);
-        }
-  return p;
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   reexec_with_huge_pages(argv);  // as rheodem does (RHEODEM_HUGE_PAGES=0: 4 KiB pages)
@@ -48,18 +30,11 @@ int main(int argc, char** argv) {
   const long steps = argc > 2 ? std::atol(argv[2]) : 300;
   const std::string file = argc > 3 ? argv[3] : "bench/data/ss4096_start.txt";
   const Packing start = read_start_file(file, 1.0);
-  const double rate = 0.316;
-  Particles p = tiled(start, copies, rate);
+  Particles p = bench::tiled(start, copies);
   const long n = static_cast<long>(p.n_owned);
-  ContactParams cp;
-  cp.damping = DampingMode::mass_scaled;
-  cp.normal.k1 = cp.normal.k2max = 1e5;
-  cp.normal.gamma = 85.628514;
-  cp.tangential = {28600, 24.489755, 0.01, 0.01};
-  PeriodicCell cell(copies * start.box, {true, true, true});
-  cell.enable_lees_edwards(rate);
-  Simulation sim(std::move(p), cell, cp, 1.0190811e-4, 0.2);
-  sim.set_streaming_profile(rate);
+  Simulation sim(std::move(p), bench::sheared_cell(start, copies), bench::ss4096_contact(), bench::kTimeStep,
+                 bench::kSkin);
+  sim.set_streaming_profile(bench::kShearRate);
   sim.run(20);  // first rebuild, first-touch of the arrays
   const std::size_t rebuilds_before = sim.neighbors().n_rebuilds();
   const auto t0 = std::chrono::steady_clock::now();

@@ -1,5 +1,7 @@
 #include "parallel/domain.hpp"
 
+#include "parallel/thread_team.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -17,7 +19,68 @@ Domain::Domain(MPI_Comm comm, std::array<int, 3> dims, bool balancing, bool shar
   if (MPI_Dims_create(size_, 3, d) != MPI_SUCCESS || d[0] * d[1] * d[2] != size_)
     throw std::invalid_argument("domain decomposition " + std::to_string(dims[0]) + " x " + std::to_string(dims[1]) +
                                 " x " + std::to_string(dims[2]) + " does not fit " + std::to_string(size_) + " ranks");
-  dims_ = {d[0], d[1], d[2]};
+  set_grid({d[0], d[1], d[2]});
+}
+
+namespace {
+
+// MPI_Dims_create's choice without MPI: the free (0) axes get the prime factors of what the
+// fixed ones leave, the largest first, each to the free axis with the smallest product so far;
+// then the free axes in non-increasing order. Empty when the fixed axes do not divide n.
+std::vector<int> dims_for(int n, std::array<int, 3> dims) {
+  int rest = n;
+  std::vector<int> free_axes;
+  for (int k = 0; k < 3; ++k) {
+    if (dims[k] < 0) return {};
+    if (dims[k] == 0) {
+      free_axes.push_back(k);
+      dims[k] = 1;
+    } else if (rest % dims[k] != 0) {
+      return {};
+    } else {
+      rest /= dims[k];
+    }
+  }
+  if (free_axes.empty()) return rest == 1 ? std::vector<int>(dims.begin(), dims.end()) : std::vector<int>{};
+  std::vector<int> factors;
+  for (int f = 2; rest > 1; ++f)
+    while (rest % f == 0) {
+      factors.push_back(f);
+      rest /= f;
+    }
+  for (auto f = factors.rbegin(); f != factors.rend(); ++f) {
+    int smallest = free_axes[0];
+    for (int k : free_axes)
+      if (dims[k] < dims[smallest]) smallest = k;
+    dims[smallest] *= *f;
+  }
+  std::vector<int> free_dims;
+  for (int k : free_axes) free_dims.push_back(dims[k]);
+  std::sort(free_dims.rbegin(), free_dims.rend());
+  for (std::size_t a = 0; a < free_axes.size(); ++a) dims[free_axes[a]] = free_dims[a];
+  return {dims[0], dims[1], dims[2]};
+}
+
+}  // namespace
+
+Domain::Domain(std::shared_ptr<ThreadTeam> team, int member, std::array<int, 3> dims, bool balancing, bool by_time)
+    : team_(std::move(team)), balancing_(balancing), by_time_(by_time) {
+  if (!team_) throw std::invalid_argument("domain decomposition: no thread team");
+  size_ = team_->size();
+  rank_ = member;
+  if (member < 0 || member >= size_)
+    throw std::invalid_argument("domain decomposition: member " + std::to_string(member) + " of a team of " +
+                                std::to_string(size_));
+  const std::vector<int> d = dims_for(size_, dims);
+  if (d.empty())
+    throw std::invalid_argument("domain decomposition " + std::to_string(dims[0]) + " x " + std::to_string(dims[1]) +
+                                " x " + std::to_string(dims[2]) + " does not fit " + std::to_string(size_) +
+                                " threads");
+  set_grid({d[0], d[1], d[2]});
+}
+
+void Domain::set_grid(std::array<int, 3> d) {
+  dims_ = d;
   coords_ = {rank_ % dims_[0], (rank_ / dims_[0]) % dims_[1], rank_ / (dims_[0] * dims_[1])};
   for (int k = 0; k < 3; ++k) split_equally(k);
 }
@@ -76,22 +139,26 @@ void Domain::balance(const std::vector<Vec3>& x, std::size_t n, const Vec3& box,
 }
 
 double Domain::sum(double v) const {
-  if (parallel()) MPI_Allreduce(MPI_IN_PLACE, &v, 1, MPI_DOUBLE, MPI_SUM, comm_);
+  if (team_) team_->sum_in_place(rank_, &v, 1);
+  else if (parallel()) MPI_Allreduce(MPI_IN_PLACE, &v, 1, MPI_DOUBLE, MPI_SUM, comm_);
   return v;
 }
 
 long Domain::sum(long v) const {
-  if (parallel()) MPI_Allreduce(MPI_IN_PLACE, &v, 1, MPI_LONG, MPI_SUM, comm_);
+  if (team_) team_->sum_in_place(rank_, &v, 1);
+  else if (parallel()) MPI_Allreduce(MPI_IN_PLACE, &v, 1, MPI_LONG, MPI_SUM, comm_);
   return v;
 }
 
 double Domain::max(double v) const {
-  if (parallel()) MPI_Allreduce(MPI_IN_PLACE, &v, 1, MPI_DOUBLE, MPI_MAX, comm_);
+  if (team_) team_->max_in_place(rank_, &v, 1);
+  else if (parallel()) MPI_Allreduce(MPI_IN_PLACE, &v, 1, MPI_DOUBLE, MPI_MAX, comm_);
   return v;
 }
 
 void Domain::sum_in_place(double* v, int n) const {
-  if (parallel()) MPI_Allreduce(MPI_IN_PLACE, v, n, MPI_DOUBLE, MPI_SUM, comm_);
+  if (team_) team_->sum_in_place(rank_, v, n);
+  else if (parallel()) MPI_Allreduce(MPI_IN_PLACE, v, n, MPI_DOUBLE, MPI_SUM, comm_);
 }
 
 }  // namespace rheodem

@@ -11,11 +11,14 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <memory>
 #include <vector>
 
 #include "core/vec3.hpp"
 
 namespace rheodem {
+
+class ThreadTeam;
 
 class Domain {
  public:
@@ -25,11 +28,18 @@ class Domain {
   // by_time: balance() is to be given each rank's measured seconds per particle (parallel.balance_by).
   Domain(MPI_Comm comm, std::array<int, 3> dims, bool balancing = true, bool shared_memory_halo = true,
          bool by_time = false);
+  // Member `member` of a team of threads that work like ranks (parallel/thread_team.hpp): the
+  // team's members are the grid's ranks, and no MPI call is made (dims as MPI_Dims_create would
+  // choose them, 0 = automatic).
+  Domain(std::shared_ptr<ThreadTeam> team, int member, std::array<int, 3> dims, bool balancing = true,
+         bool by_time = false);
 
   bool parallel() const { return size_ > 1; }
   int rank() const { return rank_; }
   int size() const { return size_; }
   MPI_Comm comm() const { return comm_; }
+  // The team whose members are this domain's ranks; nullptr for MPI ranks (or serial).
+  ThreadTeam* team() const { return team_.get(); }
   bool shared_memory_halo() const { return shared_memory_halo_; }
   const std::array<int, 3>& dims() const { return dims_; }
   const std::array<int, 3>& coords() const { return coords_; }
@@ -69,7 +79,9 @@ class Domain {
   }
   void split_equally(int d);  // the planes along axis d: dims[d] slabs of equal width
   int rank_of(const std::array<int, 3>& c) const { return (c[2] * dims_[1] + c[1]) * dims_[0] + c[0]; }
+  void set_grid(std::array<int, 3> d);  // dims_, coords_ and equal planes for rank_ of size_
   MPI_Comm comm_ = MPI_COMM_NULL;
+  std::shared_ptr<ThreadTeam> team_;
   int rank_ = 0, size_ = 1;
   std::array<int, 3> dims_{1, 1, 1}, coords_{0, 0, 0};
   std::array<std::vector<double>, 3> planes_{{{0.0, 1.0}, {0.0, 1.0}, {0.0, 1.0}}};

@@ -1,5 +1,7 @@
 #include "parallel/exchange.hpp"
 
+#include "parallel/thread_team.hpp"
+
 namespace rheodem {
 
 namespace {
@@ -14,6 +16,7 @@ Received alltoallv(const Domain& dom, std::vector<std::vector<double>>& send, co
     r.count[0] = static_cast<int>(r.data.size());
     return r;
   }
+  if (dom.team()) return dom.team()->alltoallv(dom.rank(), send);
   std::vector<int> send_count(n), send_offset(n);
   std::vector<double> flat;
   for (int k = 0; k < n; ++k) {
@@ -42,6 +45,10 @@ Received exchange_known(const Domain& dom, std::vector<std::vector<double>>& sen
 }
 
 void exchange_messages(const Domain& dom, const std::vector<Message>& sends, const std::vector<Message>& recvs) {
+  if (dom.team()) {
+    dom.team()->messages(dom.rank(), sends, recvs);
+    return;
+  }
   static thread_local std::vector<MPI_Request> req;  // reused: a step's exchanges allocate nothing
   req.clear();
   req.reserve(sends.size() + recvs.size());

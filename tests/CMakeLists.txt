@@ -32,9 +32,15 @@ set(_mpirun ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe)
 add_test(NAME test_run_file_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_run_file>)
 set_tests_properties(test_run_file_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
 
-# Domain decomposition: 1 rank vs 2 ranks, migration of histories, sheared images across ranks.
+# The thread team's collectives (threads that work like ranks).
+find_package(Threads REQUIRED)
+rheodem_test(test_thread_team test_thread_team.cpp)
+target_link_libraries(test_thread_team PRIVATE Threads::Threads)
+
+# Domain decomposition: 1 rank vs 2 ranks, migration of histories, sheared images across ranks;
+# thread teams against the serial run and against 2 ranks.
 add_executable(test_parallel test_parallel.cpp mpi_test_main.cpp)
-target_link_libraries(test_parallel PRIVATE rheodem_engine GTest::gtest)
+target_link_libraries(test_parallel PRIVATE rheodem_engine GTest::gtest Threads::Threads)
 add_test(NAME test_parallel_2ranks COMMAND ${_mpirun} $<TARGET_FILE:test_parallel>)
 set_tests_properties(test_parallel_2ranks PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1")
 

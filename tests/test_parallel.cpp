@@ -1,6 +1,8 @@
 // Domain decomposition must not change the physics: a run on 2 ranks follows the serial
 // trajectory to round-off, with the particle set conserved, histories migrating with their
-// particles and sheared images reaching the right rank. Run with mpirun -np 2.
+// particles and sheared images reaching the right rank. Threads that work like ranks (a thread
+// team, parallel/thread_team.hpp) must do the same, and give the trajectory of as many ranks.
+// Run with mpirun -np 2.
 #include <gtest/gtest.h>
 #include <mpi.h>
 
@@ -9,12 +11,14 @@
 #include <map>
 #include <random>
 #include <set>
+#include <thread>
 
 #include "cases/packing.hpp"
 #include "contact/parameter_helpers.hpp"
 #include "analysis/output/checkpoint.hpp"
 #include "engine/simulation.hpp"
 #include "parallel/shared_mailbox.hpp"
+#include "parallel/thread_team.hpp"
 #include "tests/contact_setups.hpp"
 #include "tests/expect_agree.hpp"
 #include "tests/gather_state.hpp"
@@ -83,7 +87,79 @@ void compare_with_serial(std::array<int, 3> dims) {
   EXPECT_EQ(mp.contacts, ms.contacts);
 }
 
+using State = test::ParticleStates;
+
+// The sheared dense scene on a team of n threads that work like ranks, `steps` steps: the
+// particle count checked at every step (collectively), then every member's particles gathered,
+// and the measurement at the end, as member 0 sees them.
+struct TeamRun {
+  State state;
+  Measurement measurement;
+  std::size_t rebuilds = 0;
+};
+TeamRun run_on_team(int n, std::array<int, 3> dims, int steps) {
+  auto team = std::make_shared<ThreadTeam>(n);
+  TeamRun out;
+  const long n_particles = sheared_dense_scene(Domain{}).global_count();
+  auto member = [&](int me) {
+    Simulation sim = sheared_dense_scene(Domain(team, me, dims));
+    long lost_or_doubled = 0;  // no early return: the other members would wait for this one
+    for (int s = 0; s < steps; ++s) {
+      sim.step();
+      lost_or_doubled += sim.global_count() != n_particles;
+    }
+    EXPECT_EQ(lost_or_doubled, 0) << "steps where the team's particle count differed from " << n_particles;
+    State state = gather_state(sim);
+    const Measurement m = sim.measure();
+    if (me == 0) out = {std::move(state), m, sim.neighbors().n_rebuilds()};
+  };
+  std::vector<std::thread> others;
+  for (int me = 1; me < n; ++me) others.emplace_back(member, me);
+  member(0);
+  for (std::thread& t : others) t.join();
+  return out;
+}
+
+void compare_team_with_serial(int n, std::array<int, 3> dims) {
+  Simulation serial = sheared_dense_scene(Domain{});
+  serial.run(200);
+  const TeamRun team = run_on_team(n, dims, 200);
+  EXPECT_GT(team.rebuilds, 3u);
+  test::Difference dx;
+  EXPECT_TRUE(states_agree(gather_state(serial), team.state, 1e-10 * serial.cell().length().x, 6, &dx));
+  const Measurement ms = serial.measure();
+  if (world_rank() == 0)
+    std::printf("team of %d threads, %d x %d x %d: max |state difference| after 200 steps %.2e, pressure %.12g vs %.12g\n",
+                n, dims[0], dims[1], dims[2], dx.largest, ms.pressure, team.measurement.pressure);
+  EXPECT_NEAR(team.measurement.pressure / ms.pressure, 1.0, 1e-10);
+  EXPECT_NEAR(team.measurement.tau / ms.tau, 1.0, 1e-10);
+  EXPECT_EQ(team.measurement.contacts, ms.contacts);
+}
+
 }  // namespace
+
+TEST(ThreadTeam, TwoThreadsAlongXFollowSerialTrajectory) { compare_team_with_serial(2, {2, 1, 1}); }
+// Along y the members meet across the Lees-Edwards faces too (sheared images between threads).
+TEST(ThreadTeam, TwoThreadsAlongYFollowSerialTrajectory) { compare_team_with_serial(2, {1, 2, 1}); }
+// Three slabs: the middle member's two neighbours are different members, and the outer two meet
+// across the periodic face.
+TEST(ThreadTeam, ThreeThreadsFollowSerialTrajectory) { compare_team_with_serial(3, {3, 1, 1}); }
+
+// The same decomposition on two ranks and on two threads: the same planes, halos, messages and
+// sums (a sum of two numbers does not depend on their order), so the same trajectory, bit for bit.
+TEST(ThreadTeam, TwoThreadsGiveTheTrajectoryOfTwoRanks) {
+  int size = 0;
+  MPI_Comm_size(MPI_COMM_WORLD, &size);
+  if (size != 2) GTEST_SKIP() << "needs mpirun -np 2";
+  Simulation ranks = sheared_dense_scene(Domain(MPI_COMM_WORLD, {2, 1, 1}));
+  ranks.run(200);
+  const State on_ranks = gather_state(ranks);
+  const TeamRun team = run_on_team(2, {2, 1, 1}, 200);
+  EXPECT_TRUE(states_agree(on_ranks, team.state, 0.0)) << "bitwise";
+  const Measurement m = ranks.measure();
+  EXPECT_EQ(team.measurement.pressure, m.pressure);
+  EXPECT_EQ(team.measurement.tau, m.tau);
+}
 
 TEST(Parallel, TwoRanksAlongXFollowSerialTrajectory) { compare_with_serial({2, 1, 1}); }
 // Along y the Lees-Edwards faces separate the two ranks: sheared images cross rank boundaries.

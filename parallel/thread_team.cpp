@@ -1,0 +1,136 @@
+#include "parallel/thread_team.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <thread>
+
+namespace rheodem {
+
+namespace {
+
+// Waits until ready() holds: spins up to 50 us, then yields. A partner member is usually a few
+// microseconds away (its step differs by the imbalance), and a yield is a system call that on a
+// paravirtualised VM costs about a microsecond: the halo reader of the ranks does the same
+// (parallel/shared_mailbox.cpp).
+template <class Ready>
+void wait_for(const Ready& ready) {
+  if (ready()) return;
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point start = Clock::now();
+  bool yielding = false;
+  for (unsigned spins = 1; !ready(); ++spins) {
+    if (yielding) std::this_thread::yield();
+    else if (spins % 64 == 0) yielding = Clock::now() - start > std::chrono::microseconds(50);
+  }
+}
+
+}  // namespace
+
+ThreadTeam::ThreadTeam(int size) : size_(size), posts_(static_cast<std::size_t>(size)) {
+  if (size < 1) throw std::invalid_argument("ThreadTeam: size " + std::to_string(size) + " (at least 1)");
+  boxes_.resize(static_cast<std::size_t>(size) * size);
+  for (auto& b : boxes_) b = std::make_unique<Box>();
+}
+
+// A counter of arrivals and a generation number: the last to arrive starts the next generation,
+// the others wait for it.
+void ThreadTeam::barrier(int /*me*/) {
+  if (size_ == 1) return;
+  const std::int64_t generation = generation_.load(std::memory_order_acquire);
+  if (arrived_.fetch_add(1, std::memory_order_acq_rel) == size_ - 1) {
+    arrived_.store(0, std::memory_order_relaxed);
+    generation_.store(generation + 1, std::memory_order_release);
+    return;
+  }
+  wait_for([&] { return generation_.load(std::memory_order_acquire) != generation; });
+}
+
+// Each member posts its array, and after a barrier every member combines all of them in member
+// order; a second barrier keeps the arrays alive until everyone has read them.
+template <class T, class Op>
+void ThreadTeam::reduce(int me, T* v, int n, Op op) {
+  if (size_ == 1) return;
+  std::vector<T> result(static_cast<std::size_t>(n));
+  posts_[me].data = v;
+  barrier(me);
+  for (int k = 0; k < n; ++k) result[k] = static_cast<const T*>(posts_[0].data)[k];
+  for (int m = 1; m < size_; ++m)
+    for (int k = 0; k < n; ++k) result[k] = op(result[k], static_cast<const T*>(posts_[m].data)[k]);
+  barrier(me);
+  std::copy(result.begin(), result.end(), v);
+}
+
+void ThreadTeam::sum_in_place(int me, double* v, int n) { reduce(me, v, n, [](double a, double b) { return a + b; }); }
+void ThreadTeam::sum_in_place(int me, long* v, int n) { reduce(me, v, n, [](long a, long b) { return a + b; }); }
+void ThreadTeam::max_in_place(int me, double* v, int n) {
+  reduce(me, v, n, [](double a, double b) { return std::max(a, b); });
+}
+
+Received ThreadTeam::alltoallv(int me, std::vector<std::vector<double>>& send) {
+  Received r;
+  r.count.assign(size_, 0);
+  r.offset.assign(size_, 0);
+  posts_[me].send = &send;
+  barrier(me);
+  int total = 0;
+  for (int m = 0; m < size_; ++m) {
+    r.offset[m] = total;
+    r.count[m] = static_cast<int>((*posts_[m].send)[me].size());
+    total += r.count[m];
+  }
+  r.data.resize(static_cast<std::size_t>(total));
+  for (int m = 0; m < size_; ++m) {
+    const std::vector<double>& in = (*posts_[m].send)[me];
+    std::copy(in.begin(), in.end(), r.data.begin() + r.offset[m]);
+  }
+  barrier(me);
+  return r;
+}
+
+void ThreadTeam::messages(int me, const std::vector<Message>& sends, const std::vector<Message>& recvs) {
+  // Per peer, this call's messages in send order; a box is rewritten once its reader has taken
+  // what the last call put there.
+  for (int peer = 0; peer < size_; ++peer) {
+    if (peer == me) continue;
+    Box& b = box(me, peer);
+    const std::int64_t written = b.written.load(std::memory_order_relaxed);
+    bool any = false;
+    for (const Message& m : sends) any |= m.rank == peer && m.count > 0;
+    if (!any) continue;
+    wait_for([&] { return b.read.load(std::memory_order_acquire) == written; });
+    b.data.clear();
+    b.count.clear();
+    for (const Message& m : sends) {
+      if (m.rank != peer || m.count == 0) continue;
+      b.data.insert(b.data.end(), m.data, m.data + m.count);
+      b.count.push_back(m.count);
+    }
+    b.written.store(written + 1, std::memory_order_release);
+  }
+  for (int peer = 0; peer < size_; ++peer) {
+    if (peer == me) continue;
+    bool any = false;
+    for (const Message& m : recvs) any |= m.rank == peer && m.count > 0;
+    if (!any) continue;
+    Box& b = box(peer, me);
+    const std::int64_t taken = b.read.load(std::memory_order_relaxed);
+    wait_for([&] { return b.written.load(std::memory_order_acquire) > taken; });
+    std::size_t at = 0, k = 0;
+    for (const Message& m : recvs) {
+      if (m.rank != peer || m.count == 0) continue;
+      if (k >= b.count.size() || b.count[k] != m.count)
+        throw std::logic_error("ThreadTeam: member " + std::to_string(peer) + " sent message " + std::to_string(k) +
+                               " of another size than member " + std::to_string(me) + " expects (" +
+                               std::to_string(m.count) + " doubles)");
+      std::memcpy(m.data, b.data.data() + at, static_cast<std::size_t>(m.count) * sizeof(double));
+      at += static_cast<std::size_t>(m.count);
+      ++k;
+    }
+    b.read.store(taken + 1, std::memory_order_release);
+  }
+}
+
+}  // namespace rheodem

@@ -1,0 +1,63 @@
+#pragma once
+// Threads of one process that work like ranks: each member runs its own Simulation on its own
+// sub-box with its own arrays (owned particles, ghosts, pair list), and the members meet only
+// where ranks meet: the halo's messages, migration, and reductions. A Domain built on a team
+// (parallel/domain.hpp) routes those through here instead of MPI. Nothing is shared line by line
+// between the members' steps: a boundary particle crosses to the other core as one bulk copy per
+// step, as between two ranks, and a member waits only where a rank would (docs/performance.md,
+// "Threads that work like ranks").
+//
+// Every call is collective over the team in the sense of the MPI call it stands for: the members
+// make the same calls in the same order. Reductions add the members' values in member order, so
+// every member gets bitwise the same result.
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "parallel/exchange.hpp"
+
+namespace rheodem {
+
+class ThreadTeam {
+ public:
+  explicit ThreadTeam(int size);
+  int size() const { return size_; }
+
+  // v[0, n) summed (or maximised) over the members, in place, on every member.
+  void sum_in_place(int me, double* v, int n);
+  void sum_in_place(int me, long* v, int n);
+  void max_in_place(int me, double* v, int n);
+  // As MPI_Alltoallv: send[r] goes to member r; the result holds what every member sent to `me`,
+  // in member order (exchange(), parallel/exchange.hpp).
+  Received alltoallv(int me, std::vector<std::vector<double>>& send);
+  // Point-to-point messages (exchange_messages' contract, parallel/exchange.hpp): each sender
+  // copies its messages for a peer into its box for that peer; the peer copies them out. A box
+  // is rewritten only after its reader has taken the last contents.
+  void messages(int me, const std::vector<Message>& sends, const std::vector<Message>& recvs);
+  // Every member waits here for all the others.
+  void barrier(int me);
+
+ private:
+  struct Box {  // from one member to one peer: `written` is the sender's line, `read` the reader's
+    alignas(64) std::atomic<std::int64_t> written{0};  // messages written so far
+    alignas(64) std::atomic<std::int64_t> read{0};     // messages taken so far
+    alignas(64) std::vector<double> data;              // the latest call's messages, one after the other
+    std::vector<int> count;                            // their sizes, in send order
+  };
+  struct alignas(64) Post {  // what a member offers the others in a collective
+    const void* data = nullptr;
+    std::vector<std::vector<double>>* send = nullptr;
+  };
+  template <class T, class Op>
+  void reduce(int me, T* v, int n, Op op);
+  Box& box(int from, int to) { return *boxes_[static_cast<std::size_t>(from) * size_ + to]; }
+
+  int size_;
+  std::vector<std::unique_ptr<Box>> boxes_;
+  std::vector<Post> posts_;
+  alignas(64) std::atomic<int> arrived_{0};
+  alignas(64) std::atomic<std::int64_t> generation_{0};
+};
+
+}  // namespace rheodem

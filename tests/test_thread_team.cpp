@@ -1,0 +1,127 @@
+// The thread team's collectives (parallel/thread_team.hpp): reductions that give every member
+// bitwise the same result, added in member order; an all-to-all and point-to-point messages that
+// deliver each member's data to the right peer, round after round, with sizes that change
+// between rounds; and a message of the wrong size reported, not read past.
+#include <gtest/gtest.h>
+
+#include <functional>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "parallel/thread_team.hpp"
+
+using namespace rheodem;
+
+namespace {
+
+// body(me) on every member of a team of n threads (member 0 on this thread). Bodies must not
+// return early between collectives: the other members would wait for ever.
+void on_team(ThreadTeam& team, const std::function<void(int)>& body) {
+  std::vector<std::thread> others;
+  for (int me = 1; me < team.size(); ++me) others.emplace_back(body, me);
+  body(0);
+  for (std::thread& t : others) t.join();
+}
+
+// A value that names round, sender, receiver and position: a stale, misplaced or half-written
+// message fails.
+double tag(int round, int from, int to, int k) { return round * 1e6 + from * 1e5 + to * 1e4 + k; }
+
+}  // namespace
+
+TEST(ThreadTeam, ReductionsGiveEveryMemberTheSumInMemberOrder) {
+  ThreadTeam team(3);
+  const double value[3] = {0.1, 0.2, 0.3};
+  std::vector<double> sums(3), maxima(3);
+  std::vector<long> counts(3);
+  on_team(team, [&](int me) {
+    double v[2] = {value[me], -value[me]};
+    team.sum_in_place(me, v, 2);
+    sums[me] = v[0];
+    EXPECT_EQ(v[1], ((-0.1) + (-0.2)) + (-0.3));
+    long c = me + 1;
+    team.sum_in_place(me, &c, 1);
+    counts[me] = c;
+    double m = value[2 - me];
+    team.max_in_place(me, &m, 1);
+    maxima[me] = m;
+  });
+  for (int me = 0; me < 3; ++me) {
+    EXPECT_EQ(sums[me], (0.1 + 0.2) + 0.3) << "member " << me;  // (0.1 + 0.2) + 0.3 != 0.1 + (0.2 + 0.3)
+    EXPECT_EQ(counts[me], 6);
+    EXPECT_EQ(maxima[me], 0.3);
+  }
+}
+
+TEST(ThreadTeam, AllToAllDeliversWhatEachMemberSentToEach) {
+  ThreadTeam team(3);
+  on_team(team, [&](int me) {
+    for (int round = 0; round < 50; ++round) {
+      std::vector<std::vector<double>> send(3);
+      for (int to = 0; to < 3; ++to)
+        for (int k = 0; k < (round + me + 2 * to) % 7; ++k) send[to].push_back(tag(round, me, to, k));
+      const Received in = team.alltoallv(me, send);
+      int at = 0;
+      for (int from = 0; from < 3; ++from) {
+        const int n = (round + from + 2 * me) % 7;
+        EXPECT_EQ(in.count[from], n);
+        EXPECT_EQ(in.offset[from], at);
+        for (int k = 0; k < n && k < in.count[from]; ++k)
+          EXPECT_EQ(in.data[in.offset[from] + k], tag(round, from, me, k)) << "round " << round;
+        at += in.count[from];
+      }
+    }
+  });
+}
+
+TEST(ThreadTeam, MessagesReachTheirPeersRoundAfterRound) {
+  ThreadTeam team(3);
+  on_team(team, [&](int me) {
+    for (int round = 0; round < 400; ++round) {
+      // Two messages to each peer (as the halo's wires do), sizes changing every round; none
+      // to the member itself.
+      auto size = [&](int from, int to, int which) { return 1 + (round * 37 + from * 101 + to * 13 + which * 7) % 300; };
+      std::vector<std::vector<double>> out, in;
+      std::vector<Message> sends, recvs;
+      out.reserve(4);
+      in.reserve(4);
+      for (int peer = 0; peer < 3; ++peer)
+        for (int which = 0; which < 2 && peer != me; ++which) {
+          out.emplace_back(size(me, peer, which));
+          for (std::size_t k = 0; k < out.back().size(); ++k) out.back()[k] = tag(round, me, peer, which * 1000 + k);
+          sends.push_back({peer, out.back().data(), static_cast<int>(out.back().size()), which});
+          in.emplace_back(size(peer, me, which), -1.0);
+          recvs.push_back({peer, in.back().data(), static_cast<int>(in.back().size()), which});
+        }
+      team.messages(me, sends, recvs);
+      for (const Message& m : recvs)
+        for (int k = 0; k < m.count; ++k)
+          ASSERT_EQ(m.data[k], tag(round, m.rank, me, m.tag * 1000 + k)) << "round " << round << ", from " << m.rank;
+    }
+  });
+}
+
+TEST(ThreadTeam, AMessageOfTheWrongSizeIsReported) {
+  ThreadTeam team(2);
+  std::string error;
+  on_team(team, [&](int me) {
+    std::vector<double> out(3, 1.0), in(me == 0 ? 4 : 3);
+    try {
+      team.messages(me, {{1 - me, out.data(), 3, 0}}, {{1 - me, in.data(), static_cast<int>(in.size()), 0}});
+    } catch (const std::logic_error& e) {
+      if (me == 0) error = e.what();
+    }
+  });
+  EXPECT_NE(error.find("member 1 sent message 0 of another size"), std::string::npos) << error;
+}
+
+TEST(ThreadTeam, ATeamOfOneNeedsNoPartner) {
+  ThreadTeam team(1);
+  double v = 2.5;
+  team.sum_in_place(0, &v, 1);
+  team.barrier(0);
+  EXPECT_EQ(v, 2.5);
+  EXPECT_THROW(ThreadTeam(0), std::invalid_argument);
+}
