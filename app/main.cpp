@@ -11,9 +11,12 @@
 #include <mpi.h>
 
 #include <cstdio>
+#include <exception>
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <thread>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -29,6 +32,7 @@
 #include "core/threads.hpp"
 #include "core/config_keys.hpp"
 #include "cases/scene_config.hpp"
+#include "parallel/thread_team.hpp"
 
 namespace {
 
@@ -46,18 +50,83 @@ Domain scene_domain(const SceneConfig& scene, const MpiSession& mpi) {
   return mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks, scene.balance, scene.shared_memory_halo, scene.balance_by_time) : Domain{};
 }
 
+// parallel.threads: whether this run's threads work like ranks, each on a sub-box of its own
+// (parallel/thread_team.hpp). On one MPI rank with several threads unless "shared" is asked for.
+bool threads_as_domains(const SceneConfig& scene, const MpiSession& mpi) {
+  if (omp_threads() < 2 || scene.threads == "shared") return false;
+  if (mpi.size() == 1) return true;
+  if (scene.threads == "domains")
+    throw ConfigError("config key 'parallel.threads' = \"domains\" needs one MPI rank, this run has " +
+                      std::to_string(mpi.size()) + ": use \"shared\" or \"auto\" (shared on several ranks)");
+  return false;
+}
+
+void set_omp_threads([[maybe_unused]] int n) {
+#ifdef _OPENMP
+  omp_set_num_threads(n);
+#endif
+}
+
+// run(domain, file, options) on a thread team of omp_threads() members that work like ranks,
+// member 0 on this thread: it alone holds the output file (the others' observers compute the
+// same global values and offer their particles to it). A restart hands each member its own part
+// of the checkpoint. Returns member 0's result. A member that throws ends the others' waits
+// (ThreadTeam::abandon); its exception is rethrown here, the lowest member's first.
+template <class Result, class Run>
+Result run_on_thread_team(const SceneConfig& scene, const std::shared_ptr<RunFile>& file, const RunOptions& options,
+                          const Run& run) {
+  const int n = omp_threads();
+  auto team = std::make_shared<ThreadTeam>(n);
+  std::vector<std::exception_ptr> errors(n);
+  Result result{};
+  auto member = [&](int me) {
+    set_omp_threads(1);  // a member is one thread, as a rank is
+    try {
+      RunOptions mine = options;
+      if (options.restart) mine.restart = std::make_shared<CheckpointData>(member_part(*options.restart, me, n));
+      Result r = run(Domain(team, me, scene.ranks, scene.balance, scene.balance_by_time), me == 0 ? file : nullptr, mine);
+      if (me == 0) result = std::move(r);
+    } catch (...) {
+      errors[me] = std::current_exception();
+      team->abandon();
+    }
+  };
+  std::vector<std::thread> others;
+  for (int me = 1; me < n; ++me) others.emplace_back(member, me);
+  member(0);
+  for (std::thread& t : others) t.join();
+  set_omp_threads(n);
+  for (const std::exception_ptr& e : errors) {
+    if (!e) continue;
+    try {
+      std::rethrow_exception(e);
+    } catch (const TeamAbandoned&) {
+      continue;  // the cause is another member's exception
+    }
+  }
+  return result;
+}
+
 // The run file's /build attributes: the program, and how this run executes it.
-std::map<std::string, std::string> build_info(int ranks, const SceneConfig& scene) {
+std::map<std::string, std::string> build_info(int ranks, const SceneConfig& scene, bool domains) {
   return {{"version", RHEODEM_VERSION}, {"git", RHEODEM_GIT}, {"compiler", __VERSION__},
           {"mpi_ranks", std::to_string(ranks)}, {"omp_threads", std::to_string(omp_threads())},
+          {"threads", omp_threads() < 2 ? "one" : domains ? "domains" : "shared"},
           {"openmp_runtime", RHEODEM_OPENMP_RUNTIME_NAME}, {"huge_pages", huge_pages_state()},
           {"pair_kernel", pair_kernel_description(scene.contact, scene.kernel)}};
 }
 
-// Threads per rank, and the OpenMP runtime they run on (cmake/openmp_runtime.cmake).
-void print_threads() {
-  std::printf("threads: %d per rank (OpenMP runtime %s), huge pages: %s\n", omp_threads(), RHEODEM_OPENMP_RUNTIME_NAME,
-              huge_pages_state().c_str());
+// Threads per rank, how they share the work, and the OpenMP runtime (cmake/openmp_runtime.cmake).
+void print_threads(bool domains) {
+  const char* how = omp_threads() < 2 ? "" : domains ? ", as domains (each works like a rank on a sub-box of its own)"
+                                                     : ", shared (splitting the loops over one set of arrays)";
+  std::printf("threads: %d per rank%s (OpenMP runtime %s), huge pages: %s\n", omp_threads(), how,
+              RHEODEM_OPENMP_RUNTIME_NAME, huge_pages_state().c_str());
+}
+
+void print_team_grid(const SceneConfig& scene) {
+  const Domain d(std::make_shared<ThreadTeam>(omp_threads()), 0, scene.ranks);
+  std::printf("domain decomposition: %d x %d x %d threads\n", d.dims()[0], d.dims()[1], d.dims()[2]);
 }
 
 void print_steady(const SimpleShearResult& r) {
@@ -131,14 +200,22 @@ int run_split_bottom_command(Config& cfg, bool check_only, const std::string& re
     return 0;
   }
   Domain domain = scene_domain(scene.common, mpi);
+  const bool domains = threads_as_domains(scene.common, mpi);
   if (mpi.rank() == 0 && domain.parallel())
     std::printf("domain decomposition: %d x %d x %d ranks\n", domain.dims()[0], domain.dims()[1], domain.dims()[2]);
-  if (mpi.rank() == 0) print_threads();
+  if (domains) print_team_grid(scene.common);
+  if (mpi.rank() == 0) print_threads(domains);
   const RunOptions options = restart_options(scene.output_file, cfg.resolved_toml(), restart, resume, mpi);
   if (options.restart) keep_earlier_output(scene.output_file, options.restart->step, mpi);
   if (scene.common.checkpoint.on_signal) install_checkpoint_signal_handlers();
-  auto file = std::make_shared<RunFile>(scene.output_file, MPI_COMM_WORLD, cfg.resolved_toml(), build_info(mpi.size(), scene.common));
-  const SplitBottomResult r = run_split_bottom(scene, file, domain, options);
+  auto file = std::make_shared<RunFile>(scene.output_file, MPI_COMM_WORLD, cfg.resolved_toml(),
+                                        build_info(mpi.size(), scene.common, domains));
+  const SplitBottomResult r =
+      domains ? run_on_thread_team<SplitBottomResult>(scene.common, file, options,
+                                                      [&](Domain d, std::shared_ptr<RunFile> f, const RunOptions& o) {
+                                                        return run_split_bottom(scene, f, d, o);
+                                                      })
+              : run_split_bottom(scene, file, domain, options);
   if (r.interrupted) return kExitCheckpointedOnSignal;
   if (mpi.rank() == 0) {
     print_split_bottom(r);
@@ -164,14 +241,22 @@ int run_command(const std::string& config_path, const std::vector<std::string>& 
     return 0;
   }
   Domain domain = scene_domain(scene, mpi);
+  const bool domains = threads_as_domains(scene, mpi);
   if (mpi.rank() == 0 && domain.parallel())
     std::printf("domain decomposition: %d x %d x %d ranks\n", domain.dims()[0], domain.dims()[1], domain.dims()[2]);
-  if (mpi.rank() == 0) print_threads();
+  if (domains) print_team_grid(scene);
+  if (mpi.rank() == 0) print_threads(domains);
   const RunOptions options = restart_options(scene.output_file, cfg.resolved_toml(), restart, resume, mpi);
   if (options.restart) keep_earlier_output(scene.output_file, options.restart->step, mpi);
   if (scene.checkpoint.on_signal) install_checkpoint_signal_handlers();
-  auto file = std::make_shared<RunFile>(scene.output_file, MPI_COMM_WORLD, cfg.resolved_toml(), build_info(mpi.size(), scene));
-  const SimpleShearResult r = run_simple_shear(scene, file, domain, options);
+  auto file = std::make_shared<RunFile>(scene.output_file, MPI_COMM_WORLD, cfg.resolved_toml(),
+                                        build_info(mpi.size(), scene, domains));
+  const SimpleShearResult r =
+      domains ? run_on_thread_team<SimpleShearResult>(scene, file, options,
+                                                      [&](Domain d, std::shared_ptr<RunFile> f, const RunOptions& o) {
+                                                        return run_simple_shear(scene, f, d, o);
+                                                      })
+              : run_simple_shear(scene, file, domain, options);
   if (r.interrupted) return kExitCheckpointedOnSignal;
   if (mpi.rank() == 0) {
     print_steady(r);
@@ -193,7 +278,7 @@ int cg_command(const std::string& run_path, const std::string& config_path, cons
   if (out == run_path) throw ConfigError("cg: the output file must differ from the run file '" + run_path + "'");
   Domain domain = scene_domain(scene, mpi);
   const cg::PostprocessResult r =
-      cg::postprocess(run_path, scene, out, cfg.resolved_toml(), build_info(mpi.size(), scene), MPI_COMM_WORLD, domain);
+      cg::postprocess(run_path, scene, out, cfg.resolved_toml(), build_info(mpi.size(), scene, false), MPI_COMM_WORLD, domain);
   if (mpi.rank() == 0)
     std::printf("cg: %ld snapshots of %s, %ld samples over %zu definition(s) -> %s\n", r.snapshots_read,
                 run_path.c_str(), r.samples, scene.cg.size(), out.c_str());

@@ -80,9 +80,15 @@ const KeyTable& scene_keys() {
               .means("run although dt > t_c/10 of the smallest pair or > 0.2 m_eff/gamma_n"),
           K::boolean("time.velocity_predictor", true)
               .means("dashpots see a predicted v(t+dt) (second order); false: plain velocity Verlet"),
-          K::integer("parallel.ranks_x", 0, 0, 1 << 20).means("MPI ranks along x; 0: MPI_Dims_create chooses"),
-          K::integer("parallel.ranks_y", 0, 0, 1 << 20).means("MPI ranks along y; 0: automatic"),
-          K::integer("parallel.ranks_z", 0, 0, 1 << 20).means("MPI ranks along z; 0: automatic"),
+          K::integer("parallel.ranks_x", 0, 0, 1 << 20)
+              .means("MPI ranks (or thread domains, parallel.threads) along x; 0: MPI_Dims_create chooses"),
+          K::integer("parallel.ranks_y", 0, 0, 1 << 20).means("MPI ranks (or thread domains) along y; 0: automatic"),
+          K::integer("parallel.ranks_z", 0, 0, 1 << 20).means("MPI ranks (or thread domains) along z; 0: automatic"),
+          K::choice("parallel.threads", "auto", {"auto", "domains", "shared"})
+              .means("how a rank's OMP_NUM_THREADS threads share the work. domains: each thread owns a sub-box "
+                     "with its own arrays and works like a rank (the trajectory of as many ranks, bitwise; needs "
+                     "one MPI rank); shared: the threads split the loops over one set of arrays (bitwise the "
+                     "one-thread trajectory for any thread count); auto: domains on one MPI rank, shared on several"),
           K::boolean("parallel.balance", true)
               .means("move the planes between ranks to equal particle counts at each rebuild"),
           K::choice("parallel.balance_by", "particles", {"particles", "time"})
@@ -323,6 +329,7 @@ void read_time(Config& cfg, SceneConfig& s) {
   s.balance = k.flag("parallel.balance");
   s.balance_by_time = k.choice("parallel.balance_by") == "time";
   s.shared_memory_halo = k.flag("parallel.shared_memory_halo");
+  s.threads = k.choice("parallel.threads");
   s.kernel = read_kernel_isa(k);
   s.skin = s.particles.mean_diameter * k.number("neighbor.skin_over_diameter");
 }

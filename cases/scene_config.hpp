@@ -59,6 +59,7 @@ struct SceneConfig {
   bool balance = true;                // move the ranks' planes to equal particle counts (Domain::balance)
   bool balance_by_time = false;       // ... to equal measured work times instead (parallel.balance_by)
   bool shared_memory_halo = true;     // halo messages through shared memory on one node (SharedMailbox)
+  std::string threads = "auto";       // parallel.threads: "domains", "shared" or "auto" (app/main.cpp)
   KernelIsa kernel = best_kernel_isa();  // the pair kernel's instruction set (parallel.kernel)
 
   // simple shear

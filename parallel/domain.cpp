@@ -161,4 +161,36 @@ void Domain::sum_in_place(double* v, int n) const {
   else if (parallel()) MPI_Allreduce(MPI_IN_PLACE, v, n, MPI_DOUBLE, MPI_SUM, comm_);
 }
 
+void Domain::sum_in_place(long* v, int n) const {
+  if (team_) team_->sum_in_place(rank_, v, n);
+  else if (parallel()) MPI_Allreduce(MPI_IN_PLACE, v, n, MPI_LONG, MPI_SUM, comm_);
+}
+
+void Domain::sum_in_place(unsigned long long* v, int n) const {
+  if (team_) team_->sum_in_place(rank_, v, n);
+  else if (parallel()) MPI_Allreduce(MPI_IN_PLACE, v, n, MPI_UNSIGNED_LONG_LONG, MPI_SUM, comm_);
+}
+
+void Domain::max_in_place(int* v, int n) const {
+  if (team_) team_->max_in_place(rank_, v, n);
+  else if (parallel()) MPI_Allreduce(MPI_IN_PLACE, v, n, MPI_INT, MPI_MAX, comm_);
+}
+
+int Domain::min(int v) const {
+  if (team_) team_->min_in_place(rank_, &v, 1);
+  else if (parallel()) MPI_Allreduce(MPI_IN_PLACE, &v, 1, MPI_INT, MPI_MIN, comm_);
+  return v;
+}
+
+void Domain::broadcast(std::string& s, int root) const {
+  if (team_) {
+    team_->broadcast(rank_, s, root);
+  } else if (parallel()) {
+    unsigned long long n = s.size();
+    MPI_Bcast(&n, 1, MPI_UNSIGNED_LONG_LONG, root, comm_);
+    s.resize(n);
+    MPI_Bcast(s.data(), static_cast<int>(n), MPI_CHAR, root, comm_);
+  }
+}
+
 }  // namespace rheodem

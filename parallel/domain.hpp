@@ -12,6 +12,7 @@
 #include <array>
 #include <cmath>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "core/vec3.hpp"
@@ -57,6 +58,12 @@ class Domain {
   long sum(long v) const;
   double max(double v) const;
   void sum_in_place(double* v, int n) const;
+  void sum_in_place(long* v, int n) const;
+  void sum_in_place(unsigned long long* v, int n) const;
+  void max_in_place(int* v, int n) const;
+  int min(int v) const;
+  // Rank `root`'s s on every rank.
+  void broadcast(std::string& s, int root) const;
 
   // Collective. With balancing on, moves the grid's planes along every axis split over several
   // ranks to the quantiles of the particles' coordinates along it (all ranks' owned particles

@@ -9,25 +9,22 @@
 
 namespace rheodem {
 
-namespace {
-
 // Waits until ready() holds: spins up to 50 us, then yields. A partner member is usually a few
 // microseconds away (its step differs by the imbalance), and a yield is a system call that on a
 // paravirtualised VM costs about a microsecond: the halo reader of the ranks does the same
-// (parallel/shared_mailbox.cpp).
+// (parallel/shared_mailbox.cpp). A member that abandoned the team ends every wait.
 template <class Ready>
-void wait_for(const Ready& ready) {
+void ThreadTeam::wait_for(const Ready& ready) const {
   if (ready()) return;
   using Clock = std::chrono::steady_clock;
   const Clock::time_point start = Clock::now();
   bool yielding = false;
   for (unsigned spins = 1; !ready(); ++spins) {
+    if (spins % 64 == 0 && abandoned_.load(std::memory_order_acquire)) throw TeamAbandoned();
     if (yielding) std::this_thread::yield();
     else if (spins % 64 == 0) yielding = Clock::now() - start > std::chrono::microseconds(50);
   }
 }
-
-}  // namespace
 
 ThreadTeam::ThreadTeam(int size) : size_(size), posts_(static_cast<std::size_t>(size)) {
   if (size < 1) throw std::invalid_argument("ThreadTeam: size " + std::to_string(size) + " (at least 1)");
@@ -65,8 +62,22 @@ void ThreadTeam::reduce(int me, T* v, int n, Op op) {
 
 void ThreadTeam::sum_in_place(int me, double* v, int n) { reduce(me, v, n, [](double a, double b) { return a + b; }); }
 void ThreadTeam::sum_in_place(int me, long* v, int n) { reduce(me, v, n, [](long a, long b) { return a + b; }); }
+void ThreadTeam::sum_in_place(int me, unsigned long long* v, int n) {
+  reduce(me, v, n, [](unsigned long long a, unsigned long long b) { return a + b; });
+}
 void ThreadTeam::max_in_place(int me, double* v, int n) {
   reduce(me, v, n, [](double a, double b) { return std::max(a, b); });
+}
+void ThreadTeam::max_in_place(int me, int* v, int n) { reduce(me, v, n, [](int a, int b) { return std::max(a, b); }); }
+void ThreadTeam::min_in_place(int me, int* v, int n) { reduce(me, v, n, [](int a, int b) { return std::min(a, b); }); }
+
+void ThreadTeam::broadcast(int me, std::string& s, int root) {
+  if (size_ == 1) return;
+  posts_[me].data = &s;
+  barrier(me);
+  std::string copy = *static_cast<const std::string*>(posts_[root].data);
+  barrier(me);
+  s = std::move(copy);
 }
 
 Received ThreadTeam::alltoallv(int me, std::vector<std::vector<double>>& send) {

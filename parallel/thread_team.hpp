@@ -13,21 +13,50 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "parallel/exchange.hpp"
 
 namespace rheodem {
 
+// Thrown in the members that wait on a member that left the team's calls by an exception
+// (ThreadTeam::abandon): that member's exception is the one to report.
+struct TeamAbandoned : std::runtime_error {
+  TeamAbandoned() : std::runtime_error("another thread of the team stopped with an error") {}
+};
+
 class ThreadTeam {
  public:
   explicit ThreadTeam(int size);
   int size() const { return size_; }
 
-  // v[0, n) summed (or maximised) over the members, in place, on every member.
+  // v[0, n) summed (or maximised, minimised) over the members, in place, on every member.
   void sum_in_place(int me, double* v, int n);
   void sum_in_place(int me, long* v, int n);
+  void sum_in_place(int me, unsigned long long* v, int n);
   void max_in_place(int me, double* v, int n);
+  void max_in_place(int me, int* v, int n);
+  void min_in_place(int me, int* v, int n);
+  // Member `root`'s s on every member.
+  void broadcast(int me, std::string& s, int root);
+  // Every member offers `mine`; on member 0, first(offers) runs with all offers in member order
+  // while the others wait, so they may read what the others own (gathers for the output).
+  template <class T, class First>
+  void at_first(int me, const T* mine, const First& first) {
+    posts_[me].data = mine;
+    barrier(me);
+    if (me == 0) {
+      std::vector<const T*> offers(static_cast<std::size_t>(size_));
+      for (int m = 0; m < size_; ++m) offers[m] = static_cast<const T*>(posts_[m].data);
+      first(offers);
+    }
+    barrier(me);
+  }
+  // Called by a member that leaves by an exception: every member waiting in, or later entering,
+  // one of the team's calls throws TeamAbandoned instead of waiting for ever.
+  void abandon() { abandoned_.store(true, std::memory_order_release); }
   // As MPI_Alltoallv: send[r] goes to member r; the result holds what every member sent to `me`,
   // in member order (exchange(), parallel/exchange.hpp).
   Received alltoallv(int me, std::vector<std::vector<double>>& send);
@@ -51,11 +80,14 @@ class ThreadTeam {
   };
   template <class T, class Op>
   void reduce(int me, T* v, int n, Op op);
+  template <class Ready>
+  void wait_for(const Ready& ready) const;
   Box& box(int from, int to) { return *boxes_[static_cast<std::size_t>(from) * size_ + to]; }
 
   int size_;
   std::vector<std::unique_ptr<Box>> boxes_;
   std::vector<Post> posts_;
+  alignas(64) std::atomic<bool> abandoned_{false};
   alignas(64) std::atomic<int> arrived_{0};
   alignas(64) std::atomic<std::int64_t> generation_{0};
 };

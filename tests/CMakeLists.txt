@@ -145,6 +145,12 @@ set_tests_properties(test_split_bottom_bands PROPERTIES ENVIRONMENT "OMP_NUM_THR
 add_test(NAME test_huge_pages COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_huge_pages.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_huge_pages PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1" TIMEOUT 120)
 
+# Threads that work like ranks through the program: 2 threads bitwise the run of 2 ranks, shared
+# threads bitwise one thread, the team's checkpoints continued on threads and on ranks
+# (tests/test_thread_domains.sh, ~10 s).
+add_test(NAME test_thread_domains COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_thread_domains.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_thread_domains PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1" TIMEOUT 180)
+
 # Every test: exit 77 means skipped.
 get_property(_all_tests DIRECTORY PROPERTY TESTS)
 set_tests_properties(${_all_tests} PROPERTIES SKIP_RETURN_CODE ${RHEODEM_SKIP_CODE})

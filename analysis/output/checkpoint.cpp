@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "analysis/output/hdf5_handle.hpp"
+#include "parallel/thread_team.hpp"
 
 namespace rheodem {
 
@@ -634,7 +635,72 @@ void capture_checkpoint(const Simulation& sim, CheckpointData& d) {
   d.threads = omp_threads();
 }
 
+namespace {
+
+void write_checkpoint_blocks(const std::string& path, const CheckpointData& d, MPI_Comm comm,
+                             const std::vector<std::int64_t>* block_counts);
+
+// The members' parts joined in member order: their rows one block after the other.
+CheckpointData join_members(const std::vector<const CheckpointData*>& parts, std::vector<std::int64_t>& counts) {
+  CheckpointData all = *parts[0];
+  Particles& p = all.particles;
+  counts = {static_cast<std::int64_t>(p.id.size())};
+  for (std::size_t m = 1; m < parts.size(); ++m) {
+    const Particles& q = parts[m]->particles;
+    auto append = [](auto& into, const auto& from) { into.insert(into.end(), from.begin(), from.end()); };
+    append(p.id, q.id); append(p.species, q.species); append(p.radius, q.radius); append(p.mass, q.mass);
+    append(p.inv_mass, q.inv_mass); append(p.inv_inertia, q.inv_inertia); append(p.x, q.x); append(p.v, q.v);
+    append(p.w, q.w); append(p.f, q.f); append(p.t, q.t); append(all.position_now, parts[m]->position_now);
+    const std::uint32_t base = p.history_first.back();
+    for (std::size_t i = 1; i < q.history_first.size(); ++i) p.history_first.push_back(base + q.history_first[i]);
+    append(p.history_store, q.history_store);
+    counts.push_back(static_cast<std::int64_t>(q.id.size()));
+  }
+  p.n_owned = p.id.size();
+  all.ranks = static_cast<int>(parts.size());
+  return all;
+}
+
+}  // namespace
+
+void write_checkpoint(const std::string& path, const CheckpointData& d, const Domain& dom, MPI_Comm comm) {
+  ThreadTeam* team = dom.team();
+  if (!team) return write_checkpoint(path, d, comm);
+  std::string error;
+  team->at_first(dom.rank(), &d, [&](const std::vector<const CheckpointData*>& parts) {
+    std::vector<std::int64_t> counts;
+    try {
+      write_checkpoint_blocks(path, join_members(parts, counts), comm, &counts);
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+  });
+  dom.broadcast(error, 0);
+  if (!error.empty()) throw std::runtime_error(error);
+}
+
+CheckpointData member_part(const CheckpointData& d, int member, int members) {
+  CheckpointData part = d;
+  if (d.ranks != members || d.block_counts.size() != static_cast<std::size_t>(members)) return part;
+  std::int64_t first = 0;
+  for (int m = 0; m < member; ++m) first += d.block_counts[m];
+  std::vector<std::uint32_t> rows(static_cast<std::size_t>(d.block_counts[member]));
+  std::iota(rows.begin(), rows.end(), static_cast<std::uint32_t>(first));
+  part.particles.permute(rows);
+  part.position_now.assign(d.position_now.begin() + first, d.position_now.begin() + first + d.block_counts[member]);
+  return part;
+}
+
 void write_checkpoint(const std::string& path, const CheckpointData& d, MPI_Comm comm) {
+  write_checkpoint_blocks(path, d, comm, nullptr);
+}
+
+namespace {
+
+// block_counts: the rows per block, where one rank writes the blocks of several (a thread
+// team's members); null: one block per rank of comm.
+void write_checkpoint_blocks(const std::string& path, const CheckpointData& d, MPI_Comm comm,
+                             const std::vector<std::int64_t>* block_counts) {
   int rank = 0, size = 1;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &size);
@@ -650,7 +716,8 @@ void write_checkpoint(const std::string& path, const CheckpointData& d, MPI_Comm
   const HistoryRows hm = history_rows(mine);
   HistoryRows h{gather_rows(hm.owner, comm), gather_rows(hm.partner, comm), gather_rows(hm.tangential, comm),
                 gather_rows(hm.rolling, comm), gather_rows(hm.torsion, comm), gather_rows(hm.max_overlap, comm)};
-  const std::vector<std::int64_t> counts = gather_rows(std::vector<std::int64_t>{static_cast<std::int64_t>(mine.id.size())}, comm);
+  const std::vector<std::int64_t> counts =
+      block_counts ? *block_counts : gather_rows(std::vector<std::int64_t>{static_cast<std::int64_t>(mine.id.size())}, comm);
   std::string error;
   if (rank == 0) {
     const std::string temp = path + ".tmp";
@@ -669,6 +736,8 @@ void write_checkpoint(const std::string& path, const CheckpointData& d, MPI_Comm
   broadcast_string(error, comm);
   if (!error.empty()) throw std::runtime_error(error);
 }
+
+}  // namespace
 
 CheckpointData read_checkpoint_serial(const std::string& path) { return read_file(path).d; }
 
@@ -755,6 +824,10 @@ CheckpointData read_checkpoint(const std::string& path, MPI_Comm comm) {
   // Particles: each rank its own block when the rank count matches, else all of them.
   Particles& p = d.particles;
   const bool same_ranks = d.ranks == size;
+  if (!same_ranks) {
+    d.block_counts = c.rank_counts;
+    broadcast_rows(d.block_counts, comm);
+  }
   std::vector<int> rows(size, 0);
   if (rank == 0 && same_ranks)
     for (int r = 0; r < size; ++r) rows[r] = static_cast<int>(c.rank_counts[r]);
@@ -838,11 +911,13 @@ std::vector<std::string> CheckpointFiles::existing() const {
   return found;
 }
 
-void CheckpointFiles::write(const CheckpointData& d, MPI_Comm comm) const {
-  write_checkpoint(path_for(d.step), d, comm);
+void CheckpointFiles::write(const CheckpointData& d, MPI_Comm comm) const { write(d, Domain{}, comm); }
+
+void CheckpointFiles::write(const CheckpointData& d, const Domain& dom, MPI_Comm comm) const {
+  write_checkpoint(path_for(d.step), d, dom, comm);
   int rank = 0;
   MPI_Comm_rank(comm, &rank);
-  if (rank != 0) return;
+  if (rank != 0 || dom.rank() != 0) return;
   const auto all = existing();
   for (std::size_t k = static_cast<std::size_t>(keep_); k < all.size(); ++k) std::remove(all[k].c_str());
 }

@@ -81,7 +81,11 @@ struct CheckpointData {
   long step = 0;
   Mat3 last_virial;
   long last_contacts = 0;
-  int ranks = 1, threads = 1;  // of the run that wrote it
+  int ranks = 1, threads = 1;  // of the run that wrote it (a thread team's members count as ranks)
+  // After read_checkpoint, when a rank got the whole set: the writer's particles per rank (its
+  // blocks of rows), so that a thread team of as many members can hand each its own block
+  // (member_part). Empty otherwise.
+  std::vector<std::int64_t> block_counts;
   std::string config_toml;
   CheckpointExtras extras;
 };
@@ -95,6 +99,14 @@ void capture_checkpoint(const Simulation& sim, CheckpointData& d);
 // Collective over `comm`: gathers to rank 0, which writes `path` atomically. Throws
 // std::runtime_error (on every rank) naming the path if the write fails.
 void write_checkpoint(const std::string& path, const CheckpointData& d, MPI_Comm comm);
+
+// Collective over the ranks of `dom` (MPI ranks as above, or the members of a thread team: member
+// 0 joins the members' parts in member order, one block per member, and writes through `comm`).
+void write_checkpoint(const std::string& path, const CheckpointData& d, const Domain& dom, MPI_Comm comm);
+
+// Member `member`'s part of a checkpoint read whole (read_checkpoint on one rank), for a thread
+// team of `members`: its own block when the writer had as many ranks or members, else all of it.
+CheckpointData member_part(const CheckpointData& d, int member, int members);
 
 // Collective: rank 0 reads and validates `path`; every rank then gets its block when the rank
 // count is the one that wrote the file, else the whole particle set (the Simulation keeps what
@@ -121,6 +133,8 @@ class CheckpointFiles {
   std::string path_for(long step) const;
   // Collective: writes the checkpoint of `d` and removes all but the newest `keep`.
   void write(const CheckpointData& d, MPI_Comm comm) const;
+  // The same over the ranks of `dom` (write_checkpoint with a Domain).
+  void write(const CheckpointData& d, const Domain& dom, MPI_Comm comm) const;
   // Existing checkpoint paths, newest (highest step) first.
   std::vector<std::string> existing() const;
 

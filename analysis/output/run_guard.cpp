@@ -46,6 +46,13 @@ void install_checkpoint_signal_handlers() {
 int received_signal() { return g_signal; }
 void clear_received_signal() { g_signal = 0; }
 
+// Rank 0 of the run: of the MPI ranks, and of a thread team's members (the one that writes).
+bool RunGuard::first_rank(const Simulation& sim) const {
+  int rank = 0;
+  MPI_Comm_rank(comm_, &rank);
+  return rank == 0 && sim.domain().rank() == 0;
+}
+
 RunGuard::RunGuard(RunGuardSetup setup, MPI_Comm comm, std::function<void(CheckpointExtras&)> extras)
     : setup_(std::move(setup)), comm_(comm), extras_(std::move(extras)),
       files_(setup_.output_file, static_cast<int>(setup_.inputs.keep)) {
@@ -68,7 +75,7 @@ void RunGuard::capture_into(const Simulation& sim, CheckpointData& d) const {
 
 void RunGuard::checkpoint(const Simulation& sim) {
   const CheckpointData d = capture(sim);
-  files_.write(d, comm_);
+  files_.write(d, sim.domain(), comm_);
   last_path_ = files_.path_for(d.step);
   last_step_ = sim.step_count();
   last_wall_ = wall_seconds();
@@ -104,12 +111,9 @@ bool RunGuard::checkpoint_due(const Simulation& sim) {
   if (last_step_ < 0) last_step_ = step;
   bool due = step_interval_reached(step);
   if (!signal_check_step(step)) return due;
-  int rank = 0;
-  MPI_Comm_rank(comm_, &rank);
-  int flags[2] = {in.on_signal ? static_cast<int>(g_signal) : 0, 0};
-  if (rank == 0 && in.interval_minutes > 0 && wall_seconds() - last_wall_ >= 60.0 * in.interval_minutes) flags[1] = 1;
-  int all[2];
-  MPI_Allreduce(flags, all, 2, MPI_INT, MPI_MAX, comm_);
+  int all[2] = {in.on_signal ? static_cast<int>(g_signal) : 0, 0};
+  if (first_rank(sim) && in.interval_minutes > 0 && wall_seconds() - last_wall_ >= 60.0 * in.interval_minutes) all[1] = 1;
+  sim.domain().max_in_place(all, 2);
   if (all[0] != 0) {
     stop_ = true;
     stop_signal_ = all[0];
@@ -123,9 +127,7 @@ void RunGuard::observe(const Simulation& sim) {
   if (!setup_.checkpoints) return;
   if (checkpoint_due(sim)) {
     checkpoint(sim);
-    int rank = 0;
-    MPI_Comm_rank(comm_, &rank);
-    if (stop_ && rank == 0)
+    if (stop_ && first_rank(sim))
       std::fprintf(stderr, "rheodem: %s received: checkpoint %s written at step %ld; resume with --restart %s (or --resume)\n",
                    signal_name(stop_signal_), last_path_.c_str(), sim.step_count(), last_path_.c_str());
   }
@@ -157,19 +159,16 @@ void RunGuard::check_invariants(const Simulation& sim) {
                            std::to_string(setup_.max_step_fraction_of_diameter) + ")";
     }
   }
-  long local[2] = {static_cast<long>(p.n_owned), bad >= 0 ? 1L : 0L}, global[2];
-  MPI_Allreduce(local, global, 2, MPI_LONG, MPI_SUM, comm_);
-  unsigned long long gsums[2];
-  MPI_Allreduce(sums, gsums, 2, MPI_UNSIGNED_LONG_LONG, MPI_SUM, comm_);
+  const Domain& dom = sim.domain();
+  long global[2] = {static_cast<long>(p.n_owned), bad >= 0 ? 1L : 0L};
+  dom.sum_in_place(global, 2);
+  unsigned long long gsums[2] = {sums[0], sums[1]};
+  dom.sum_in_place(gsums, 2);
   std::string problem;
   if (global[1] > 0) {
     // The first rank with a bad particle describes it.
-    int rank = 0, size = 1;
-    MPI_Comm_rank(comm_, &rank);
-    MPI_Comm_size(comm_, &size);
-    int mine = bad >= 0 ? rank : size, first = size;
-    MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm_);
-    if (rank == first) {
+    const int first = dom.min(bad >= 0 ? dom.rank() : dom.size());
+    if (dom.rank() == first) {
       std::ostringstream o;
       o << "particle id " << p.id[bad] << " at " << vec_text(p.x[bad]) << " with velocity " << vec_text(p.v[bad]) << " "
         << what << " at step " << sim.step_count() << " (time " << sim.time() << "). Likely cause: ";
@@ -182,10 +181,7 @@ void RunGuard::check_invariants(const Simulation& sim) {
           << ": try a smaller time.dt_over_tc or stress_control.gain)";
       problem = o.str();
     }
-    unsigned long long n = problem.size();
-    MPI_Bcast(&n, 1, MPI_UNSIGNED_LONG_LONG, first, comm_);
-    problem.resize(n);
-    MPI_Bcast(problem.data(), static_cast<int>(n), MPI_CHAR, first, comm_);
+    dom.broadcast(problem, first);
   } else if (have_reference_ && (global[0] != n_reference_ || gsums[0] != id_sum_ || gsums[1] != id_square_sum_)) {
     problem = "the particle set changed at step " + std::to_string(sim.step_count()) + ": " + std::to_string(global[0]) +
               " particles, expected " + std::to_string(n_reference_) +
@@ -206,7 +202,7 @@ void RunGuard::check_invariants(const Simulation& sim) {
     return;
   }
   if (last_good_) {
-    files_.write(*last_good_, comm_);
+    files_.write(*last_good_, dom, comm_);
     last_path_ = files_.path_for(last_good_->step);
     problem += "; checkpoint of the last good step (" + std::to_string(last_good_->step) + ") written to " + last_path_;
   }

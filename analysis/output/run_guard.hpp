@@ -2,8 +2,8 @@
 // What keeps a long run from losing work or producing garbage silently:
 //   - checkpoints at an interval of steps or wall time, and on SIGTERM, SIGINT or SIGUSR1
 //     (what SLURM sends before the time limit with --signal): every rank finishes the current
-//     step, the ranks agree (one MPI_Allreduce of the flags every signal_check_interval
-//     steps), write a checkpoint and the run stops; the program then exits with
+//     step, the ranks agree (one reduction of the flags over the simulation's domain every
+//     signal_check_interval steps), write a checkpoint and the run stops; the program then exits with
 //     kExitCheckpointedOnSignal.
 //   - invariants every invariant_interval steps: no NaN, no particle moving more than a tenth
 //     of a diameter per step relative to the shear flow, the global particle count and id set
@@ -98,6 +98,7 @@ class RunGuard : public Observer {
   bool step_interval_reached(long step) const;
   bool invariant_check_step(long step) const;
   bool signal_check_step(long step) const;
+  bool first_rank(const Simulation& sim) const;
 
   RunGuardSetup setup_;
   MPI_Comm comm_;

@@ -142,7 +142,9 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
   series->strain_offset = s.shear_rate * sim.time();
   if (ck) series->load(ck->extras);
   sim.add_observer(series);
-  if (file && s.snapshot_interval > 0) sim.add_observer(std::make_shared<SnapshotObserver>(file, s.snapshot_interval));
+  // On a thread team only member 0 holds the file; every member offers its particles to it.
+  if ((file || domain.team()) && s.snapshot_interval > 0)
+    sim.add_observer(std::make_shared<SnapshotObserver>(file, s.snapshot_interval));
   // Live coarse graining; its cost is reported beside the shear phase's.
   // Counted from the start of the shear, also after a restart; checkpoints hold the accumulators.
   std::vector<std::shared_ptr<cg::Observer>> cgs;
@@ -219,7 +221,8 @@ SimpleShearResult run_simple_shear(const SceneConfig& s, std::shared_ptr<RunFile
   result.stopped_by = stop_reason(s.steady_target, target->met());
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
-  const double memory = domain.sum(ru.ru_maxrss * 1024.0);  // peak resident memory, all ranks
+  // Peak resident memory, all ranks (a thread team's members share their rank's process).
+  const double memory = domain.sum(domain.team() && domain.rank() != 0 ? 0.0 : ru.ru_maxrss * 1024.0);
   if (file) {
     file->write_attributes("/steady",
         {{"reached", st.reached ? 1.0 : 0.0}, {"window_start_strain", st.window_start_strain},

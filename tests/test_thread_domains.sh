@@ -1,0 +1,83 @@
+#!/usr/bin/env bash
+# Threads that work like ranks (parallel.threads, parallel/thread_team.hpp), through the program:
+#   tests/test_thread_domains.sh RHEODEM SOURCE_DIR
+# 1. One rank with 2 threads runs them as domains by default and says so (header, /build).
+# 2. Its run file is the run file of 2 MPI ranks of one thread, dataset for dataset, bitwise:
+#    time series, snapshots (the members' particles joined in member order, as the ranks' blocks)
+#    and the steady-state results.
+# 3. parallel.threads = "shared" keeps the one-thread trajectory bitwise.
+# 4. A checkpoint the team wrote (one block per member) continues bitwise, on 2 threads and on 2
+#    MPI ranks alike.
+# 5. "domains" with several MPI ranks is refused, naming the key.
+set -euo pipefail
+rheodem=$(realpath "$1"); cd "$2"
+out=$(mktemp -d); trap 'rm -rf "$out"' EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+py=/usr/bin/python3
+mpirun=(mpirun -np 2 --oversubscribe)
+run=(run cases/simple_shear/default.toml --set particles.count=256 --set shear.inertial_number=0.1
+     --set shear.p_star=0.05 --set run.strain=0.3 --set steady.min_strain=0.1 --set steady.window_strain=0.15
+     --set output.snapshot_strain=0.1 --set output.quiet=true --set checkpoint.interval_steps=2000
+     --set checkpoint.keep=10)
+attr() { "$py" -c "import sys, h5py; v = h5py.File(sys.argv[1], 'r')[sys.argv[2]].attrs[sys.argv[3]]; print(v.decode() if isinstance(v, bytes) else v)" "$@"; }
+same_datasets() {  # A.h5 B.h5 [PREFIX]: every dataset (under PREFIX) but /config bitwise equal, the same set
+  "$py" - "$@" <<'PY' || fail "$1 and $2 differ"
+import sys, h5py, numpy as np
+prefix = sys.argv[3] if len(sys.argv) > 3 else ""
+def datasets(path):
+    out = {}
+    h5py.File(path, "r").visititems(lambda k, v: out.__setitem__(k, v[()]) if isinstance(v, h5py.Dataset) and k.startswith(prefix) else None)
+    return out
+a, b = datasets(sys.argv[1]), datasets(sys.argv[2])
+assert a.keys() == b.keys(), sorted(set(a) ^ set(b))
+differ = [k for k in a if k != "config" and not np.array_equal(a[k], b[k])]
+assert len(a) > 3 and not differ, differ
+for key in ("mu", "pressure"):
+    x, y = h5py.File(sys.argv[1], "r")["steady"].attrs[key], h5py.File(sys.argv[2], "r")["steady"].attrs[key]
+    assert prefix or x == y, f"/steady {key}: {x!r} against {y!r}"
+print(f"{len(a)} datasets{' under ' + prefix if prefix else ''}, bitwise the same")
+PY
+}
+
+# 1, 2: two threads as domains against two ranks.
+OMP_NUM_THREADS=2 "$rheodem" "${run[@]}" -o "$out/team.h5" > "$out/team.txt"
+grep -q "threads: 2 per rank, as domains" "$out/team.txt" || fail "the header does not say the threads run as domains"
+grep -q "domain decomposition: 2 x 1 x 1 threads" "$out/team.txt" || fail "the header does not print the threads' grid"
+[ "$(attr "$out/team.h5" build threads)" = domains ] || fail "/build threads: $(attr "$out/team.h5" build threads)"
+OMP_NUM_THREADS=1 "${mpirun[@]}" -x OMP_NUM_THREADS "$rheodem" "${run[@]}" -o "$out/ranks.h5" > /dev/null
+same_datasets "$out/team.h5" "$out/ranks.h5"
+"$py" -c "
+import sys, h5py, numpy as np
+f = h5py.File(sys.argv[1], 'r')
+snaps = [k for k in f['snapshots']]
+ids = f['snapshots'][snaps[-1]]['id'][()]
+assert len(snaps) >= 2 and len(ids) == 256 and len(np.unique(ids)) == 256, (len(snaps), len(ids))
+print(len(snaps), 'snapshots of all 256 particles')" "$out/team.h5"
+
+# 3: shared threads follow the one-thread trajectory.
+OMP_NUM_THREADS=1 "$rheodem" "${run[@]}" -o "$out/one.h5" > /dev/null
+OMP_NUM_THREADS=2 "$rheodem" "${run[@]}" --set 'parallel.threads="shared"' -o "$out/shared.h5" > "$out/shared.txt"
+grep -q "threads: 2 per rank, shared" "$out/shared.txt" || fail "the header does not say the threads are shared"
+same_datasets "$out/one.h5" "$out/shared.h5"
+
+# 4: the team's checkpoint continues bitwise on 2 threads and on 2 ranks (time series compared:
+# a restarted run's file holds the snapshots from the restart on).
+ckpt=$(ls "$out"/team.ckpt.*.h5 | sort | head -1)
+[ -n "$ckpt" ] || fail "the team wrote no checkpoint"
+[ "$(attr "$ckpt" / ranks)" = 2 ] || fail "the team's checkpoint holds $(attr "$ckpt" / ranks) blocks, expected 2"
+cp "$out/team.h5" "$out/full.h5"
+OMP_NUM_THREADS=2 "$rheodem" "${run[@]}" -o "$out/team.h5" --restart "$ckpt" > "$out/restart.txt"
+grep -q "restart from" "$out/restart.txt" || fail "no restart"
+same_datasets "$out/full.h5" "$out/team.h5" time_series
+OMP_NUM_THREADS=1 "${mpirun[@]}" -x OMP_NUM_THREADS "$rheodem" "${run[@]}" -o "$out/ranks2.h5" --restart "$ckpt" > /dev/null
+same_datasets "$out/full.h5" "$out/ranks2.h5" time_series
+
+# 5: domains need one MPI rank.
+set +e
+OMP_NUM_THREADS=2 "${mpirun[@]}" -x OMP_NUM_THREADS "$rheodem" "${run[@]}" --set 'parallel.threads="domains"' \
+  -o "$out/bad.h5" > "$out/bad.txt" 2>&1
+rc=$?
+set -e
+[ "$rc" -ne 0 ] || fail "domains on 2 MPI ranks ran"
+grep -q "config key 'parallel.threads' = \"domains\" needs one MPI rank" "$out/bad.txt" || fail "no message naming the key: $(cat "$out/bad.txt")"
+echo "thread domains: all checks passed"
