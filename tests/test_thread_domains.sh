@@ -3,8 +3,8 @@
 #   tests/test_thread_domains.sh RHEODEM SOURCE_DIR
 # 1. One rank with 2 threads runs them as domains by default and says so (header, /build).
 # 2. Its run file is the run file of 2 MPI ranks of one thread, dataset for dataset, bitwise:
-#    time series, snapshots (the members' particles joined in member order, as the ranks' blocks)
-#    and the steady-state results.
+#    time series, snapshots (the members' particles joined in member order, as the ranks' blocks),
+#    live coarse graining and the steady-state results; the same for a split-bottom run.
 # 3. parallel.threads = "shared" keeps the one-thread trajectory bitwise.
 # 4. A checkpoint the team wrote (one block per member) continues bitwise, on 2 threads and on 2
 #    MPI ranks alike.
@@ -17,8 +17,11 @@ py=/usr/bin/python3
 mpirun=(mpirun -np 2 --oversubscribe)
 run=(run cases/simple_shear/default.toml --set particles.count=256 --set shear.inertial_number=0.1
      --set shear.p_star=0.05 --set run.strain=0.3 --set steady.min_strain=0.1 --set steady.window_strain=0.15
-     --set output.snapshot_strain=0.1 --set output.quiet=true --set checkpoint.interval_steps=2000
-     --set checkpoint.keep=10)
+     --set output.snapshot_strain=0.1 --set output.quiet=true --set checkpoint.interval_steps=150
+     --set checkpoint.keep=10
+     --set 'cg.profile.coordinates="y"' --set cg.profile.width=1.0 --set cg.profile.ny=4
+     --set cg.profile.interval_strain=0.02 --set cg.profile.window=3
+     --set 'cg.box.coordinates="0d"' --set cg.box.interval_strain=0.02)
 attr() { "$py" -c "import sys, h5py; v = h5py.File(sys.argv[1], 'r')[sys.argv[2]].attrs[sys.argv[3]]; print(v.decode() if isinstance(v, bytes) else v)" "$@"; }
 same_datasets() {  # A.h5 B.h5 [PREFIX]: every dataset (under PREFIX) but /config bitwise equal, the same set
   "$py" - "$@" <<'PY' || fail "$1 and $2 differ"
@@ -32,9 +35,10 @@ a, b = datasets(sys.argv[1]), datasets(sys.argv[2])
 assert a.keys() == b.keys(), sorted(set(a) ^ set(b))
 differ = [k for k in a if k != "config" and not np.array_equal(a[k], b[k])]
 assert len(a) > 3 and not differ, differ
-for key in ("mu", "pressure"):
-    x, y = h5py.File(sys.argv[1], "r")["steady"].attrs[key], h5py.File(sys.argv[2], "r")["steady"].attrs[key]
-    assert prefix or x == y, f"/steady {key}: {x!r} against {y!r}"
+fa, fb = h5py.File(sys.argv[1], "r"), h5py.File(sys.argv[2], "r")
+for key in ("mu", "pressure") if "steady" in fa and not prefix else ():
+    x, y = fa["steady"].attrs[key], fb["steady"].attrs[key]
+    assert x == y, f"/steady {key}: {x!r} against {y!r}"
 print(f"{len(a)} datasets{' under ' + prefix if prefix else ''}, bitwise the same")
 PY
 }
@@ -52,7 +56,13 @@ f = h5py.File(sys.argv[1], 'r')
 snaps = [k for k in f['snapshots']]
 ids = f['snapshots'][snaps[-1]]['id'][()]
 assert len(snaps) >= 2 and len(ids) == 256 and len(np.unique(ids)) == 256, (len(snaps), len(ids))
-print(len(snaps), 'snapshots of all 256 particles')" "$out/team.h5"
+assert len(f['cg']['profile']) > 0 and len(f['cg']['box']) > 0
+print(len(snaps), 'snapshots of all 256 particles, live CG written')" "$out/team.h5"
+sb=(run cases/split_bottom/coarse.toml --set run.time=0.15 --set measure.start_time=0.05 --set output.quiet=true)
+OMP_NUM_THREADS=2 "$rheodem" "${sb[@]}" -o "$out/sb_team.h5" > /dev/null
+OMP_NUM_THREADS=1 "${mpirun[@]}" -x OMP_NUM_THREADS "$rheodem" "${sb[@]}" -o "$out/sb_ranks.h5" > /dev/null
+same_datasets "$out/sb_team.h5" "$out/sb_ranks.h5" split_bottom
+same_datasets "$out/sb_team.h5" "$out/sb_ranks.h5" time_series
 
 # 3: shared threads follow the one-thread trajectory.
 OMP_NUM_THREADS=1 "$rheodem" "${run[@]}" -o "$out/one.h5" > /dev/null
@@ -64,6 +74,11 @@ same_datasets "$out/one.h5" "$out/shared.h5"
 # a restarted run's file holds the snapshots from the restart on).
 ckpt=$(ls "$out"/team.ckpt.*.h5 | sort | head -1)
 [ -n "$ckpt" ] || fail "the team wrote no checkpoint"
+"$py" -c "
+import sys, h5py
+step, last = h5py.File(sys.argv[1], 'r').attrs['step'], h5py.File(sys.argv[2], 'r')['time_series']['step'][-1]
+assert step < last - 100, (step, last)
+print('restart from step', step, 'of', last)" "$ckpt" "$out/team.h5"
 [ "$(attr "$ckpt" / ranks)" = 2 ] || fail "the team's checkpoint holds $(attr "$ckpt" / ranks) blocks, expected 2"
 cp "$out/team.h5" "$out/full.h5"
 OMP_NUM_THREADS=2 "$rheodem" "${run[@]}" -o "$out/team.h5" --restart "$ckpt" > "$out/restart.txt"
