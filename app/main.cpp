@@ -45,8 +45,19 @@ struct MpiSession {
   int size() const { int r; MPI_Comm_size(MPI_COMM_WORLD, &r); return r; }
 };
 
+// parallel.ranks_x/y/z must fit the n ranks (or thread domains) they split the box over.
+void check_grid(const SceneConfig& scene, int n, const char* what) {
+  if (n < 2 || !Domain::grid_for(n, scene.ranks).empty()) return;
+  const auto& r = scene.ranks;
+  throw ConfigError("config keys 'parallel.ranks_x/y/z' = " + std::to_string(r[0]) + " x " + std::to_string(r[1]) +
+                    " x " + std::to_string(r[2]) + " do not fit " + std::to_string(n) + " " + what +
+                    ": the axes that are set (not 0) must multiply to a divisor of " + std::to_string(n) +
+                    ", to " + std::to_string(n) + " itself when all three are set");
+}
+
 // The ranks' domain decomposition that the scene's [parallel] table asks for (serial on 1 rank).
 Domain scene_domain(const SceneConfig& scene, const MpiSession& mpi) {
+  check_grid(scene, mpi.size(), "MPI ranks");
   return mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks, scene.balance, scene.shared_memory_halo, scene.balance_by_time) : Domain{};
 }
 
@@ -125,6 +136,7 @@ void print_threads(bool domains) {
 }
 
 void print_team_grid(const SceneConfig& scene) {
+  check_grid(scene, omp_threads(), "thread domains (OMP_NUM_THREADS)");
   const Domain d(std::make_shared<ThreadTeam>(omp_threads()), 0, scene.ranks);
   std::printf("domain decomposition: %d x %d x %d threads\n", d.dims()[0], d.dims()[1], d.dims()[2]);
 }
@@ -156,8 +168,8 @@ RunOptions restart_options(const std::string& output_file, const std::string& co
   o.restart = std::make_shared<CheckpointData>(read_checkpoint(o.restart_file, MPI_COMM_WORLD));
   check_restart_config(o.restart->config_toml, config_toml, o.restart_file);
   if (mpi.rank() == 0)
-    std::printf("restart from %s (step %ld, written by %d rank(s), %d thread(s))\n", o.restart_file.c_str(),
-                o.restart->step, o.restart->ranks, o.restart->threads);
+    std::printf("restart from %s (step %ld, written by %d rank(s) or thread domains, %d thread(s) each)\n",
+                o.restart_file.c_str(), o.restart->step, o.restart->ranks, o.restart->threads);
   return o;
 }
 

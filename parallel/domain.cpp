@@ -16,18 +16,17 @@ Domain::Domain(MPI_Comm comm, std::array<int, 3> dims, bool balancing, bool shar
   int d[3] = {dims[0], dims[1], dims[2]};
   for (int k = 0; k < 3; ++k)
     if (d[k] < 0) throw std::invalid_argument("domain decomposition: ranks per axis must be >= 0 (0 = automatic)");
-  if (MPI_Dims_create(size_, 3, d) != MPI_SUCCESS || d[0] * d[1] * d[2] != size_)
+  // MPI_Dims_create aborts the job (MPI's default error handler) on a grid that does not fit.
+  if (grid_for(size_, dims).empty() || MPI_Dims_create(size_, 3, d) != MPI_SUCCESS || d[0] * d[1] * d[2] != size_)
     throw std::invalid_argument("domain decomposition " + std::to_string(dims[0]) + " x " + std::to_string(dims[1]) +
                                 " x " + std::to_string(dims[2]) + " does not fit " + std::to_string(size_) + " ranks");
   set_grid({d[0], d[1], d[2]});
 }
 
-namespace {
-
 // MPI_Dims_create's choice without MPI: the free (0) axes get the prime factors of what the
 // fixed ones leave, the largest first, each to the free axis with the smallest product so far;
 // then the free axes in non-increasing order. Empty when the fixed axes do not divide n.
-std::vector<int> dims_for(int n, std::array<int, 3> dims) {
+std::vector<int> Domain::grid_for(int n, std::array<int, 3> dims) {
   int rest = n;
   std::vector<int> free_axes;
   for (int k = 0; k < 3; ++k) {
@@ -61,8 +60,6 @@ std::vector<int> dims_for(int n, std::array<int, 3> dims) {
   return {dims[0], dims[1], dims[2]};
 }
 
-}  // namespace
-
 Domain::Domain(std::shared_ptr<ThreadTeam> team, int member, std::array<int, 3> dims, bool balancing, bool by_time)
     : team_(std::move(team)), balancing_(balancing), by_time_(by_time) {
   if (!team_) throw std::invalid_argument("domain decomposition: no thread team");
@@ -71,7 +68,7 @@ Domain::Domain(std::shared_ptr<ThreadTeam> team, int member, std::array<int, 3> 
   if (member < 0 || member >= size_)
     throw std::invalid_argument("domain decomposition: member " + std::to_string(member) + " of a team of " +
                                 std::to_string(size_));
-  const std::vector<int> d = dims_for(size_, dims);
+  const std::vector<int> d = grid_for(size_, dims);
   if (d.empty())
     throw std::invalid_argument("domain decomposition " + std::to_string(dims[0]) + " x " + std::to_string(dims[1]) +
                                 " x " + std::to_string(dims[2]) + " does not fit " + std::to_string(size_) +

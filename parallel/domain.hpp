@@ -35,6 +35,10 @@ class Domain {
   Domain(std::shared_ptr<ThreadTeam> team, int member, std::array<int, 3> dims, bool balancing = true,
          bool by_time = false);
 
+  // The grid MPI_Dims_create would choose for n ranks with the axes of `dims` that are not 0
+  // fixed; empty when they do not fit n (no MPI call: also before MPI_Init).
+  static std::vector<int> grid_for(int n, std::array<int, 3> dims);
+
   bool parallel() const { return size_ > 1; }
   int rank() const { return rank_; }
   int size() const { return size_; }

@@ -50,14 +50,17 @@ void ThreadTeam::barrier(int /*me*/) {
 template <class T, class Op>
 void ThreadTeam::reduce(int me, T* v, int n, Op op) {
   if (size_ == 1) return;
-  std::vector<T> result(static_cast<std::size_t>(n));
+  // The few values of a step's reductions (the rebuild test, the stress) need no allocation.
+  T few[16];
+  std::vector<T> many(n > 16 ? static_cast<std::size_t>(n) : 0);
+  T* result = n > 16 ? many.data() : few;
   posts_[me].data = v;
   barrier(me);
   for (int k = 0; k < n; ++k) result[k] = static_cast<const T*>(posts_[0].data)[k];
   for (int m = 1; m < size_; ++m)
     for (int k = 0; k < n; ++k) result[k] = op(result[k], static_cast<const T*>(posts_[m].data)[k]);
   barrier(me);
-  std::copy(result.begin(), result.end(), v);
+  std::copy(result, result + n, v);
 }
 
 void ThreadTeam::sum_in_place(int me, double* v, int n) { reduce(me, v, n, [](double a, double b) { return a + b; }); }

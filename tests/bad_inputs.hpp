@@ -99,6 +99,7 @@ inline const std::vector<BadCase>& bad_inputs() {
      {"particles.large_volume_share", "(0, 1)"}},
     {"bidisperse size ratio 20", {"particles.distribution=\"bidisperse\"", "particles.size_ratio=20"},
      {"particles.size_ratio", "20", "[1, 10]"}},
+    {"unknown way to share threads", {"parallel.threads=\"ranks\""}, {"parallel.threads", "ranks", "domains"}},
   };
   return cases;
 }

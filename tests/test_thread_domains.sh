@@ -8,7 +8,8 @@
 # 3. parallel.threads = "shared" keeps the one-thread trajectory bitwise.
 # 4. A checkpoint the team wrote (one block per member) continues bitwise, on 2 threads and on 2
 #    MPI ranks alike.
-# 5. "domains" with several MPI ranks is refused, naming the key.
+# 5. "domains" with several MPI ranks is refused, naming the key, and so is a grid
+#    (parallel.ranks_x/y/z) that does not fit the threads.
 set -euo pipefail
 rheodem=$(realpath "$1"); cd "$2"
 out=$(mktemp -d); trap 'rm -rf "$out"' EXIT
@@ -95,4 +96,13 @@ rc=$?
 set -e
 [ "$rc" -ne 0 ] || fail "domains on 2 MPI ranks ran"
 grep -q "config key 'parallel.threads' = \"domains\" needs one MPI rank" "$out/bad.txt" || fail "no message naming the key: $(cat "$out/bad.txt")"
+# A grid that does not fit the threads: a config error naming the keys, the earlier output kept.
+cp "$out/one.h5" "$out/kept.h5"
+set +e
+OMP_NUM_THREADS=2 "$rheodem" "${run[@]}" --set parallel.ranks_x=3 -o "$out/kept.h5" > "$out/grid.txt" 2>&1
+rc=$?
+set -e
+[ "$rc" = 2 ] || fail "a 3 x 0 x 0 grid on 2 threads exited with $rc, expected 2"
+grep -q "config keys 'parallel.ranks_x/y/z' = 3 x 0 x 0 do not fit 2 thread domains" "$out/grid.txt" || fail "no message naming the keys: $(cat "$out/grid.txt")"
+cmp -s "$out/one.h5" "$out/kept.h5" || fail "the refused run touched the earlier output"
 echo "thread domains: all checks passed"
