@@ -6,6 +6,9 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
 
 namespace rheodem {
 
@@ -20,6 +23,9 @@ void ThreadTeam::wait_for(const Ready& ready) const {
   const Clock::time_point start = Clock::now();
   bool yielding = false;
   for (unsigned spins = 1; !ready(); ++spins) {
+#if defined(__x86_64__) || defined(__i386__)
+    _mm_pause();  // leaves a hardware-thread sibling the core (within the spread on the 2-core VM)
+#endif
     if (spins % 64 == 0 && abandoned_.load(std::memory_order_acquire)) throw TeamAbandoned();
     if (yielding) std::this_thread::yield();
     else if (spins % 64 == 0) yielding = Clock::now() - start > std::chrono::microseconds(50);
