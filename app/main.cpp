@@ -11,12 +11,9 @@
 #include <mpi.h>
 
 #include <cstdio>
-#include <exception>
 #include <filesystem>
 #include <iostream>
 #include <map>
-#include <thread>
-#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -32,7 +29,7 @@
 #include "core/threads.hpp"
 #include "core/config_keys.hpp"
 #include "cases/scene_config.hpp"
-#include "parallel/thread_team.hpp"
+#include "app/thread_domains.hpp"
 
 namespace {
 
@@ -61,63 +58,6 @@ Domain scene_domain(const SceneConfig& scene, const MpiSession& mpi) {
   return mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks, scene.balance, scene.shared_memory_halo, scene.balance_by_time) : Domain{};
 }
 
-// parallel.threads: whether this run's threads work like ranks, each on a sub-box of its own
-// (parallel/thread_team.hpp). On one MPI rank with several threads unless "shared" is asked for.
-bool threads_as_domains(const SceneConfig& scene, const MpiSession& mpi) {
-  if (omp_threads() < 2 || scene.threads == "shared") return false;
-  if (mpi.size() == 1) return true;
-  if (scene.threads == "domains")
-    throw ConfigError("config key 'parallel.threads' = \"domains\" needs one MPI rank, this run has " +
-                      std::to_string(mpi.size()) + ": use \"shared\" or \"auto\" (shared on several ranks)");
-  return false;
-}
-
-void set_omp_threads([[maybe_unused]] int n) {
-#ifdef _OPENMP
-  omp_set_num_threads(n);
-#endif
-}
-
-// run(domain, file, options) on a thread team of omp_threads() members that work like ranks,
-// member 0 on this thread: it alone holds the output file (the others' observers compute the
-// same global values and offer their particles to it). A restart hands each member its own part
-// of the checkpoint. Returns member 0's result. A member that throws ends the others' waits
-// (ThreadTeam::abandon); its exception is rethrown here, the lowest member's first.
-template <class Result, class Run>
-Result run_on_thread_team(const SceneConfig& scene, const std::shared_ptr<RunFile>& file, const RunOptions& options,
-                          const Run& run) {
-  const int n = omp_threads();
-  auto team = std::make_shared<ThreadTeam>(n);
-  std::vector<std::exception_ptr> errors(n);
-  Result result{};
-  auto member = [&](int me) {
-    set_omp_threads(1);  // a member is one thread, as a rank is
-    try {
-      RunOptions mine = options;
-      if (options.restart) mine.restart = std::make_shared<CheckpointData>(member_part(*options.restart, me, n));
-      Result r = run(Domain(team, me, scene.ranks, scene.balance, scene.balance_by_time), me == 0 ? file : nullptr, mine);
-      if (me == 0) result = std::move(r);
-    } catch (...) {
-      errors[me] = std::current_exception();
-      team->abandon();
-    }
-  };
-  std::vector<std::thread> others;
-  for (int me = 1; me < n; ++me) others.emplace_back(member, me);
-  member(0);
-  for (std::thread& t : others) t.join();
-  set_omp_threads(n);
-  for (const std::exception_ptr& e : errors) {
-    if (!e) continue;
-    try {
-      std::rethrow_exception(e);
-    } catch (const TeamAbandoned&) {
-      continue;  // the cause is another member's exception
-    }
-  }
-  return result;
-}
-
 // The run file's /build attributes: the program, and how this run executes it.
 std::map<std::string, std::string> build_info(int ranks, const SceneConfig& scene, bool domains) {
   return {{"version", RHEODEM_VERSION}, {"git", RHEODEM_GIT}, {"compiler", __VERSION__},
@@ -135,11 +75,6 @@ void print_threads(bool domains) {
               RHEODEM_OPENMP_RUNTIME_NAME, huge_pages_state().c_str());
 }
 
-void print_team_grid(const SceneConfig& scene) {
-  check_grid(scene, omp_threads(), "thread domains (OMP_NUM_THREADS)");
-  const Domain d(std::make_shared<ThreadTeam>(omp_threads()), 0, scene.ranks);
-  std::printf("domain decomposition: %d x %d x %d threads\n", d.dims()[0], d.dims()[1], d.dims()[2]);
-}
 
 void print_steady(const SimpleShearResult& r) {
   const SteadyState& s = r.steady;
@@ -212,10 +147,13 @@ int run_split_bottom_command(Config& cfg, bool check_only, const std::string& re
     return 0;
   }
   Domain domain = scene_domain(scene.common, mpi);
-  const bool domains = threads_as_domains(scene.common, mpi);
+  const bool domains = threads_as_domains(scene.common, mpi.size());
   if (mpi.rank() == 0 && domain.parallel())
     std::printf("domain decomposition: %d x %d x %d ranks\n", domain.dims()[0], domain.dims()[1], domain.dims()[2]);
-  if (domains) print_team_grid(scene.common);
+  if (domains) {
+    check_grid(scene.common, omp_threads(), "thread domains (OMP_NUM_THREADS)");
+    print_team_grid(scene.common);
+  }
   if (mpi.rank() == 0) print_threads(domains);
   const RunOptions options = restart_options(scene.output_file, cfg.resolved_toml(), restart, resume, mpi);
   if (options.restart) keep_earlier_output(scene.output_file, options.restart->step, mpi);
@@ -253,10 +191,13 @@ int run_command(const std::string& config_path, const std::vector<std::string>& 
     return 0;
   }
   Domain domain = scene_domain(scene, mpi);
-  const bool domains = threads_as_domains(scene, mpi);
+  const bool domains = threads_as_domains(scene, mpi.size());
   if (mpi.rank() == 0 && domain.parallel())
     std::printf("domain decomposition: %d x %d x %d ranks\n", domain.dims()[0], domain.dims()[1], domain.dims()[2]);
-  if (domains) print_team_grid(scene);
+  if (domains) {
+    check_grid(scene, omp_threads(), "thread domains (OMP_NUM_THREADS)");
+    print_team_grid(scene);
+  }
   if (mpi.rank() == 0) print_threads(domains);
   const RunOptions options = restart_options(scene.output_file, cfg.resolved_toml(), restart, resume, mpi);
   if (options.restart) keep_earlier_output(scene.output_file, options.restart->step, mpi);

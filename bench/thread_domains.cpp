@@ -31,12 +31,6 @@ struct Result {
   Measurement m;
 };
 
-void set_omp_threads([[maybe_unused]] int n) {
-#ifdef _OPENMP
-  omp_set_num_threads(n);
-#endif
-}
-
 Simulation make(const Packing& start, int copies, Domain domain) {
   Simulation sim(bench::tiled(start, copies), bench::sheared_cell(start, copies), bench::ss4096_contact(),
                  bench::kTimeStep, bench::kSkin, std::move(domain));

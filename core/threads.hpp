@@ -19,6 +19,12 @@ inline int omp_threads() {
   return 1;
 #endif
 }
+// The threads of the parallel regions this thread starts from now on.
+inline void set_omp_threads([[maybe_unused]] int n) {
+#ifdef _OPENMP
+  omp_set_num_threads(n);
+#endif
+}
 // Inside a parallel region: this thread's number and the team's size.
 inline int omp_thread_id() {
 #ifdef _OPENMP
