@@ -10,27 +10,9 @@
 set -euo pipefail
 rheodem=$(realpath "$1"); cd "$2"
 out=$(mktemp -d); trap 'rm -rf "$out"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
-py=/usr/bin/python3
-mpirun=(mpirun -np 2 --oversubscribe)
-run=(run cases/simple_shear/default.toml --set particles.count=256 --set shear.inertial_number=0.1
-     --set shear.p_star=0.05 --set run.strain=0.3 --set steady.min_strain=0.1 --set steady.window_strain=0.15
-     --set output.snapshot_strain=0.1 --set output.quiet=true)
+source tests/run_file_checks.sh  # fail, py, mpirun, small_shear_run, same_datasets
+run=("${small_shear_run[@]}")
 state() { "$py" -c "import sys, h5py; print(h5py.File(sys.argv[1], 'r')['build'].attrs['huge_pages'].decode())" "$1"; }
-same_run() {  # A.h5 B.h5: every dataset but /config bitwise equal, and the same set of them
-  "$py" - "$1" "$2" <<'PY' || fail "$1 and $2 differ"
-import sys, h5py, numpy as np
-def datasets(path):
-    out = {}
-    h5py.File(path, "r").visititems(lambda k, v: out.__setitem__(k, v[()]) if isinstance(v, h5py.Dataset) else None)
-    return out
-a, b = datasets(sys.argv[1]), datasets(sys.argv[2])
-assert a.keys() == b.keys(), sorted(set(a) ^ set(b))
-differ = [k for k in a if k != "config" and not np.array_equal(a[k], b[k])]
-assert len(a) > 10 and not differ, differ
-print(f"{len(a)} datasets, the same but /config")
-PY
-}
 
 mode=$(sed -n 's/.*\[\(.*\)\].*/\1/p' /sys/kernel/mm/transparent_hugepage/enabled 2>/dev/null || true)
 glibc_ok=$(getconf GNU_LIBC_VERSION | awk '{split($2, v, "."); print (v[1] > 2 || v[2] >= 35) ? 1 : 0}')
@@ -50,12 +32,12 @@ if [ -n "$expected" ]; then
 else
   case "$s_huge" in off*|always*) ;; *) fail "no huge pages on request here, yet the run says '$s_huge'";; esac
 fi
-same_run "$out/huge.h5" "$out/small.h5"
-same_run "$out/huge.h5" "$out/user.h5"
+same_datasets "$out/huge.h5" "$out/small.h5"
+same_datasets "$out/huge.h5" "$out/user.h5"
 
 env -u GLIBC_TUNABLES -u RHEODEM_HUGE_PAGES "${mpirun[@]}" "$rheodem" "${run[@]}" -o "$out/huge2.h5" > /dev/null
 RHEODEM_HUGE_PAGES=0 env -u GLIBC_TUNABLES "${mpirun[@]}" -x RHEODEM_HUGE_PAGES "$rheodem" "${run[@]}" -o "$out/small2.h5" > /dev/null
 [ -z "$expected" ] || [ "$(state "$out/huge2.h5")" = "$expected" ] || fail "2 ranks: '$(state "$out/huge2.h5")'"
 [ -z "$expected" ] || [ "$(state "$out/small2.h5")" = "off (RHEODEM_HUGE_PAGES=0)" ] || fail "2 ranks, opted out: '$(state "$out/small2.h5")'"
-same_run "$out/huge2.h5" "$out/small2.h5"
+same_datasets "$out/huge2.h5" "$out/small2.h5"
 echo "PASS"

@@ -13,36 +13,12 @@
 set -euo pipefail
 rheodem=$(realpath "$1"); cd "$2"
 out=$(mktemp -d); trap 'rm -rf "$out"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
-py=/usr/bin/python3
-mpirun=(mpirun -np 2 --oversubscribe)
-run=(run cases/simple_shear/default.toml --set particles.count=256 --set shear.inertial_number=0.1
-     --set shear.p_star=0.05 --set run.strain=0.3 --set steady.min_strain=0.1 --set steady.window_strain=0.15
-     --set output.snapshot_strain=0.1 --set output.quiet=true --set checkpoint.interval_steps=150
-     --set checkpoint.keep=10
+source tests/run_file_checks.sh  # fail, py, mpirun, small_shear_run, same_datasets
+run=("${small_shear_run[@]}" --set checkpoint.interval_steps=150 --set checkpoint.keep=10
      --set 'cg.profile.coordinates="y"' --set cg.profile.width=1.0 --set cg.profile.ny=4
      --set cg.profile.interval_strain=0.02 --set cg.profile.window=3
      --set 'cg.box.coordinates="0d"' --set cg.box.interval_strain=0.02)
 attr() { "$py" -c "import sys, h5py; v = h5py.File(sys.argv[1], 'r')[sys.argv[2]].attrs[sys.argv[3]]; print(v.decode() if isinstance(v, bytes) else v)" "$@"; }
-same_datasets() {  # A.h5 B.h5 [PREFIX]: every dataset (under PREFIX) but /config bitwise equal, the same set
-  "$py" - "$@" <<'PY' || fail "$1 and $2 differ"
-import sys, h5py, numpy as np
-prefix = sys.argv[3] if len(sys.argv) > 3 else ""
-def datasets(path):
-    out = {}
-    h5py.File(path, "r").visititems(lambda k, v: out.__setitem__(k, v[()]) if isinstance(v, h5py.Dataset) and k.startswith(prefix) else None)
-    return out
-a, b = datasets(sys.argv[1]), datasets(sys.argv[2])
-assert a.keys() == b.keys(), sorted(set(a) ^ set(b))
-differ = [k for k in a if k != "config" and not np.array_equal(a[k], b[k])]
-assert len(a) > 3 and not differ, differ
-fa, fb = h5py.File(sys.argv[1], "r"), h5py.File(sys.argv[2], "r")
-for key in ("mu", "pressure") if "steady" in fa and not prefix else ():
-    x, y = fa["steady"].attrs[key], fb["steady"].attrs[key]
-    assert x == y, f"/steady {key}: {x!r} against {y!r}"
-print(f"{len(a)} datasets{' under ' + prefix if prefix else ''}, bitwise the same")
-PY
-}
 
 # 1, 2: two threads as domains against two ranks.
 OMP_NUM_THREADS=2 "$rheodem" "${run[@]}" -o "$out/team.h5" > "$out/team.txt"
