@@ -86,7 +86,7 @@ const KeyTable& scene_keys() {
           K::integer("parallel.ranks_z", 0, 0, 1 << 20).means("MPI ranks (or thread domains) along z; 0: automatic"),
           K::choice("parallel.threads", "auto", {"auto", "domains", "shared"})
               .means("how a rank's OMP_NUM_THREADS threads share the work. domains: each thread owns a sub-box "
-                     "with its own arrays and works like a rank (the trajectory of as many ranks, bitwise; needs "
+                     "with its own arrays and works like a rank (the decomposition of as many ranks; needs "
                      "one MPI rank); shared: the threads split the loops over one set of arrays (bitwise the "
                      "one-thread trajectory for any thread count); auto: domains on one MPI rank, shared on several"),
           K::boolean("parallel.balance", true)

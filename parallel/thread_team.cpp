@@ -14,13 +14,18 @@ namespace rheodem {
 
 // Waits until ready() holds: spins up to 50 us, then yields. A partner member is usually a few
 // microseconds away (its step differs by the imbalance), and a yield is a system call that on a
-// paravirtualised VM costs about a microsecond: the halo reader of the ranks does the same
+// paravirtualised VM costs about a microsecond. Where members outnumber the free cores, the
+// partner waits for this core instead: while more than 1/16 of this member's waits (a running
+// share) outlast 50 us, it spins only 2 us. The halo reader of the ranks does the same
 // (parallel/shared_mailbox.cpp). A member that abandoned the team ends every wait.
 template <class Ready>
-void ThreadTeam::wait_for(const Ready& ready) const {
+void ThreadTeam::wait_for(int me, const Ready& ready) {
   if (ready()) return;
   using Clock = std::chrono::steady_clock;
+  constexpr std::chrono::microseconds kLongSpin{50}, kShortSpin{2};
+  double& long_share = waits_[me].long_waits;
   const Clock::time_point start = Clock::now();
+  const Clock::duration spin_for = long_share < 1.0 / 16 ? kLongSpin : kShortSpin;
   bool yielding = false;
   for (unsigned spins = 1; !ready(); ++spins) {
 #if defined(__x86_64__) || defined(__i386__)
@@ -28,11 +33,14 @@ void ThreadTeam::wait_for(const Ready& ready) const {
 #endif
     if (spins % 64 == 0 && abandoned_.load(std::memory_order_acquire)) throw TeamAbandoned();
     if (yielding) std::this_thread::yield();
-    else if (spins % 64 == 0) yielding = Clock::now() - start > std::chrono::microseconds(50);
+    else if (spins % 64 == 0) yielding = Clock::now() - start > spin_for;
   }
+  const bool long_wait = Clock::now() - start > kLongSpin;
+  long_share += (1.0 / 32) * ((long_wait ? 1.0 : 0.0) - long_share);
 }
 
-ThreadTeam::ThreadTeam(int size) : size_(size), posts_(static_cast<std::size_t>(size)) {
+ThreadTeam::ThreadTeam(int size)
+    : size_(size), posts_(static_cast<std::size_t>(size)), waits_(static_cast<std::size_t>(size)) {
   if (size < 1) throw std::invalid_argument("ThreadTeam: size " + std::to_string(size) + " (at least 1)");
   boxes_.resize(static_cast<std::size_t>(size) * size);
   for (auto& b : boxes_) b = std::make_unique<Box>();
@@ -40,7 +48,7 @@ ThreadTeam::ThreadTeam(int size) : size_(size), posts_(static_cast<std::size_t>(
 
 // A counter of arrivals and a generation number: the last to arrive starts the next generation,
 // the others wait for it.
-void ThreadTeam::barrier(int /*me*/) {
+void ThreadTeam::barrier(int me) {
   if (size_ == 1) return;
   const std::int64_t generation = generation_.load(std::memory_order_acquire);
   if (arrived_.fetch_add(1, std::memory_order_acq_rel) == size_ - 1) {
@@ -48,7 +56,7 @@ void ThreadTeam::barrier(int /*me*/) {
     generation_.store(generation + 1, std::memory_order_release);
     return;
   }
-  wait_for([&] { return generation_.load(std::memory_order_acquire) != generation; });
+  wait_for(me, [&] { return generation_.load(std::memory_order_acquire) != generation; });
 }
 
 // Each member posts its array, and after a barrier every member combines all of them in member
@@ -120,7 +128,7 @@ void ThreadTeam::messages(int me, const std::vector<Message>& sends, const std::
     bool any = false;
     for (const Message& m : sends) any |= m.rank == peer && m.count > 0;
     if (!any) continue;
-    wait_for([&] { return b.read.load(std::memory_order_acquire) == written; });
+    wait_for(me, [&] { return b.read.load(std::memory_order_acquire) == written; });
     b.data.clear();
     b.count.clear();
     for (const Message& m : sends) {
@@ -137,7 +145,7 @@ void ThreadTeam::messages(int me, const std::vector<Message>& sends, const std::
     if (!any) continue;
     Box& b = box(peer, me);
     const std::int64_t taken = b.read.load(std::memory_order_relaxed);
-    wait_for([&] { return b.written.load(std::memory_order_acquire) > taken; });
+    wait_for(me, [&] { return b.written.load(std::memory_order_acquire) > taken; });
     std::size_t at = 0, k = 0;
     for (const Message& m : recvs) {
       if (m.rank != peer || m.count == 0) continue;

@@ -78,15 +78,19 @@ class ThreadTeam {
     const void* data = nullptr;
     std::vector<std::vector<double>>* send = nullptr;
   };
+  struct alignas(64) WaitShare {  // a member's own, on a line of its own
+    double long_waits = 0;        // running share of its waits longer than 50 us
+  };
   template <class T, class Op>
   void reduce(int me, T* v, int n, Op op);
   template <class Ready>
-  void wait_for(const Ready& ready) const;
+  void wait_for(int me, const Ready& ready);
   Box& box(int from, int to) { return *boxes_[static_cast<std::size_t>(from) * size_ + to]; }
 
   int size_;
   std::vector<std::unique_ptr<Box>> boxes_;
   std::vector<Post> posts_;
+  std::vector<WaitShare> waits_;
   alignas(64) std::atomic<bool> abandoned_{false};
   alignas(64) std::atomic<int> arrived_{0};
   alignas(64) std::atomic<std::int64_t> generation_{0};
