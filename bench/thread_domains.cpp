@@ -13,7 +13,6 @@
 #include <cstring>
 #include <memory>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "bench/tiled_start.hpp"
@@ -60,16 +59,13 @@ Result openmp(const Packing& start, int copies, int threads, long steps) {
 Result team(const Packing& start, int copies, int threads, long steps) {
   auto team = std::make_shared<ThreadTeam>(threads);
   Result r;
-  std::vector<std::thread> members;
-  for (int me = 0; me < threads; ++me)
-    members.emplace_back([&, me] {
-      set_omp_threads(1);  // each member is one thread, as a rank is
-      Simulation sim = make(start, copies, Domain(team, me, {0, 0, 0}));
-      const double seconds = timed_run(sim, steps, team.get(), me);
-      const Measurement m = sim.measure_stress();  // collective
-      if (me == 0) r = {seconds, m};
-    });
-  for (std::thread& t : members) t.join();
+  team->run([&](int me) {
+    set_omp_threads(1);  // each member is one thread, as a rank is
+    Simulation sim = make(start, copies, Domain(team, me, {0, 0, 0}));
+    const double seconds = timed_run(sim, steps, team.get(), me);
+    const Measurement m = sim.measure_stress();  // collective
+    if (me == 0) r = {seconds, m};
+  });
   return r;
 }
 

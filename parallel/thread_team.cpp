@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstring>
+#include <exception>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -44,6 +45,30 @@ ThreadTeam::ThreadTeam(int size)
   if (size < 1) throw std::invalid_argument("ThreadTeam: size " + std::to_string(size) + " (at least 1)");
   boxes_.resize(static_cast<std::size_t>(size) * size);
   for (auto& b : boxes_) b = std::make_unique<Box>();
+}
+
+void ThreadTeam::run(const std::function<void(int)>& body) {
+  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(size_));
+  auto member = [&](int me) {
+    try {
+      body(me);
+    } catch (...) {
+      errors[me] = std::current_exception();
+      abandon();
+    }
+  };
+  std::vector<std::thread> others;
+  for (int me = 1; me < size_; ++me) others.emplace_back(member, me);
+  member(0);
+  for (std::thread& t : others) t.join();
+  for (const std::exception_ptr& e : errors) {
+    if (!e) continue;
+    try {
+      std::rethrow_exception(e);
+    } catch (const TeamAbandoned&) {
+      continue;  // the cause is another member's exception
+    }
+  }
 }
 
 // A counter of arrivals and a generation number: the last to arrive starts the next generation,

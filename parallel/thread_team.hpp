@@ -12,6 +12,7 @@
 // every member gets bitwise the same result.
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -31,6 +32,13 @@ class ThreadTeam {
  public:
   explicit ThreadTeam(int size);
   int size() const { return size_; }
+
+  // body(me) on every member: member 0 on the calling thread, the others on threads of their
+  // own; returns when all have finished. A member that throws abandons the team, so that the
+  // others' waits end (TeamAbandoned); the exception of the lowest member that did not merely
+  // see the team abandoned is rethrown here. The bodies must make the same collective calls: one
+  // that returns early leaves the others waiting for ever.
+  void run(const std::function<void(int)>& body);
 
   // v[0, n) summed (or maximised, minimised) over the members, in place, on every member.
   void sum_in_place(int me, double* v, int n);

@@ -11,7 +11,6 @@
 #include <map>
 #include <random>
 #include <set>
-#include <thread>
 
 #include "cases/packing.hpp"
 #include "contact/parameter_helpers.hpp"
@@ -113,10 +112,7 @@ TeamRun run_on_team(int n, std::array<int, 3> dims, int steps) {
     const Measurement m = sim.measure();
     if (me == 0) out = {std::move(state), m, sim.neighbors().n_rebuilds()};
   };
-  std::vector<std::thread> others;
-  for (int me = 1; me < n; ++me) others.emplace_back(member, me);
-  member(0);
-  for (std::thread& t : others) t.join();
+  team->run(member);
   return out;
 }
 

@@ -1,13 +1,12 @@
 // The thread team's collectives (parallel/thread_team.hpp): reductions that give every member
 // bitwise the same result, added in member order; an all-to-all and point-to-point messages that
 // deliver each member's data to the right peer, round after round, with sizes that change
-// between rounds; and a message of the wrong size reported, not read past.
+// between rounds; a message of the wrong size reported, not read past; and a member's exception
+// ending the others' waits and reaching the caller of ThreadTeam::run.
 #include <gtest/gtest.h>
 
-#include <functional>
 #include <stdexcept>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "parallel/thread_team.hpp"
@@ -15,15 +14,6 @@
 using namespace rheodem;
 
 namespace {
-
-// body(me) on every member of a team of n threads (member 0 on this thread). Bodies must not
-// return early between collectives: the other members would wait for ever.
-void on_team(ThreadTeam& team, const std::function<void(int)>& body) {
-  std::vector<std::thread> others;
-  for (int me = 1; me < team.size(); ++me) others.emplace_back(body, me);
-  body(0);
-  for (std::thread& t : others) t.join();
-}
 
 // A value that names round, sender, receiver and position: a stale, misplaced or half-written
 // message fails.
@@ -36,7 +26,7 @@ TEST(ThreadTeam, ReductionsGiveEveryMemberTheSumInMemberOrder) {
   const double value[3] = {0.1, 0.2, 0.3};
   std::vector<double> sums(3), maxima(3);
   std::vector<long> counts(3);
-  on_team(team, [&](int me) {
+  team.run([&](int me) {
     double v[2] = {value[me], -value[me]};
     team.sum_in_place(me, v, 2);
     sums[me] = v[0];
@@ -57,7 +47,7 @@ TEST(ThreadTeam, ReductionsGiveEveryMemberTheSumInMemberOrder) {
 
 TEST(ThreadTeam, AllToAllDeliversWhatEachMemberSentToEach) {
   ThreadTeam team(3);
-  on_team(team, [&](int me) {
+  team.run([&](int me) {
     for (int round = 0; round < 50; ++round) {
       std::vector<std::vector<double>> send(3);
       for (int to = 0; to < 3; ++to)
@@ -78,7 +68,7 @@ TEST(ThreadTeam, AllToAllDeliversWhatEachMemberSentToEach) {
 
 TEST(ThreadTeam, MessagesReachTheirPeersRoundAfterRound) {
   ThreadTeam team(3);
-  on_team(team, [&](int me) {
+  team.run([&](int me) {
     for (int round = 0; round < 400; ++round) {
       // Two messages to each peer (as the halo's wires do), sizes changing every round; none
       // to the member itself.
@@ -106,7 +96,7 @@ TEST(ThreadTeam, MessagesReachTheirPeersRoundAfterRound) {
 TEST(ThreadTeam, AMessageOfTheWrongSizeIsReported) {
   ThreadTeam team(2);
   std::string error;
-  on_team(team, [&](int me) {
+  team.run([&](int me) {
     std::vector<double> out(3, 1.0), in(me == 0 ? 4 : 3);
     try {
       team.messages(me, {{1 - me, out.data(), 3, 0}}, {{1 - me, in.data(), static_cast<int>(in.size()), 0}});
@@ -124,4 +114,25 @@ TEST(ThreadTeam, ATeamOfOneNeedsNoPartner) {
   team.barrier(0);
   EXPECT_EQ(v, 2.5);
   EXPECT_THROW(ThreadTeam(0), std::invalid_argument);
+}
+
+TEST(ThreadTeam, AMemberThatThrowsEndsTheOthersWaitsAndItsErrorReachesTheCaller) {
+  ThreadTeam team(3);
+  std::vector<int> abandoned(3, 0);
+  std::string error;
+  try {
+    team.run([&](int me) {
+      if (me == 1) throw std::runtime_error("member 1 failed");
+      try {
+        team.barrier(me);  // would wait for ever for member 1
+      } catch (const TeamAbandoned&) {
+        abandoned[me] = 1;
+        throw;
+      }
+    });
+  } catch (const std::runtime_error& e) {
+    error = e.what();
+  }
+  EXPECT_EQ(error, "member 1 failed");
+  EXPECT_EQ(abandoned, (std::vector<int>{1, 0, 1}));
 }
