@@ -1,11 +1,9 @@
 #include "parallel/shared_mailbox.hpp"
 
 #include <atomic>
-#include <chrono>
 #include <cstring>
 #include <stdexcept>
 #include <string>
-#include <thread>
 
 namespace rheodem {
 
@@ -20,27 +18,8 @@ void store_release(std::int64_t* p, std::int64_t v) { std::atomic_ref<std::int64
 
 }  // namespace
 
-// Waits until *p >= value. The partner's message is usually a few microseconds away (the ranks'
-// steps differ by their imbalance), and a yield is a system call, which on a paravirtualised VM
-// costs about a microsecond and delays the wake-up by as much: after 2 us of spinning, 2 ranks of
-// SS4096 spent 20 % of their samples in sched_yield and ran at 88.5 % efficiency; spinning up to
-// 50 us gives 90-92 % (docs/performance.md). On an oversubscribed node (more ranks than cores, as
-// when tests run side by side) the partner waits for this core, and spinning 50 us before each
-// yield took 1.6 times as long. So the reader keeps a running share of the waits that outlast
-// kLongSpin (0.2 % of them on the 2 dedicated ranks of SS4096, 60-80 % on 4 ranks sharing 2 cores)
-// and spins only kShortSpin while that share is above kMostlyShort.
 void SharedMailbox::wait_until_at_least(std::int64_t* p, std::int64_t value) {
-  if (load_acquire(p) >= value) return;
-  using Clock = std::chrono::steady_clock;
-  const Clock::time_point start = Clock::now();
-  const Clock::duration spin_for = long_wait_share_ < kMostlyShort ? kLongSpin : kShortSpin;
-  bool yielding = false;
-  for (unsigned spins = 1; load_acquire(p) < value; ++spins) {
-    if (yielding) std::this_thread::yield();
-    else if (spins % 64 == 0) yielding = Clock::now() - start > spin_for;
-  }
-  const bool long_wait = Clock::now() - start > kLongSpin;
-  long_wait_share_ += (1.0 / 32) * ((long_wait ? 1.0 : 0.0) - long_wait_share_);
+  wait_.until([&] { return load_acquire(p) >= value; });
 }
 
 std::shared_ptr<SharedMailbox> SharedMailbox::create(const Domain& dom, std::size_t capacity) {

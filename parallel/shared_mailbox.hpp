@@ -11,13 +11,13 @@
 // shared and MPI_Win_free); the Halo that owns a mailbox is built and dropped on all ranks alike.
 #include <mpi.h>
 
-#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <vector>
 
 #include "parallel/domain.hpp"
 #include "parallel/exchange.hpp"
+#include "parallel/spin_wait.hpp"
 
 namespace rheodem {
 
@@ -36,10 +36,6 @@ class SharedMailbox {
 
  private:
   SharedMailbox() = default;
-  // How a reader waits for a counter (shared_mailbox.cpp): spins up to kLongSpin, or kShortSpin
-  // while more than kMostlyShort of its waits outlast kLongSpin, then yields.
-  static constexpr std::chrono::microseconds kLongSpin{50}, kShortSpin{2};
-  static constexpr double kMostlyShort = 1.0 / 16;
   void wait_until_at_least(std::int64_t* p, std::int64_t value);
   // Header of each rank's window, per peer r: seq[r] (messages written for r), ack[r] (messages
   // read from r), offset[r] and count[r] of the latest message for r (count -1: sent by MPI).
@@ -53,7 +49,7 @@ class SharedMailbox {
   std::size_t capacity_ = 0;
   std::vector<char*> base_;            // every rank's window, as mapped here
   std::vector<std::int64_t> sent_, received_;  // per peer: messages written / read so far
-  double long_wait_share_ = 0;  // running share of the waits longer than kLongSpin
+  SpinWait wait_;  // how the reader waits for a counter (parallel/spin_wait.hpp)
 };
 
 }  // namespace rheodem

@@ -1,43 +1,21 @@
 #include "parallel/thread_team.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cstring>
 #include <exception>
 #include <stdexcept>
 #include <string>
 #include <thread>
-#if defined(__x86_64__) || defined(__i386__)
-#include <immintrin.h>
-#endif
 
 namespace rheodem {
 
-// Waits until ready() holds: spins up to 50 us, then yields. A partner member is usually a few
-// microseconds away (its step differs by the imbalance), and a yield is a system call that on a
-// paravirtualised VM costs about a microsecond. Where members outnumber the free cores, the
-// partner waits for this core instead: while more than 1/16 of this member's waits (a running
-// share) outlast 50 us, it spins only 2 us. The halo reader of the ranks does the same
-// (parallel/shared_mailbox.cpp). A member that abandoned the team ends every wait.
+// Waits as the ranks' halo reader does (parallel/spin_wait.hpp); a member that abandoned the
+// team ends every wait.
 template <class Ready>
 void ThreadTeam::wait_for(int me, const Ready& ready) {
-  if (ready()) return;
-  using Clock = std::chrono::steady_clock;
-  constexpr std::chrono::microseconds kLongSpin{50}, kShortSpin{2};
-  double& long_share = waits_[me].long_waits;
-  const Clock::time_point start = Clock::now();
-  const Clock::duration spin_for = long_share < 1.0 / 16 ? kLongSpin : kShortSpin;
-  bool yielding = false;
-  for (unsigned spins = 1; !ready(); ++spins) {
-#if defined(__x86_64__) || defined(__i386__)
-    _mm_pause();  // leaves a hardware-thread sibling the core (within the spread on the 2-core VM)
-#endif
-    if (spins % 64 == 0 && abandoned_.load(std::memory_order_acquire)) throw TeamAbandoned();
-    if (yielding) std::this_thread::yield();
-    else if (spins % 64 == 0) yielding = Clock::now() - start > spin_for;
-  }
-  const bool long_wait = Clock::now() - start > kLongSpin;
-  long_share += (1.0 / 32) * ((long_wait ? 1.0 : 0.0) - long_share);
+  waits_[me].wait.until(ready, [&] {
+    if (abandoned_.load(std::memory_order_acquire)) throw TeamAbandoned();
+  });
 }
 
 ThreadTeam::ThreadTeam(int size)

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "parallel/exchange.hpp"
+#include "parallel/spin_wait.hpp"
 
 namespace rheodem {
 
@@ -86,8 +87,8 @@ class ThreadTeam {
     const void* data = nullptr;
     std::vector<std::vector<double>>* send = nullptr;
   };
-  struct alignas(64) WaitShare {  // a member's own, on a line of its own
-    double long_waits = 0;        // running share of its waits longer than 50 us
+  struct alignas(64) MemberWait {  // a member's own, on a line of its own
+    SpinWait wait;
   };
   template <class T, class Op>
   void reduce(int me, T* v, int n, Op op);
@@ -98,7 +99,7 @@ class ThreadTeam {
   int size_;
   std::vector<std::unique_ptr<Box>> boxes_;
   std::vector<Post> posts_;
-  std::vector<WaitShare> waits_;
+  std::vector<MemberWait> waits_;
   alignas(64) std::atomic<bool> abandoned_{false};
   alignas(64) std::atomic<int> arrived_{0};
   alignas(64) std::atomic<std::int64_t> generation_{0};
