@@ -1,5 +1,6 @@
 #include "parallel/domain.hpp"
 
+#include "parallel/exchange.hpp"
 #include "parallel/thread_team.hpp"
 
 #include <algorithm>
@@ -183,10 +184,7 @@ void Domain::broadcast(std::string& s, int root) const {
   if (team_) {
     team_->broadcast(rank_, s, root);
   } else if (parallel()) {
-    unsigned long long n = s.size();
-    MPI_Bcast(&n, 1, MPI_UNSIGNED_LONG_LONG, root, comm_);
-    s.resize(n);
-    MPI_Bcast(s.data(), static_cast<int>(n), MPI_CHAR, root, comm_);
+    broadcast_string(s, root, comm_);
   }
 }
 

@@ -1,5 +1,8 @@
 #include "parallel/exchange.hpp"
 
+#include <limits>
+#include <stdexcept>
+
 #include "parallel/thread_team.hpp"
 
 namespace rheodem {
@@ -63,6 +66,15 @@ void exchange_messages(const Domain& dom, const std::vector<Message>& sends, con
     MPI_Isend(m.data, m.count, MPI_DOUBLE, m.rank, m.tag, dom.comm(), &req.back());
   }
   MPI_Waitall(static_cast<int>(req.size()), req.data(), MPI_STATUSES_IGNORE);
+}
+
+void broadcast_string(std::string& s, int root, MPI_Comm comm) {
+  unsigned long long n = s.size();
+  MPI_Bcast(&n, 1, MPI_UNSIGNED_LONG_LONG, root, comm);
+  if (n > static_cast<unsigned long long>(std::numeric_limits<int>::max()))
+    throw std::invalid_argument("broadcast of a string of " + std::to_string(n) + " bytes: more than MPI's int count");
+  s.resize(n);
+  MPI_Bcast(s.data(), static_cast<int>(n), MPI_CHAR, root, comm);
 }
 
 }  // namespace rheodem

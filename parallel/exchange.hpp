@@ -4,6 +4,7 @@
 // Integers travel bit-exactly through std::bit_cast.
 #include <bit>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "core/particles.hpp"
@@ -31,6 +32,10 @@ struct Message {
   int tag;
 };
 void exchange_messages(const Domain& dom, const std::vector<Message>& sends, const std::vector<Message>& recvs);
+
+// Rank `root`'s s on every rank of comm. Throws std::invalid_argument (on every rank) for a string
+// longer than MPI's int count.
+void broadcast_string(std::string& s, int root, MPI_Comm comm);
 
 inline double pack_int(std::int64_t v) { return std::bit_cast<double>(v); }
 inline std::int64_t unpack_int(double v) { return std::bit_cast<std::int64_t>(v); }

@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "analysis/output/hdf5_handle.hpp"
+#include "parallel/exchange.hpp"
 #include "parallel/thread_team.hpp"
 
 namespace rheodem {
@@ -90,12 +91,6 @@ void broadcast_rows(std::vector<T>& v, MPI_Comm comm) {
   MPI_Bcast(reinterpret_cast<S*>(v.data()), static_cast<int>(n * Flat<T>::width), mpi_type<S>(), 0, comm);
 }
 
-void broadcast_string(std::string& s, MPI_Comm comm) {
-  unsigned long long n = s.size();
-  MPI_Bcast(&n, 1, MPI_UNSIGNED_LONG_LONG, 0, comm);
-  s.resize(n);
-  MPI_Bcast(s.data(), static_cast<int>(n), MPI_CHAR, 0, comm);
-}
 
 // ---------------------------------------------------------------------------------------------
 // The file's content as plain arrays: what is written and what is read back.
@@ -733,7 +728,7 @@ void write_checkpoint_blocks(const std::string& path, const CheckpointData& d, M
       std::remove(temp.c_str());
     }
   }
-  broadcast_string(error, comm);
+  broadcast_string(error, 0, comm);
   if (!error.empty()) throw std::runtime_error(error);
 }
 
@@ -780,7 +775,7 @@ CheckpointData read_checkpoint(const std::string& path, MPI_Comm comm) {
       error = e.what();
     }
   }
-  broadcast_string(error, comm);
+  broadcast_string(error, 0, comm);
   if (!error.empty()) throw CheckpointError(error);
   CheckpointData& d = c.d;
   // Scalars and extras (rank 0's) everywhere.
@@ -791,10 +786,10 @@ CheckpointData read_checkpoint(const std::string& path, MPI_Comm comm) {
     MPI_Bcast(&d.last_virial.m[0][0], 9, MPI_DOUBLE, 0, comm);
     MPI_Bcast(&d.cell_now, sizeof d.cell_now, MPI_BYTE, 0, comm);
     MPI_Bcast(&d.cell_at_build, sizeof d.cell_at_build, MPI_BYTE, 0, comm);
-    broadcast_string(d.config_toml, comm);
+    broadcast_string(d.config_toml, 0, comm);
     std::string packed;
     for (const auto& [k, v] : d.extras.strings) packed += k + '\0' + v + '\0';
-    broadcast_string(packed, comm);
+    broadcast_string(packed, 0, comm);
     d.extras.strings.clear();
     for (std::size_t pos = 0; pos < packed.size();) {
       const std::size_t a = packed.find('\0', pos), b = packed.find('\0', a + 1);
@@ -807,7 +802,7 @@ CheckpointData read_checkpoint(const std::string& path, MPI_Comm comm) {
     for (const auto& [k, v] : d.extras.arrays) names += k + '\0';
     int n_numbers = static_cast<int>(d.extras.numbers.size());
     MPI_Bcast(&n_numbers, 1, MPI_INT, 0, comm);
-    broadcast_string(names, comm);
+    broadcast_string(names, 0, comm);
     for (std::size_t pos = 0; pos < names.size();) {
       const std::size_t a = names.find('\0', pos);
       keys.push_back(names.substr(pos, a - pos));
@@ -937,7 +932,7 @@ std::string newest_valid_checkpoint(const std::string& output_file, MPI_Comm com
       }
     }
   }
-  broadcast_string(found, comm);
+  broadcast_string(found, 0, comm);
   return found;
 }
 

@@ -3,12 +3,12 @@
 #include <hdf5.h>
 
 #include "analysis/output/hdf5_handle.hpp"
+#include "parallel/exchange.hpp"
 
 #include <algorithm>
 #include <charconv>
 #include <cstdio>
 #include <fstream>
-#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <type_traits>
@@ -34,15 +34,6 @@ int mpi_rank(MPI_Comm comm) {
   return rank;
 }
 
-void broadcast(std::string& s, MPI_Comm comm) {
-  unsigned long long n = s.size();
-  MPI_Bcast(&n, 1, MPI_UNSIGNED_LONG_LONG, 0, comm);
-  if (n > static_cast<unsigned long long>(std::numeric_limits<int>::max()))
-    throw std::invalid_argument("RunFile: string of " + std::to_string(n) + " bytes is too long");
-  s.resize(n);
-  MPI_Bcast(s.data(), static_cast<int>(n), MPI_CHAR, 0, comm);
-}
-
 // Rank 0's pairs on every rank, sent as one "key\0value\0..." string.
 StringPairs broadcast(const StringPairs& pairs, MPI_Comm comm) {
   std::string packed;
@@ -52,7 +43,7 @@ StringPairs broadcast(const StringPairs& pairs, MPI_Comm comm) {
     packed += value;
     packed += '\0';
   }
-  broadcast(packed, comm);
+  broadcast_string(packed, 0, comm);
   StringPairs out;
   for (std::size_t pos = 0; pos < packed.size();) {
     const std::size_t k = packed.find('\0', pos), v = packed.find('\0', k + 1);
@@ -327,7 +318,7 @@ Handle RunFile::Impl::string_type(std::size_t length, const std::string& what) c
 }
 
 void RunFile::Impl::write_config(std::string toml) {
-  broadcast(toml, comm);
+  broadcast_string(toml, 0, comm);
   Handle type = string_type(toml.size(), "/config");
   Handle space = own(H5Screate(H5S_SCALAR), H5Sclose, "create the /config dataspace");
   Handle dset = own(H5Dcreate2(file, "config", type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
