@@ -21,8 +21,7 @@ rheodem_test(test_lammps_crosscheck test_lammps_crosscheck.cpp)
 rheodem_test(test_simple_shear test_simple_shear.cpp)
 rheodem_test(test_hard_cases test_hard_cases.cpp)
 rheodem_test(test_energy_balance test_energy_balance.cpp)
-target_compile_definitions(test_lammps_crosscheck PRIVATE RHEODEM_BENCH_DATA="${CMAKE_SOURCE_DIR}/bench/data"
-                           RHEODEM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_compile_definitions(test_lammps_crosscheck PRIVATE RHEODEM_BENCH_DATA="${CMAKE_SOURCE_DIR}/bench/data")
 set_tests_properties(test_config PROPERTIES ENVIRONMENT "RHEODEM_EXE=$<TARGET_FILE:rheodem>;RHEODEM_SOURCE=${CMAKE_SOURCE_DIR}")
 
 add_executable(test_run_file test_run_file.cpp)

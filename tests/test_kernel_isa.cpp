@@ -22,30 +22,22 @@
 #include "contact/kernel_isa.hpp"
 #include "core/threads.hpp"
 #include "engine/simulation.hpp"
+#include "tests/ss4096_scene.hpp"
 #include "tests/expect_agree.hpp"
 
 using namespace rheodem;
 
 namespace {
 
-constexpr double kShearRate = 0.316;
 constexpr long kWarmSteps = 300;
-
-ContactParams ss4096_contact() {
-  ContactParams cp;
-  cp.damping = DampingMode::mass_scaled;
-  cp.normal.k1 = cp.normal.k2max = 1e5;
-  cp.normal.gamma = 85.628514;
-  cp.tangential = {28600, 24.489755, 0.01, 0.01};
-  return cp;
-}
 
 Simulation ss4096(KernelIsa isa) {
   Packing start = read_start_file(RHEODEM_BENCH_DATA "/ss4096_start.txt", 1.0);
   PeriodicCell cell(start.box, {true, true, true});
-  cell.enable_lees_edwards(kShearRate);
-  Simulation sim(std::move(start.particles), cell, ss4096_contact(), 1.0190811e-4, 0.2);
-  sim.set_streaming_profile(kShearRate);
+  const SceneConfig s = test::ss4096_scene();
+  cell.enable_lees_edwards(s.shear_rate);
+  Simulation sim(std::move(start.particles), cell, s.contact, s.dt, s.skin);
+  sim.set_streaming_profile(s.shear_rate);
   sim.set_kernel_isa(isa);
   return sim;
 }

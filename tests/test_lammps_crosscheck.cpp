@@ -11,20 +11,9 @@
 #include "core/config.hpp"
 #include "cases/scene_config.hpp"
 #include "engine/simulation.hpp"
+#include "tests/ss4096_scene.hpp"
 
 using namespace rheodem;
-
-namespace {
-
-// The SS4096 parameters as bench/ss4096.toml gives them to the benchmark and to
-// test_lammps_dynamics (k_n = 1e5, gamma_n = 85.628514 mass-scaled, k_t = 28600,
-// gamma_t = 24.489755, mu = 0.01, dt = 1.0190811e-4, skin 0.2).
-SceneConfig ss4096_scene() {
-  Config cfg = Config::from_file(std::string(RHEODEM_SOURCE_DIR) + "/bench/ss4096.toml");
-  return read_scene_config(cfg);
-}
-
-}  // namespace
 
 TEST(LammpsCrossCheck, StepZeroVirialPressureAndContacts) {
   // The project carries the state (bench/data): missing, it is a broken checkout, not a skip.
@@ -34,7 +23,7 @@ TEST(LammpsCrossCheck, StepZeroVirialPressureAndContacts) {
   ASSERT_EQ(pk.particles.n_owned, 4096u);
   PeriodicCell cell(pk.box, {true, true, true});
   cell.enable_lees_edwards(0.316, 0.0);
-  const SceneConfig s = ss4096_scene();
+  const SceneConfig s = test::ss4096_scene();
   EXPECT_EQ(s.contact.damping, DampingMode::mass_scaled);
   EXPECT_EQ(s.contact.normal.gamma, 85.628514);
   EXPECT_DOUBLE_EQ(s.contact.tangential.k, 28600);  // 0.286 k_n
