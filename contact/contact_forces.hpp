@@ -483,16 +483,18 @@ class ContactForceKernel {
   // Below kPrefetchFrom particles (owned and ghosts) their data stay in cache, and the
   // prefetches would only cost issue slots (SS4096: 5 % slower with them).
   static constexpr std::size_t kPrefetchFrom = 16384;
+  RHEODEM_INLINE static void ask_for_line(const void* p) {
+#if defined(__x86_64__)
+    asm volatile("prefetcht1 %0" : : "m"(*static_cast<const char*>(p)));
+#else
+    __builtin_prefetch(p, 0, 2);
+#endif
+  }
   template <bool records>
   static void prefetch_partners(const Arrays& a, std::uint32_t k_begin, std::uint32_t k_end) {
     if (!a.prefetch) return;
-    auto ask = [](const void* p) {
-#if defined(__x86_64__)
-      asm volatile("prefetcht1 %0" : : "m"(*static_cast<const char*>(p)));
-#else
-      __builtin_prefetch(p, 0, 2);
-#endif
-    };
+    prefetch_pair_arrays(a, k_begin, k_end);
+    auto ask = [](const void* p) { ask_for_line(p); };
     for (std::uint32_t k = k_begin; k < k_end; ++k) {
       const std::uint32_t j = a.partner[k];
       if constexpr (records) {
@@ -508,6 +510,25 @@ class ContactForceKernel {
       ask(a.f + j);
       ask(a.t + j);
     }
+  }
+
+  // The pair-indexed arrays of pairs [k_begin, k_end) (owners, partners, touching flags and the
+  // histories the law reads), one request per cache line, along with their partners. They are
+  // read in pair order, but among the partners' scattered lines the hardware prefetcher does
+  // not keep ahead of them: at 262144 particles (SS, 8 lanes, one core) the loads of the
+  // springs and pair indices waited on memory, and asking for them one block ahead took the
+  // step from 126-136 to 109-111 ns per particle-step (bench_scaling 4, 3 interleaved rounds).
+  static void prefetch_pair_arrays(const Arrays& a, std::uint32_t k_begin, std::uint32_t k_end) {
+    auto lines = [](const void* base, std::size_t element_bytes, std::uint32_t k0, std::uint32_t k1) {
+      const char* b = static_cast<const char*>(base);
+      for (std::size_t o = (element_bytes * k0) & ~std::size_t{63}; o < element_bytes * k1; o += 64) ask_for_line(b + o);
+    };
+    lines(a.owner, sizeof(std::uint32_t), k_begin, k_end);
+    lines(a.partner, sizeof(std::uint32_t), k_begin, k_end);
+    lines(a.touching, sizeof(std::uint8_t), k_begin, k_end);
+    if constexpr (Law::has_tangential) lines(a.spring, sizeof(Vec3), k_begin, k_end);
+    if constexpr (Law::has_rest_history)
+      lines(a.rest, sizeof(HistoryRest), k_begin, k_end);
   }
 
   // The blocks of owned particles [i_begin, i_end) through both passes, with W lanes. The

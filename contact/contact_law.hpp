@@ -16,6 +16,8 @@ struct ContactLaw {
   static constexpr bool has_tangential = !std::is_same_v<Tangential, NoTangential>;
   static constexpr bool has_rolling = !std::is_same_v<Rolling, NoRolling>;
   static constexpr bool has_torsion = !std::is_same_v<Torsion, NoTorsion>;
+  // Whether a contact reads and writes HistoryRest (rolling and torsion springs, maximal overlap).
+  static constexpr bool has_rest_history = has_rolling || has_torsion || Normal::has_history;
 
   // The parts' parameters in the form the pair loop uses (hoisted constants, decoded damping
   // mode); the force kernel builds this once per evaluation.

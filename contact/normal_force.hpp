@@ -32,6 +32,7 @@ struct Dashpot {
 // Linear spring-dashpot: f_n = k delta + gamma * (approach speed).
 struct LinearNormal {
   static constexpr bool lanes = true;
+  static constexpr bool has_history = false;  // keeps nothing between steps
   struct Prepared {
     double k1;
     Dashpot gamma;
@@ -56,6 +57,7 @@ struct LinearNormal {
 // overlap (1 - k1/k2) delta_max; tension is bounded by the cohesive branch -kc delta.
 struct HystereticNormal {
   static constexpr bool lanes = false;
+  static constexpr bool has_history = true;  // the maximal overlap (HistoryRest::max_overlap)
   struct Branch { double k2, delta0; };
   struct Prepared {
     NormalParams normal;
