@@ -492,8 +492,6 @@ class ContactForceKernel {
   }
   template <bool records>
   static void prefetch_partners(const Arrays& a, std::uint32_t k_begin, std::uint32_t k_end) {
-    if (!a.prefetch) return;
-    prefetch_pair_arrays(a, k_begin, k_end);
     auto ask = [](const void* p) { ask_for_line(p); };
     for (std::uint32_t k = k_begin; k < k_end; ++k) {
       const std::uint32_t j = a.partner[k];
@@ -513,11 +511,11 @@ class ContactForceKernel {
   }
 
   // The pair-indexed arrays of pairs [k_begin, k_end) (owners, partners, touching flags and the
-  // histories the law reads), one request per cache line, along with their partners. They are
-  // read in pair order, but among the partners' scattered lines the hardware prefetcher does
-  // not keep ahead of them: at 262144 particles (SS, 8 lanes, one core) the loads of the
-  // springs and pair indices waited on memory, and asking for them one block ahead took the
-  // step from 126-136 to 109-111 ns per particle-step (bench_scaling 4, 3 interleaved rounds).
+  // histories the law reads), one request per cache line. They are read in pair order, but
+  // among the partners' scattered lines the hardware prefetcher does not keep ahead of them: at
+  // 262144 particles (SS, 8 lanes, one core) the loads of the springs and pair indices waited
+  // on memory, and asking for them one block ahead took the step from 126-136 to 109-111 ns
+  // per particle-step (bench_scaling 4, 3 interleaved rounds).
   static void prefetch_pair_arrays(const Arrays& a, std::uint32_t k_begin, std::uint32_t k_end) {
     auto lines = [](const void* base, std::size_t element_bytes, std::uint32_t k0, std::uint32_t k1) {
       const char* b = static_cast<const char*>(base);
@@ -538,7 +536,11 @@ class ContactForceKernel {
   RHEODEM_INLINE static void blocks(const Arrays& a, const Prepared& law, double dt, ContactSums& sums,
                                     std::size_t i_begin, std::size_t i_end, Scratch& scratch) {
     for (std::size_t i0 = i_begin; i0 < i_end; i0 += kBlock) {
-      prefetch_partners<false>(a, a.first[std::min(i_end, i0 + kBlock)], a.first[std::min(i_end, i0 + 2 * kBlock)]);
+      if (a.prefetch) {
+        const std::uint32_t k0 = a.first[std::min(i_end, i0 + kBlock)], k1 = a.first[std::min(i_end, i0 + 2 * kBlock)];
+        prefetch_pair_arrays(a, k0, k1);
+        prefetch_partners<false>(a, k0, k1);
+      }
       block<W, mode, want_sums>(a, law, dt, sums, i0, std::min(i_end, i0 + kBlock), scratch);
     }
   }
@@ -549,17 +551,16 @@ class ContactForceKernel {
     blocks<4, mode, want_sums>(a, law, dt, sums, i_begin, i_end, scratch);
   }
   // 8 lanes: blocks of at most PairBlockStage::kPairs listed pairs, whatever their owners (a
-  // block may end within an owner's pairs: the next one goes on in pair order).
+  // block may end within an owner's pairs: the next one goes on in pair order). The distance
+  // test asks for the data ahead (find_contacts_avx512) up to the range's end.
   template <Mode mode, bool want_sums>
   [[gnu::target(RHEODEM_AVX512_TARGET)]] static void blocks_avx512(const Arrays& a, const Prepared& law, double dt,
                                                                   ContactSums& sums, std::size_t i_begin,
                                                                   std::size_t i_end, Scratch& scratch) {
     const std::uint32_t k_end = a.first[i_end];
     constexpr std::uint32_t B = PairBlockStage::kPairs;
-    for (std::uint32_t k = a.first[i_begin]; k < k_end; k += B) {
-      prefetch_partners<true>(a, std::min(k_end, k + B), std::min(k_end, k + 2 * B));
-      pair_block_avx512<mode, want_sums>(a, law, dt, sums, k, std::min(k_end, k + B), scratch);
-    }
+    for (std::uint32_t k = a.first[i_begin]; k < k_end; k += B)
+      pair_block_avx512<mode, want_sums>(a, law, dt, sums, k, std::min(k_end, k + B), k_end, scratch);
   }
 #endif
   template <Mode mode, bool want_sums>
@@ -853,9 +854,10 @@ class ContactForceKernel {
   template <Mode mode, bool want_sums>
   RHEODEM_AVX512_INLINE static void pair_block_avx512(const Arrays& a, const Prepared& law, double dt,
                                                       ContactSums& sums, std::uint32_t k_begin,
-                                                      std::uint32_t k_end, Scratch& scratch) {
+                                                      std::uint32_t k_end, std::uint32_t range_end,
+                                                      Scratch& scratch) {
     PairBlockStage& st = scratch.pairs;
-    const std::uint32_t n = find_contacts_avx512<mode>(a, k_begin, k_end, st);
+    const std::uint32_t n = find_contacts_avx512<mode>(a, k_begin, k_end, range_end, st);
     if (n == 0) return;
     st.pad(n, (n + 7) / 8 * 8);
     evaluate_avx512(a, law, dt, st, n);
@@ -863,16 +865,28 @@ class ContactForceKernel {
   }
 
   // Pass 1, 8 listed pairs at a time: the distance test of find_contacts, with the touching
-  // pairs compressed into the stage in pair order.
+  // pairs compressed into the stage in pair order. With each 8 pairs it asks for the partners
+  // of the 8 pairs one block (kPairs) ahead and for the pair arrays of those two blocks ahead,
+  // up to range_end: spread over the block, the requests find the memory's queues free; asked
+  // all at once at the block's start (512 requests and more), they did not: SS at 262144
+  // particles 110.9-124.6 against 94.3-121.8 ns per particle-step (median 117 against 98.5),
+  // at 32768 80.1-98.6 against 76.5-85.2 (86 against 80), bench_scaling, one core, 4
+  // interleaved rounds; 64 pairs ahead instead of 128 within the spread.
   template <Mode mode>
   RHEODEM_AVX512_INLINE static std::uint32_t find_contacts_avx512(const Arrays& a, std::uint32_t k_begin,
-                                                                 std::uint32_t k_end, PairBlockStage& st) {
+                                                                 std::uint32_t k_end, std::uint32_t range_end,
+                                                                 PairBlockStage& st) {
     using F = PairBlockStage;
     if constexpr (mode == Mode::stored)
       for (std::uint32_t k = k_begin; k < k_end; ++k) a.stored[k] = PairForce{};  // contacts overwrite it
     const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     std::uint32_t n = 0;
+    constexpr std::uint32_t ahead = PairBlockStage::kPairs;
     for (std::uint32_t k = k_begin; k < k_end; k += 8) {
+      if (a.prefetch) {
+        prefetch_pair_arrays(a, std::min(range_end, k + 2 * ahead), std::min(range_end, k + 2 * ahead + 8));
+        prefetch_partners<true>(a, std::min(range_end, k + ahead), std::min(range_end, k + ahead + 8));
+      }
       const std::uint32_t left = k_end - k;
       const __mmask8 valid = left >= 8 ? 0xff : static_cast<__mmask8>((1u << left) - 1);
       // Lanes past the block's end read particle 0: a valid record, and their results are masked.
