@@ -78,6 +78,9 @@ add_test(NAME test_sweep_slurm COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_sweep
 add_test(NAME test_checkpointed_job_slurm COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_checkpointed_job_slurm.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_sweep_resume test_sweep_slurm test_checkpointed_job_slurm PROPERTIES
   ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_NUM_THREADS=1" TIMEOUT 300)
+# The two SLURM tests each start a single-node SLURM that offers all the machine's cores: under
+# `ctest -j` they take turns, so that one's timed signal is not raced by the other's jobs.
+set_tests_properties(test_sweep_slurm test_checkpointed_job_slurm PROPERTIES RESOURCE_LOCK local_slurm)
 # Under the thread sanitizer the checkpointed jobs shear a shorter run (same checks): the full
 # one takes minutes there.
 if("thread" IN_LIST RHEODEM_SANITIZE)
