@@ -492,7 +492,7 @@ class ContactForceKernel {
   }
   template <bool records>
   static void prefetch_partners(const Arrays& a, std::uint32_t k_begin, std::uint32_t k_end) {
-    auto ask = [](const void* p) { ask_for_line(p); };
+    constexpr auto ask = ask_for_line;
     for (std::uint32_t k = k_begin; k < k_end; ++k) {
       const std::uint32_t j = a.partner[k];
       if constexpr (records) {
@@ -515,11 +515,14 @@ class ContactForceKernel {
   // among the partners' scattered lines the hardware prefetcher does not keep ahead of them: at
   // 262144 particles (SS, 8 lanes, one core) the loads of the springs and pair indices waited
   // on memory, and asking for them one block ahead took the step from 126-136 to 109-111 ns
-  // per particle-step (bench_scaling 4, 3 interleaved rounds).
+  // per particle-step (bench_scaling 4, 3 interleaved rounds). The callers ask for consecutive
+  // ranges (8 pairs at a time, or a block of owners' pairs), so each line is asked for once: by
+  // the range in which it starts (only the first range's partly covered first line is left out).
   static void prefetch_pair_arrays(const Arrays& a, std::uint32_t k_begin, std::uint32_t k_end) {
     auto lines = [](const void* base, std::size_t element_bytes, std::uint32_t k0, std::uint32_t k1) {
       const char* b = static_cast<const char*>(base);
-      for (std::size_t o = (element_bytes * k0) & ~std::size_t{63}; o < element_bytes * k1; o += 64) ask_for_line(b + o);
+      for (std::size_t o = (element_bytes * k0 + 63) & ~std::size_t{63}; o < element_bytes * k1; o += 64)
+        ask_for_line(b + o);
     };
     lines(a.owner, sizeof(std::uint32_t), k_begin, k_end);
     lines(a.partner, sizeof(std::uint32_t), k_begin, k_end);
