@@ -4,7 +4,7 @@
 // the same density, contact network, velocity fluctuations and shear rate (the copies' x
 // velocities follow the streaming profile gamma_dot y of the larger box). SS4096 contact
 // parameters, time step and skin. Prints one line:
-//   N=... steps=... loop_s=... ns_per_particle_step=... rss_MB=... bytes_per_particle=... steps_per_rebuild=... huge_pages=...
+//   N=... steps=... loop_s=... ns_per_particle_step=... rss_MB=... bytes_per_particle=... steps_per_rebuild=... warmup_steps=... huge_pages=...
 // Memory is the peak resident set of the process (getrusage), so the per-particle figure
 // includes fixed costs; compare sizes to see the part that grows with N.
 //   usage: bench_scaling COPIES_PER_AXIS [steps=300] [start_file]     (N = 4096 COPIES^3)
@@ -35,7 +35,16 @@ int main(int argc, char** argv) {
   Simulation sim(std::move(p), bench::sheared_cell(start, copies), bench::ss4096_contact(), bench::kTimeStep,
                  bench::kSkin);
   sim.set_streaming_profile(bench::kShearRate);
-  sim.run(20);  // first rebuild, first-touch of the arrays
+  // Warm-up through two pair-list rebuilds after the first: the first rebuilds grow the pair
+  // arrays and the history stores to their working sizes (at 262144 particles that faults in
+  // and zeroes ~250 MB once, 0.7 s, 7 % of a 300-step loop), a cost a run pays once, not per step.
+  sim.run(20);
+  const std::size_t rebuilds_at_start = sim.neighbors().n_rebuilds();
+  long warmup = 20;
+  while (sim.neighbors().n_rebuilds() < rebuilds_at_start + 2 && warmup < 2000) {
+    sim.run(10);
+    warmup += 10;
+  }
   const std::size_t rebuilds_before = sim.neighbors().n_rebuilds();
   const auto t0 = std::chrono::steady_clock::now();
   sim.run(steps);
@@ -44,8 +53,8 @@ int main(int argc, char** argv) {
   getrusage(RUSAGE_SELF, &ru);
   const double rss = ru.ru_maxrss * 1024.0;
   std::printf("N=%ld steps=%ld loop_s=%.3f ns_per_particle_step=%.1f rss_MB=%.1f bytes_per_particle=%.0f "
-              "pairs_per_particle=%.2f steps_per_rebuild=%.1f huge_pages=%s\n",
+              "pairs_per_particle=%.2f steps_per_rebuild=%.1f warmup_steps=%ld huge_pages=%s\n",
               n, steps, secs, secs / steps / n * 1e9, rss / 1e6, rss / n, double(sim.neighbors().n_pairs()) / n,
-              double(steps) / std::max<std::size_t>(1, sim.neighbors().n_rebuilds() - rebuilds_before),
+              double(steps) / std::max<std::size_t>(1, sim.neighbors().n_rebuilds() - rebuilds_before), warmup,
               huge_pages_state().c_str());
 }

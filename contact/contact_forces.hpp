@@ -727,7 +727,7 @@ class ContactForceKernel {
           touching[k] = static_cast<std::uint8_t>(in_contact);
           if (!in_contact) {
             spring[k] = {};
-            rest[k] = {};
+            if constexpr (Law::has_rest_history) rest[k] = {};
           }
         }
         if constexpr (mode == Mode::stored) stored[k] = PairForce{};  // contacts overwrite it in pass 2
@@ -770,10 +770,11 @@ class ContactForceKernel {
     ForceSink<mode, want_sums> sink(a, sums, st, scratch, st.pair_index[0]);
     for (std::uint32_t c = 0; c < n_contacts; ++c) {
       const std::uint32_t k = st.pair_index[3 * c + 2];
-      ContactHistory h = joined(spring[k], rest[k]);
+      // (Laws without the rest neither read nor change it, and the list then holds none.)
+      ContactHistory h = joined(spring[k], Law::has_rest_history ? rest[k] : HistoryRest{});
       const PairForce pf = Law::evaluate(contact_input(a, st, c, dt), h, law);
       spring[k] = h.tangential_spring;
-      rest[k] = rest_of(h);
+      if constexpr (Law::has_rest_history) rest[k] = rest_of(h);
       sink.add(c, pf.force, pf.torque_i, pf.torque_j);
     }
     sink.flush();
@@ -935,7 +936,7 @@ class ContactForceKernel {
       a.touching[k + l] = static_cast<std::uint8_t>(now);
       if (!now) {
         a.spring[k + l] = {};
-        a.rest[k + l] = {};
+        if constexpr (Law::has_rest_history) a.rest[k + l] = {};
       }
     }
   }

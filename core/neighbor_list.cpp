@@ -163,7 +163,7 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
 // (start_pair_arrays sets them), so no serial pass over the arrays.
 void NeighborList::resize_pair_arrays() {
   spring_.resize(partner_.size());
-  rest_.resize(partner_.size());
+  rest_.resize(keeps_rest_ ? partner_.size() : 0);
   touching_.resize(partner_.size());
   owner_.resize(partner_.size());
 }
@@ -172,7 +172,7 @@ void NeighborList::resize_pair_arrays() {
 void NeighborList::start_pair_arrays(std::size_t i0, std::size_t i1) {
   const std::uint32_t k0 = first_[i0], k1 = first_[i1];
   std::fill(spring_.begin() + k0, spring_.begin() + k1, Vec3{});
-  std::fill(rest_.begin() + k0, rest_.begin() + k1, HistoryRest{});
+  if (keeps_rest_) std::fill(rest_.begin() + k0, rest_.begin() + k1, HistoryRest{});
   std::fill(touching_.begin() + k0, touching_.begin() + k1, std::uint8_t{0});
   for (std::size_t i = i0; i < i1; ++i)
     std::fill(owner_.begin() + first_[i], owner_.begin() + first_[i + 1], static_cast<std::uint32_t>(i));

@@ -27,6 +27,12 @@ class NeighborList {
 
   double skin() const { return skin_; }
   void set_skin(double s) { skin_ = s; }
+  // Whether the pairs keep the history parts other than the tangential spring (HistoryRest):
+  // only laws with rolling or torsion resistance or the hysteretic normal force use them
+  // (ContactLaw::has_rest_history). Off, the list holds no rest array (40 bytes per pair: 54 MB
+  // at 262144 particles), history() returns them as zero and set_history() drops them.
+  void keep_rest_history(bool on) { keeps_rest_ = on; }
+  bool keeps_rest_history() const { return keeps_rest_; }
 
   // Builds the list over all particles in p (owned + ghosts) contained in [lo, hi).
   void build(const Particles& p, const Vec3& lo, const Vec3& hi);
@@ -63,10 +69,10 @@ class NeighborList {
   // Pairs of owned particle i: indices [first(i), first(i+1)).
   std::uint32_t first(std::size_t i) const { return first_[i]; }
   std::uint32_t partner(std::size_t k) const { return partner_[k]; }
-  ContactHistory history(std::size_t k) const { return joined(spring_[k], rest_[k]); }
+  ContactHistory history(std::size_t k) const { return joined(spring_[k], keeps_rest_ ? rest_[k] : HistoryRest{}); }
   void set_history(std::size_t k, const ContactHistory& h) {
     spring_[k] = h.tangential_spring;
-    rest_[k] = rest_of(h);
+    if (keeps_rest_) rest_[k] = rest_of(h);
   }
   // 1 while the pair is in contact (its history may be non-zero); lets the kernel skip the
   // history of the many listed pairs that are not touching.
@@ -78,7 +84,7 @@ class NeighborList {
   // The owned particle i of each pair (the kernels that take the pairs 8 at a time read it).
   const std::uint32_t* owner_data() const { return owner_.data(); }
   Vec3* spring_data() { return spring_.data(); }
-  HistoryRest* rest_data() { return rest_.data(); }
+  HistoryRest* rest_data() { return rest_.data(); }  // null without keep_rest_history
   std::uint8_t* touching_data() { return touching_.data(); }
 
   // For the deterministic threaded gather: the pairs touching particle a (owned or ghost), in
@@ -91,6 +97,7 @@ class NeighborList {
   void resize_pair_arrays();
   void start_pair_arrays(std::size_t i0, std::size_t i1);
   double skin_;
+  bool keeps_rest_ = true;
   std::vector<std::uint32_t> first_, partner_, owner_;
   std::vector<Vec3> spring_;        // tangential spring per pair
   std::vector<HistoryRest> rest_;  // the other history parts per pair

@@ -78,6 +78,7 @@ Simulation::Simulation(Particles particles, PeriodicCell cell, ContactParams con
   select_contact_law(contact_, [&](auto law) {
     using Law = decltype(law);
     kernel_ = ContactForceKernel<Law>{};
+    nl_.keep_rest_history(Law::has_rest_history);
     elastic_energy_ = &sum_elastic_energy<Law>;
   });
   double r_max = 0;

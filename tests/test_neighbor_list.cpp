@@ -335,3 +335,56 @@ TEST(NeighborList, HistoryFollowsThePairWhicheverParticleListsIt) {
   EXPECT_EQ(p.history_store[0].partner, 9);
   EXPECT_TRUE(same(p.history_store[0].history.tangential_spring, h.tangential_spring));
 }
+
+// A list told that the law keeps only the tangential spring (NeighborList::keep_rest_history)
+// holds no rest array, and carries the spring across a rebuild as a list with the rest does.
+TEST(NeighborList, WithoutTheRestHistoryTheSpringStillFollowsThePair) {
+  Particles p;
+  p.add(9, 0.5, 1.0, {2.0, 2.0, 2.0});
+  p.add(5, 0.5, 1.0, {2.9, 2.1, 2.0});
+  const ContactHistory h{{0.01, -0.02, 0.003}, {0.004, 0.005, -0.006}, 0.007, 0.02};
+  const Vec3 lo{0, 0, 0}, hi{5, 5, 5};
+  NeighborList nl(0.1);
+  nl.keep_rest_history(false);
+  nl.build(p, lo, hi);
+  ASSERT_EQ(nl.n_pairs(), 1u);
+  EXPECT_EQ(nl.rest_data(), nullptr);
+  nl.set_history(0, h);
+  nl.touching(0) = 1;
+  const ContactHistory kept = nl.history(0);
+  EXPECT_EQ(kept.tangential_spring.x, h.tangential_spring.x);
+  EXPECT_EQ(kept.tangential_spring.y, h.tangential_spring.y);
+  EXPECT_EQ(kept.tangential_spring.z, h.tangential_spring.z);
+  EXPECT_EQ(norm2(kept.rolling_spring), 0.0);  // dropped: the law would not read it
+  EXPECT_EQ(kept.torsion_spring, 0.0);
+  EXPECT_EQ(kept.max_overlap, 0.0);
+
+  nl.stash_histories(p);
+  p.permute({1, 0});
+  nl.build(p, lo, hi);
+  nl.restore_histories(p);
+  ASSERT_EQ(nl.n_pairs(), 1u);
+  ASSERT_TRUE(nl.is_touching(0));
+  EXPECT_EQ(nl.history(0).tangential_spring.x, -h.tangential_spring.x);  // now seen from id 9
+  EXPECT_EQ(nl.history(0).tangential_spring.z, -h.tangential_spring.z);
+}
+
+// The simulation keeps the rest history exactly for the laws that use it.
+TEST(NeighborList, SimulationKeepsTheRestHistoryOnlyForLawsThatUseIt) {
+  Vec3 box;
+  Particles gas = polydisperse_gas(2.0, 0.3, 11, box);
+  auto simulation = [&](const ContactParams& cp) {
+    return Simulation(gas, PeriodicCell(box, {true, true, true}), cp, 1e-4, 0.1);
+  };
+  ContactParams linear;
+  linear.normal.k1 = linear.normal.k2max = 1e5;
+  linear.tangential = {2e4, 0, 0.5, 0.5};
+  EXPECT_FALSE(simulation(linear).neighbors().keeps_rest_history());
+  ContactParams rolling = linear;
+  rolling.rolling = {1e3, 0, 0.1};
+  EXPECT_TRUE(simulation(rolling).neighbors().keeps_rest_history());
+  ContactParams hysteretic = linear;
+  hysteretic.normal.k2max = 5e5;
+  hysteretic.normal.phi_f = 0.05;
+  EXPECT_TRUE(simulation(hysteretic).neighbors().keeps_rest_history());
+}
