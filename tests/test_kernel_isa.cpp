@@ -14,15 +14,18 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "boundaries/stress_control.hpp"
 #include "cases/packing.hpp"
 #include "contact/contact_forces.hpp"
 #include "contact/kernel_isa.hpp"
 #include "core/threads.hpp"
 #include "engine/simulation.hpp"
 #include "tests/ss4096_scene.hpp"
+#include "tests/contact_setups.hpp"
 #include "tests/expect_agree.hpp"
 
 using namespace rheodem;
@@ -113,6 +116,51 @@ TEST(KernelIsa, EveryKernelGivesTheScalarForcesOnADenseShearedState) {
         ASSERT_LE(std::abs(nl.history(k).tangential_spring[d] - nl_ref.history(k).tangential_spring[d]), 1e-12 * s_scale)
             << kernel_isa_name(isa) << ", spring of pair " << k;
   }
+}
+
+// The 8-lane kernel reads the particles' records (copies of x, v, w, radius and mass that the
+// force evaluation fills), the scalar kernel the particle arrays themselves. Under stress control
+// the box's remap moves the positions and velocities after the kick and drift, at every step:
+// over 200 such steps (rebuilds among them) the two trajectories agree to round-off. (Records
+// filled in the kick pass, before the remap, and not moved with it left them 5e-4 apart in
+// position within these steps.)
+TEST(KernelIsa, RecordsFollowTheRemapUnderStressControl) {
+  const auto isas = supported_kernel_isas();
+  if (std::find(isas.begin(), isas.end(), KernelIsa::avx512) == isas.end())
+    GTEST_SKIP() << "no AVX-512 here: the particle records are the 8-lane kernel's";
+  const SceneConfig s = test::ss4096_scene();
+  auto run = [&](KernelIsa isa, double& L_y) {
+    Simulation sim = ss4096(KernelIsa::scalar);
+    sim.run(kWarmSteps);
+    const double p = sim.measure_stress().stress.m[1][1];
+    // A target 20 % above the present sigma_yy: the box shrinks at every step.
+    sim.add_control(std::make_unique<StressControl>(
+        test::shear_stress_control(1.2 * p, s.shear_rate, s.contact.normal.k1, 1.0, 50 * s.dt), StressControl::Mode::yy));
+    sim.set_kernel_isa(isa);
+    const std::size_t rebuilds = sim.neighbors().n_rebuilds();
+    sim.run(200);
+    EXPECT_GT(sim.neighbors().n_rebuilds(), rebuilds) << kernel_isa_name(isa);
+    L_y = sim.cell().length().y;
+    return sim.particles();
+  };
+  double L_ref = 0, L_wide = 0;
+  const Particles ref = run(KernelIsa::scalar, L_ref);
+  const Particles wide = run(KernelIsa::avx512, L_wide);
+  const Packing start = read_start_file(RHEODEM_BENCH_DATA "/ss4096_start.txt", 1.0);
+  ASSERT_LT(L_ref, start.box.y * (1 - 1e-5)) << "the control remapped the box";
+  EXPECT_LE(std::abs(L_wide - L_ref), 1e-12 * L_ref);
+  const double v_scale = rms(ref.v, ref.n_owned);
+  const std::vector<std::size_t> a = by_id(ref), b = by_id(wide);
+  ASSERT_EQ(a.size(), b.size());
+  double dx = 0, dv = 0;
+  for (std::size_t q = 0; q < a.size(); ++q) {
+    ASSERT_EQ(ref.id[a[q]], wide.id[b[q]]);
+    dx = std::max(dx, norm(ref.x[a[q]] - wide.x[b[q]]));
+    dv = std::max(dv, norm(ref.v[a[q]] - wide.v[b[q]]));
+  }
+  std::printf("largest difference: position %.3g (box %.4g), velocity %.3g (rms %.3g)\n", dx, L_ref, dv, v_scale);
+  EXPECT_LE(dx, 1e-12 * L_ref);
+  EXPECT_LE(dv, 1e-9 * v_scale);
 }
 
 #ifdef _OPENMP
