@@ -21,7 +21,8 @@ struct ContactHistory {
 
 // The parts of a history other than the tangential spring, which only laws with rolling or
 // torsion resistance or the hysteretic normal force use. The pair list keeps them apart from the
-// springs, so the pair loop of a law without them streams 24 bytes per contact, not 64.
+// springs, so the pair loop of a law without them streams 24 bytes per contact, not 64; for such
+// a law the list holds none (NeighborList::keep_rest_history).
 struct HistoryRest {
   Vec3 rolling_spring;
   double torsion_spring = 0;

@@ -10,7 +10,8 @@
 // - Rebuilt only when a pair not listed could have come into contact (Simulation decides, from
 //   the displacements since the build relative to the mean flow: max_nonaffine_displacement).
 // - Contact histories live in the list (one per pair), as two arrays: the tangential springs,
-//   and the rest (HistoryRest), which most laws never touch. They are carried across rebuilds
+//   and the rest (HistoryRest), which most laws never touch (kept only for those that do:
+//   keep_rest_history). They are carried across rebuilds
 //   by global id through Particles::history_store.
 #include <cstdint>
 #include <vector>
