@@ -129,9 +129,10 @@ TEST(KernelIsa, RecordsFollowTheRemapUnderStressControl) {
   if (std::find(isas.begin(), isas.end(), KernelIsa::avx512) == isas.end())
     GTEST_SKIP() << "no AVX-512 here: the particle records are the 8-lane kernel's";
   const SceneConfig s = test::ss4096_scene();
-  auto run = [&](KernelIsa isa, double& L_y) {
+  auto run = [&](KernelIsa isa, double& L_y, double& L_y_before) {
     Simulation sim = ss4096(KernelIsa::scalar);
     sim.run(kWarmSteps);
+    L_y_before = sim.cell().length().y;
     const double p = sim.measure_stress().stress.m[1][1];
     // A target 20 % above the present sigma_yy: the box shrinks at every step.
     sim.add_control(std::make_unique<StressControl>(
@@ -143,11 +144,10 @@ TEST(KernelIsa, RecordsFollowTheRemapUnderStressControl) {
     L_y = sim.cell().length().y;
     return sim.particles();
   };
-  double L_ref = 0, L_wide = 0;
-  const Particles ref = run(KernelIsa::scalar, L_ref);
-  const Particles wide = run(KernelIsa::avx512, L_wide);
-  const Packing start = read_start_file(RHEODEM_BENCH_DATA "/ss4096_start.txt", 1.0);
-  ASSERT_LT(L_ref, start.box.y * (1 - 1e-5)) << "the control remapped the box";
+  double L_ref = 0, L_wide = 0, L_before = 0, L_wide_before = 0;
+  const Particles ref = run(KernelIsa::scalar, L_ref, L_before);
+  const Particles wide = run(KernelIsa::avx512, L_wide, L_wide_before);
+  ASSERT_LT(L_ref, L_before * (1 - 1e-5)) << "the control remapped the box";
   EXPECT_LE(std::abs(L_wide - L_ref), 1e-12 * L_ref);
   const double v_scale = rms(ref.v, ref.n_owned);
   const std::vector<std::size_t> a = by_id(ref), b = by_id(wide);
