@@ -352,6 +352,7 @@ void NeighborList::stash_histories(Particles& p) const {
 #pragma omp single
     {
       for (int b = 0; b < n_threads; ++b) block_start[b + 1] += block_start[b];
+      reserve_with_headroom(p.history_store, block_start[n_threads]);
       p.history_store.resize(block_start[n_threads]);
     }
     // 3. The keepers' first slots, and each range's slots made absolute.

@@ -84,29 +84,38 @@ std::vector<std::uint32_t> Particles::keep_ghosts(const std::vector<std::uint8_t
 }
 
 namespace {
+// New slot k takes old slot order[k], gathered into `spare`, which then swaps with `a`: the old
+// storage becomes the spare of the next array of its type. So every array keeps storage of its
+// working size (with room for the ghosts the halo appends next) and a rebuild maps and zeroes
+// no fresh memory: at 262144 particles a fresh history store (60 MB) and the regrowth of the
+// arrays each rebuild cost 5 % of the run, the kernel zeroing pages at their first touch.
 template <class T>
-void apply_order(std::vector<T>& a, const std::vector<std::uint32_t>& order) {
-  std::vector<T> out(order.size());
-  for (std::size_t k = 0; k < order.size(); ++k) out[k] = a[order[k]];
-  a.swap(out);
+void apply_order(std::vector<T>& a, const std::vector<std::uint32_t>& order, std::vector<T>& spare) {
+  spare.resize(order.size());
+  for (std::size_t k = 0; k < order.size(); ++k) spare[k] = a[order[k]];
+  a.swap(spare);
 }
 }  // namespace
 
 void Particles::permute(const std::vector<std::uint32_t>& order) {
-  apply_order(id, order); apply_order(species, order); apply_order(radius, order);
-  apply_order(mass, order); apply_order(inv_mass, order); apply_order(inv_inertia, order);
-  apply_order(x, order); apply_order(v, order); apply_order(w, order);
-  apply_order(f, order); apply_order(t, order);
+  apply_order(id, order, spares_.ids); apply_order(species, order, spares_.ints);
+  apply_order(radius, order, spares_.reals); apply_order(mass, order, spares_.reals);
+  apply_order(inv_mass, order, spares_.reals); apply_order(inv_inertia, order, spares_.reals);
+  apply_order(x, order, spares_.vectors); apply_order(v, order, spares_.vectors);
+  apply_order(w, order, spares_.vectors); apply_order(f, order, spares_.vectors);
+  apply_order(t, order, spares_.vectors);
   if (half_step) {
-    apply_order(v_half, order);
-    apply_order(w_half, order);
+    apply_order(v_half, order, spares_.vectors);
+    apply_order(w_half, order, spares_.vectors);
   }
   const bool has_history = history_first.size() == n_owned + 1;
   n_owned = order.size();
   if (!has_history) return;
-  std::vector<std::uint32_t> first(order.size() + 1, 0);
-  std::vector<StoredHistory> store;
-  store.reserve(history_store.size());
+  std::vector<std::uint32_t>& first = spares_.first;
+  std::vector<StoredHistory>& store = spares_.history;
+  first.assign(order.size() + 1, 0);
+  store.clear();
+  reserve_with_headroom(store, history_store.size());
   for (std::size_t k = 0; k < order.size(); ++k) {
     for (std::uint32_t h = history_first[order[k]]; h < history_first[order[k] + 1]; ++h)
       store.push_back(history_store[h]);

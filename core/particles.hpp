@@ -60,8 +60,28 @@ struct Particles {
   // Reorders or selects the owned particles (no ghosts present): new slot k takes old slot
   // order[k]; slots not named are dropped. Stashed contact histories move with their particles.
   void permute(const std::vector<std::uint32_t>& order);
+
+ private:
+  // The storage permute() gathers into, one per element type, swapped with each array in turn
+  // (particles.cpp): kept so that rebuilds reuse memory instead of mapping fresh pages.
+  struct Spares {
+    std::vector<std::int64_t> ids;
+    std::vector<int> ints;
+    std::vector<double> reals;
+    std::vector<Vec3> vectors;
+    std::vector<std::uint32_t> first;
+    std::vector<StoredHistory> history;
+  } spares_;
 };
 
 double sphere_mass(double radius, double density);
+
+// Makes room for n elements with an eighth to spare when the storage is too small: arrays that
+// are refilled at every rebuild with a slowly varying count then grow once, not by doubling
+// (the 60 MB history store at 262144 particles) and not again at the next few rebuilds.
+template <class T>
+void reserve_with_headroom(std::vector<T>& a, std::size_t n) {
+  if (n > a.capacity()) a.reserve(n + n / 8);
+}
 
 }  // namespace rheodem

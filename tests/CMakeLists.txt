@@ -15,6 +15,7 @@ endfunction()
 
 rheodem_test(test_contact_laws test_contact_laws.cpp)
 rheodem_test(test_neighbor_list test_neighbor_list.cpp)
+rheodem_test(test_particles test_particles.cpp)
 rheodem_test(test_energy test_energy.cpp)
 rheodem_test(test_config test_config.cpp)
 rheodem_test(test_lammps_crosscheck test_lammps_crosscheck.cpp)
