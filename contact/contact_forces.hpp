@@ -321,9 +321,10 @@ struct ThreadChunks {
 //  - chunks: the plan of the chunked threaded path.
 //  - isa: the kernel's instruction set (the widest the processor has, unless chosen).
 //  - records: the 8-lane kernel's copies of the particle fields (contact/avx512_lanes.hpp).
-//    The kernel fills them itself, unless the caller did for this evaluation (records_filled,
-//    e.g. in the parallel region that resets the forces, saving the kernel a fork and join);
-//    records_wanted says whether the last evaluation read them.
+//    The kernel fills the owned ones (one thread: each block's owners one block ahead),
+//    and the ghosts' unless the caller did for this evaluation (records_filled, in the parallel
+//    region that resets the ghosts' forces, saving the kernel a fork and join); records_wanted
+//    says whether the last evaluation read them.
 struct KernelBuffers {
   std::vector<PairForce> force;
   bool keep = false;
@@ -392,7 +393,12 @@ class ContactForceKernel {
     // The chunked path fills each chunk's own records (ThreadChunks::records) in its pair loop.
     const bool chunk_records = isa == KernelIsa::avx512 && mode == Mode::chunked;
     buffers.records_wanted = isa == KernelIsa::avx512 && !chunk_records;
-    if (buffers.records_wanted && !buffers.records_filled) fill_records(p, buffers.records, n_threads);
+    if (buffers.records_wanted) {
+      buffers.records.resize(p.size());
+      if (!buffers.records_filled) fill_records(p, buffers.records, p.n_owned, p.size(), n_threads);
+      // Direct mode fills the owned records as it reaches them (blocks_avx512).
+      if (mode == Mode::stored) fill_records(p, buffers.records, 0, p.n_owned, n_threads);
+    }
     buffers.records_filled = false;
     auto run = [&]<bool want_sums>() {
       switch (mode) {
@@ -410,18 +416,17 @@ class ContactForceKernel {
   }
 
  private:
-  // The 8-lane kernel's particle records, of every particle (owned and ghosts), split like
-  // the integrator's loops.
-  static void fill_records(const Particles& p, ParticleRecords& records, int n_threads) {
-    records.resize(p.size());
+  // The 8-lane kernel's records of particles [begin, end), split like the integrator's loops.
+  static void fill_records(const Particles& p, ParticleRecords& records, std::size_t begin, std::size_t end,
+                           int n_threads) {
     if (n_threads == 1) {
-      records.fill(p, 0, p.size());
+      records.fill(p, begin, end);
       return;
     }
 #pragma omp parallel
     {
-      const auto [first, last] = this_thread_range(p.size());
-      records.fill(p, first, last);
+      const auto [first, last] = this_thread_range(end - begin);
+      records.fill(p, begin + first, begin + last);
     }
   }
 
@@ -459,6 +464,9 @@ class ContactForceKernel {
     const std::uint32_t* __restrict owner;   // the owner i of each pair
     const PositionRecord* __restrict position;  // 8-lane kernel: the particle records
     const MotionRecord* __restrict motion;
+    // 8-lane direct mode: the records of the owned particles, filled as the blocks reach them.
+    ParticleRecords* owned_records_to_fill;
+    const Particles* particles;
     bool prefetch;  // ask for the partners ahead (prefetch_partners): only past kPrefetchFrom
   };
 
@@ -556,14 +564,28 @@ class ContactForceKernel {
   // 8 lanes: blocks of at most PairBlockStage::kPairs listed pairs, whatever their owners (a
   // block may end within an owner's pairs: the next one goes on in pair order). The distance
   // test asks for the data ahead (find_contacts_avx512) up to the range's end.
+  // Direct mode fills the records of the next block's owners before a block: a block's partners
+  // come earlier in memory (NeighborList::build), so theirs are filled already (ghosts': before
+  // the kernel). The owners' records are then read from cache, not written to memory by a pass
+  // of their own and read back: 96 bytes per particle-step fewer at 262144 particles. One block
+  // ahead, not just before the block: the records are written field by field and loaded whole,
+  // which waits for the stores to complete unless they did already.
   template <Mode mode, bool want_sums>
   [[gnu::target(RHEODEM_AVX512_TARGET)]] static void blocks_avx512(const Arrays& a, const Prepared& law, double dt,
                                                                   ContactSums& sums, std::size_t i_begin,
                                                                   std::size_t i_end, Scratch& scratch) {
     const std::uint32_t k_end = a.first[i_end];
     constexpr std::uint32_t B = PairBlockStage::kPairs;
-    for (std::uint32_t k = a.first[i_begin]; k < k_end; k += B)
-      pair_block_avx512<mode, want_sums>(a, law, dt, sums, k, std::min(k_end, k + B), k_end, scratch);
+    std::size_t filled = i_begin;  // owned records filled: [i_begin, filled)
+    for (std::uint32_t k = a.first[i_begin]; k < k_end; k += B) {
+      const std::uint32_t k1 = std::min(k_end, k + B);
+      if (a.owned_records_to_fill) {  // up to the owner of the next block's last pair
+        const std::size_t upto = std::size_t{a.owner[std::min(k_end, k1 + B) - 1]} + 1;
+        if (upto > filled) a.owned_records_to_fill->fill(*a.particles, filled, upto);
+        filled = std::max(filled, upto);
+      }
+      pair_block_avx512<mode, want_sums>(a, law, dt, sums, k, k1, k_end, scratch);
+    }
   }
 #endif
   template <Mode mode, bool want_sums>
@@ -596,6 +618,7 @@ class ContactForceKernel {
                    p.f.data(), p.t.data(), nl.first_data(), nl.partner_data(), nl.spring_data(), nl.rest_data(),
                    nl.touching_data(), buffers.force.data(), chunks.shared.data(), p.n_owned,
                    nl.owner_data(), buffers.records.position.data(), buffers.records.motion.data(),
+                   mode == Mode::direct && buffers.records_wanted ? &buffers.records : nullptr, &p,
                    p.size() > kPrefetchFrom};
     if constexpr (mode == Mode::direct) {
       Scratch& scratch = scratch_of_thread[0];

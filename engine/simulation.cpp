@@ -189,7 +189,7 @@ bool Simulation::pair_list_outdated() const {
 void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
   // Owned and ghost ranges apart, each particle reset by the thread that writes it in the pair
   // loop and the integrator (the owned split, OwnedSplit; GhostWriters), so the lines stay in its cache.
-  // The kernel's particle records (if it reads them) are filled here too, by the same split.
+  // The ghosts' records for the 8-lane kernel too (if it reads them); the kernel fills the owned ones.
   const std::size_t n_owned = owned_forces_reset ? 0 : p_.n_owned, n_ghosts = p_.size() - p_.n_owned;
   const bool fill_records = buffer_.records_wanted;
   if (fill_records) buffer_.records.resize(p_.size());
@@ -200,10 +200,6 @@ void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
     for (std::size_t i = i0; i < i1; ++i) {
       p_.f[i] = p_.mass[i] * gravity_;
       p_.t[i] = {};
-    }
-    if (fill_records) {
-      const auto [r0, r1] = this_thread_range(p_.n_owned);
-      buffer_.records.fill(p_, r0, r1);
     }
     // Each ghost by the thread that writes it in the pair loop (GhostWriters).
     const int thread = omp_thread_id(), team = omp_team_size();
