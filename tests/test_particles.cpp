@@ -2,7 +2,8 @@
 // with its particle, and a repeated reorder of the same number of particles allocates nothing
 // (the arrays and their spares keep their storage: fresh pages cost 5 % of a run at 262144
 // particles, docs/performance.md). Allocations are counted by replacing the global operator new
-// in this test program.
+// in this test program, or, in a sanitizer build (whose runtime defines operator new), by the
+// sanitizer's allocation hook.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -14,11 +15,29 @@
 
 #include "core/particles.hpp"
 
+#if defined(__SANITIZE_THREAD__) || defined(__SANITIZE_ADDRESS__)
+#define RHEODEM_SANITIZED 1
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer) || __has_feature(address_sanitizer)
+#define RHEODEM_SANITIZED 1
+#endif
+#endif
+
 namespace {
 bool counting = false;
 long allocations = 0;
 }  // namespace
 
+#ifdef RHEODEM_SANITIZED
+#include <sanitizer/allocator_interface.h>
+namespace {
+void on_allocation(const volatile void*, std::size_t) {
+  if (counting) ++allocations;
+}
+void on_free(const volatile void*) {}
+const int hooks_installed = __sanitizer_install_malloc_and_free_hooks(on_allocation, on_free);
+}  // namespace
+#else
 void* operator new(std::size_t n) {
   if (counting) ++allocations;
   if (void* p = std::malloc(n ? n : 1)) return p;
@@ -26,6 +45,7 @@ void* operator new(std::size_t n) {
 }
 void operator delete(void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#endif
 
 using namespace rheodem;
 
@@ -105,6 +125,9 @@ TEST(Particles, PermuteMovesEveryFieldAndHistoryWithItsParticle) {
 
 // The first reorder sizes the spares; the next ones of the same particles allocate nothing.
 TEST(Particles, RepeatedPermutesAllocateNothing) {
+#ifdef RHEODEM_SANITIZED
+  ASSERT_NE(hooks_installed, 0) << "the sanitizer's allocation hooks could not be installed";
+#endif
   Particles p = distinct_particles();
   p.permute(shuffled(5));
   const std::vector<std::uint32_t> second = shuffled(6), third = shuffled(7);
@@ -114,4 +137,10 @@ TEST(Particles, RepeatedPermutesAllocateNothing) {
   p.permute(third);
   counting = false;
   EXPECT_EQ(allocations, 0);
+  // The counter itself counts: a copy of the particles allocates.
+  counting = true;
+  const Particles copy = p;
+  counting = false;
+  EXPECT_EQ(copy.x[kN - 1].x, p.x[kN - 1].x);
+  EXPECT_GE(allocations, 1);
 }
