@@ -581,8 +581,10 @@ class ContactForceKernel {
       const std::uint32_t k1 = std::min(k_end, k + B);
       if (a.owned_records_to_fill) {  // up to the owner of the next block's last pair
         const std::size_t upto = std::size_t{a.owner[std::min(k_end, k1 + B) - 1]} + 1;
-        if (upto > filled) a.owned_records_to_fill->fill(*a.particles, filled, upto);
-        filled = std::max(filled, upto);
+        if (upto > filled) {
+          a.owned_records_to_fill->fill(*a.particles, filled, upto);
+          filled = upto;
+        }
       }
       pair_block_avx512<mode, want_sums>(a, law, dt, sums, k, k1, k_end, scratch);
     }
