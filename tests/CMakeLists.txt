@@ -154,6 +154,13 @@ set_tests_properties(test_huge_pages PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_R
 add_test(NAME test_thread_domains COMMAND bash ${CMAKE_SOURCE_DIR}/tests/test_thread_domains.sh $<TARGET_FILE:rheodem> ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_thread_domains PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1" TIMEOUT 180)
 
+# Under the thread sanitizer the thread-domain runs use a smaller split-bottom cell (same checks;
+# the full one takes two of the three minutes there).
+if("thread" IN_LIST RHEODEM_SANITIZE)
+  set_tests_properties(test_thread_domains PROPERTIES ENVIRONMENT
+    "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;RHEODEM_TEST_SMALL_SCENES=1")
+endif()
+
 # Every test: exit 77 means skipped.
 get_property(_all_tests DIRECTORY PROPERTY TESTS)
 set_tests_properties(${_all_tests} PROPERTIES SKIP_RETURN_CODE ${RHEODEM_SKIP_CODE})

@@ -35,7 +35,15 @@ ids = f['snapshots'][snaps[-1]]['id'][()]
 assert len(snaps) >= 2 and len(ids) == 256 and len(np.unique(ids)) == 256, (len(snaps), len(ids))
 assert len(f['cg']['profile']) > 0 and len(f['cg']['box']) > 0
 print(len(snaps), 'snapshots of all 256 particles, live CG written')" "$out/team.h5"
-sb=(run cases/split_bottom/coarse.toml --set run.time=0.15 --set measure.start_time=0.05 --set output.quiet=true)
+# Under the thread sanitizer, which runs these scenes about 40 times slower, tests/CMakeLists.txt
+# sets RHEODEM_TEST_SMALL_SCENES=1: the split-bottom cell is filled half as high (1758 grains
+# instead of 3516; the fill is most of the run) and rotates a shorter time, with the same checks.
+if [ "${RHEODEM_TEST_SMALL_SCENES:-0}" = 1 ]; then
+  sb_scene=(--set geometry.fill_height=0.02 --set run.time=0.06 --set measure.start_time=0.02)
+else
+  sb_scene=(--set run.time=0.15 --set measure.start_time=0.05)
+fi
+sb=(run cases/split_bottom/coarse.toml "${sb_scene[@]}" --set output.quiet=true)
 OMP_NUM_THREADS=2 "$rheodem" "${sb[@]}" -o "$out/sb_team.h5" > /dev/null
 OMP_NUM_THREADS=1 "${mpirun[@]}" -x OMP_NUM_THREADS "$rheodem" "${sb[@]}" -o "$out/sb_ranks.h5" > /dev/null
 same_datasets "$out/sb_team.h5" "$out/sb_ranks.h5" split_bottom
