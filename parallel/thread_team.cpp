@@ -19,7 +19,8 @@ void ThreadTeam::wait_for(int me, const Ready& ready) {
 }
 
 ThreadTeam::ThreadTeam(int size)
-    : size_(size), posts_(static_cast<std::size_t>(size)), waits_(static_cast<std::size_t>(size)) {
+    : size_(size), posts_(static_cast<std::size_t>(size)), waits_(static_cast<std::size_t>(size)),
+      slots_(static_cast<std::size_t>(size)) {
   if (size < 1) throw std::invalid_argument("ThreadTeam: size " + std::to_string(size) + " (at least 1)");
   boxes_.resize(static_cast<std::size_t>(size) * size);
   for (auto& b : boxes_) b = std::make_unique<Box>();
@@ -62,22 +63,38 @@ void ThreadTeam::barrier(int me) {
   wait_for(me, [&] { return generation_.load(std::memory_order_acquire) != generation; });
 }
 
-// Each member posts its array, and after a barrier every member combines all of them in member
-// order; a second barrier keeps the arrays alive until everyone has read them.
+// A few values (a step's reductions: the rebuild test, the stress): each member posts them in
+// its slot and counts the post; every member waits for each other's count and combines the
+// values in member order. One wait per member and reduction, against two barriers.
+// More values: each member posts its array, and after a barrier every member combines all of
+// them in member order; a second barrier keeps the arrays alive until everyone has read them.
 template <class T, class Op>
 void ThreadTeam::reduce(int me, T* v, int n, Op op) {
+  static_assert(sizeof(T) <= 8, "a slot holds values of at most 8 bytes");
   if (size_ == 1) return;
-  // The few values of a step's reductions (the rebuild test, the stress) need no allocation.
-  T few[16];
-  std::vector<T> many(n > 16 ? static_cast<std::size_t>(n) : 0);
-  T* result = n > 16 ? many.data() : few;
+  if (n <= kFew) {
+    Slot& mine = slots_[me];
+    const std::int64_t call = mine.calls.load(std::memory_order_relaxed) + 1;
+    std::memcpy(mine.values[call & 1], v, static_cast<std::size_t>(n) * sizeof(T));
+    mine.calls.store(call, std::memory_order_release);
+    T result[kFew], x[kFew];
+    for (int m = 0; m < size_; ++m) {
+      const Slot& s = slots_[m];
+      if (m != me) wait_for(me, [&] { return s.calls.load(std::memory_order_acquire) >= call; });
+      std::memcpy(x, s.values[call & 1], static_cast<std::size_t>(n) * sizeof(T));
+      for (int k = 0; k < n; ++k) result[k] = m == 0 ? x[k] : op(result[k], x[k]);
+    }
+    std::copy(result, result + n, v);
+    return;
+  }
+  std::vector<T> result(static_cast<std::size_t>(n));
   posts_[me].data = v;
   barrier(me);
   for (int k = 0; k < n; ++k) result[k] = static_cast<const T*>(posts_[0].data)[k];
   for (int m = 1; m < size_; ++m)
     for (int k = 0; k < n; ++k) result[k] = op(result[k], static_cast<const T*>(posts_[m].data)[k]);
   barrier(me);
-  std::copy(result, result + n, v);
+  std::copy(result.begin(), result.end(), v);
 }
 
 void ThreadTeam::sum_in_place(int me, double* v, int n) { reduce(me, v, n, [](double a, double b) { return a + b; }); }

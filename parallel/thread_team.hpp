@@ -90,6 +90,14 @@ class ThreadTeam {
   struct alignas(64) MemberWait {  // a member's own, on a line of its own
     SpinWait wait;
   };
+  // A member's values of its latest small reductions (at most kFew values of at most 8 bytes),
+  // two calls deep: a member can be at most one reduction ahead of any other (it cannot finish
+  // one before all have posted to it), so the other half is never one that a member still reads.
+  static constexpr int kFew = 16;
+  struct alignas(64) Slot {
+    std::atomic<std::int64_t> calls{0};  // small reductions posted so far
+    alignas(64) unsigned char values[2][kFew * 8];
+  };
   template <class T, class Op>
   void reduce(int me, T* v, int n, Op op);
   template <class Ready>
@@ -100,6 +108,7 @@ class ThreadTeam {
   std::vector<std::unique_ptr<Box>> boxes_;
   std::vector<Post> posts_;
   std::vector<MemberWait> waits_;
+  std::vector<Slot> slots_;
   alignas(64) std::atomic<bool> abandoned_{false};
   alignas(64) std::atomic<int> arrived_{0};
   alignas(64) std::atomic<std::int64_t> generation_{0};

@@ -1,5 +1,5 @@
 // The thread team's collectives (parallel/thread_team.hpp): reductions that give every member
-// bitwise the same result, added in member order; an all-to-all and point-to-point messages that
+// bitwise the same result, added in member order, round after round while members lag; an all-to-all and point-to-point messages that
 // deliver each member's data to the right peer, round after round, with sizes that change
 // between rounds; a message of the wrong size reported, not read past; and a member's exception
 // ending the others' waits and reaching the caller of ThreadTeam::run.
@@ -43,6 +43,32 @@ TEST(ThreadTeam, ReductionsGiveEveryMemberTheSumInMemberOrder) {
     EXPECT_EQ(counts[me], 6);
     EXPECT_EQ(maxima[me], 0.3);
   }
+}
+
+// Many reductions one after the other, a different member lagging in each round, small ones (in
+// the members' slots, two calls deep) and large ones (through barriers) mixed: a value that a
+// member ahead overwrote before a lagging one read it would give a wrong sum.
+TEST(ThreadTeam, ReductionsRoundAfterRoundWhileMembersLag) {
+  ThreadTeam team(3);
+  std::vector<int> wrong(3, 0);
+  team.run([&](int me) {
+    for (int round = 0; round < 3000; ++round) {
+      if (round % 3 == me && round % 7 == 0) {  // this member lags, a few microseconds
+        volatile double x = 0;
+        for (int k = 0; k < 2000; ++k) x = x + k;
+      }
+      const int n = round % 5 == 4 ? 20 : 1 + round % 16;
+      std::vector<double> v(n);
+      for (int k = 0; k < n; ++k) v[k] = tag(round, me, 0, k);
+      team.sum_in_place(me, v.data(), n);
+      for (int k = 0; k < n; ++k)
+        wrong[me] += v[k] != (tag(round, 0, 0, k) + tag(round, 1, 0, k)) + tag(round, 2, 0, k);
+      int m = round * 3 + me;
+      team.max_in_place(me, &m, 1);
+      wrong[me] += m != round * 3 + 2;
+    }
+  });
+  for (int me = 0; me < 3; ++me) EXPECT_EQ(wrong[me], 0) << "member " << me;
 }
 
 TEST(ThreadTeam, AllToAllDeliversWhatEachMemberSentToEach) {
