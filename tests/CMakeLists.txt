@@ -157,8 +157,8 @@ set_tests_properties(test_thread_domains PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_
 # Under the thread sanitizer the thread-domain runs use a smaller split-bottom cell (same checks;
 # the full one takes two of the three minutes there).
 if("thread" IN_LIST RHEODEM_SANITIZE)
-  set_tests_properties(test_thread_domains PROPERTIES ENVIRONMENT
-    "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;RHEODEM_TEST_SMALL_SCENES=1")
+  get_test_property(test_thread_domains ENVIRONMENT _env)
+  set_tests_properties(test_thread_domains PROPERTIES ENVIRONMENT "${_env};RHEODEM_TEST_SMALL_SCENES=1")
 endif()
 
 # Every test: exit 77 means skipped.

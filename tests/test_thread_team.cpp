@@ -1,7 +1,7 @@
 // The thread team's collectives (parallel/thread_team.hpp): reductions that give every member
-// bitwise the same result, added in member order, round after round while members lag; an all-to-all and point-to-point messages that
-// deliver each member's data to the right peer, round after round, with sizes that change
-// between rounds; a message of the wrong size reported, not read past; and a member's exception
+// bitwise the same result, added in member order, round after round while members lag; an
+// all-to-all and point-to-point messages that deliver each member's data to the right peer, round
+// after round, with sizes that change between rounds; a message of the wrong size reported, not read past; and a member's exception
 // ending the others' waits and reaching the caller of ThreadTeam::run.
 #include <gtest/gtest.h>
 
