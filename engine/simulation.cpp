@@ -176,17 +176,100 @@ void Simulation::record_step_work() {
 // displacement instead would count the streaming velocity gamma_dot L_y / 2 of the particles
 // near the sheared faces and the offset drift: a rebuild every ~200 steps in SS4096, and more
 // often the larger the box, where neighbours only move apart at gamma_dot (r_i + r_j).
-// Every rank takes the same decision: the displacement is reduced over ranks.
-bool Simulation::pair_list_outdated() const {
+// Every rank takes the same decision: `displacement` is the largest over all ranks.
+bool Simulation::pair_list_outdated(double displacement) const {
   const Mat3 M = cell_.affine_deformation_since(cell_at_build_);
   double m2 = 0;
   for (const auto& row : M.m)
     for (double v : row) m2 += v * v;
   const double affine_reach = std::sqrt(m2) * halo_width_ + cell_.image_drift_beyond_affine(cell_at_build_);
-  return 2.0 * domain_.max(nl_.max_nonaffine_displacement(p_, M)) + affine_reach > nl_.skin();
+  return 2.0 * displacement + affine_reach > nl_.skin();
 }
 
-void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
+// The ranks meet at the halo refresh anyway. Where every rank's refresh reaches every other
+// (Halo::carries_every_rank: two ranks, or two thread domains), the rebuild test's largest
+// displacement rides on it, and the step meets the others twice (the refresh, the force return)
+// instead of three times; when the list is outdated (every ~100 steps) that refresh is wasted, and
+// the rebuilt halo is refreshed again. Elsewhere the displacement came with the step's reduction,
+// before the controls (reduce_step_sums); a control's remap since scales every particle's
+// non-affine displacement by at most remap_growth_ (remap_length). The same decisions either way
+// but for that bound.
+void Simulation::refresh_halo_or_rebuild() {
+  const GhostWriters& writers = buffer_.chunks.ghost_refreshers;
+  if (displacement_in_refresh()) {
+    double displacement = max_nonaffine_displacement();
+    halo_.update(p_, cell_, domain_, writers, &displacement);
+    if (!pair_list_outdated(displacement)) return;
+  } else if (!pair_list_outdated(remap_growth_ * step_displacement_)) {
+    halo_.update(p_, cell_, domain_, writers);
+    return;
+  }
+  rebuild();
+  halo_.update(p_, cell_, domain_, writers);
+}
+
+double Simulation::max_nonaffine_displacement() const {
+  return nl_.max_nonaffine_displacement(p_, cell_.affine_deformation_since(cell_at_build_));
+}
+
+// The step's one reduction, where there were three: the kick pass's kinetic sums (when a control
+// reads the stress every step), the last force evaluation's contact sums when no observer has
+// needed them summed since (contact_sums_pending_), and the rebuild test's largest non-affine
+// displacement unless the halo refresh carries it (refresh_halo_or_rebuild). The same additions
+// in the same order as reductions of their own: bitwise the same sums.
+void Simulation::reduce_step_sums() {
+  const bool kinetic = kinetic_blocks_current_, contacts = contact_sums_pending_;
+  const bool displacement = !displacement_in_refresh();
+  if (!kinetic && !contacts && !displacement) return;
+  double s[21];
+  int n = 0;
+  if (kinetic) {
+    std::fill(s, s + 10, 0.0);
+    for (const KineticBlock& b : kinetic_blocks_) {
+      s[0] += b.mass;
+      for (int a = 0; a < 3; ++a) s[1 + a] += b.momentum[a];
+      for (int a = 0; a < 6; ++a) s[4 + a] += b.moment[a];
+    }
+    n = 10;
+  }
+  if (contacts) {
+    std::copy(&local_virial_.m[0][0], &local_virial_.m[0][0] + 9, s + n);
+    s[n + 9] = static_cast<double>(local_contacts_);  // exact: counts far below 2^53
+    n += 10;
+  }
+  if (displacement) s[n] = max_nonaffine_displacement();
+  domain_.sum_and_max_in_place(s, n, displacement ? 1 : 0);
+  if (kinetic) std::copy(s, s + 10, kinetic_sums_);
+  kinetic_blocks_current_ = false;
+  kinetic_sums_valid_ = kinetic;
+  if (contacts) {
+    std::copy(s + n - 10, s + n - 1, &last_virial_.m[0][0]);
+    last_contacts_ = static_cast<long>(s[n - 1]);
+    contact_sums_pending_ = false;
+  }
+  if (displacement) step_displacement_ = s[n];
+  remap_growth_ = 1;
+}
+
+// The contact sums of the last force evaluation over ranks, now (an observer reads them).
+void Simulation::settle_contact_sums() {
+  if (!contact_sums_pending_) return;
+  double s[10];
+  std::copy(&local_virial_.m[0][0], &local_virial_.m[0][0] + 9, s);
+  s[9] = static_cast<double>(local_contacts_);
+  domain_.sum_in_place(s, 10);
+  std::copy(s, s + 9, &last_virial_.m[0][0]);
+  last_contacts_ = static_cast<long>(s[9]);
+  contact_sums_pending_ = false;
+}
+
+void Simulation::require_contact_sums(const char* who) const {
+  if (contact_sums_pending_)
+    throw std::logic_error(std::string("Simulation::") + who +
+                           ": the last forces' contact sums are not summed over ranks yet (read them in observe())");
+}
+
+void Simulation::compute_forces(bool want_sums, bool owned_forces_reset, bool defer_sums) {
   // Owned and ghost ranges apart, each particle reset by the thread that writes it in the pair
   // loop and the integrator (the owned split, OwnedSplit; GhostWriters), so the lines stay in its cache.
   // The ghosts' records for the 8-lane kernel too (if it reads them); the kernel fills the owned ones.
@@ -225,10 +308,10 @@ void Simulation::compute_forces(bool want_sums, bool owned_forces_reset) {
   halo_.reverse_forces(p_, cell_, domain_);
   for (auto& c : contributions_) c->add_forces(*this);
   if (want_sums) {
-    Mat3 v = sums_.total_virial();
-    domain_.sum_in_place(&v.m[0][0], 9);
-    last_virial_ = v;
-    last_contacts_ = domain_.sum(sums_.total_contacts());
+    local_virial_ = sums_.total_virial();
+    local_contacts_ = sums_.total_contacts();
+    contact_sums_pending_ = true;
+    if (!defer_sums) settle_contact_sums();
   }
 }
 
@@ -262,7 +345,7 @@ void Simulation::kick_pass(const Body& body) {
     }
     kinetic_blocks_[i0 / kThreadGrain] = s;
   });
-  kinetic_sums_valid_ = true;
+  kinetic_blocks_current_ = true;
 }
 
 bool Simulation::controls_need_stress() const {
@@ -275,13 +358,8 @@ bool Simulation::controls_need_stress() const {
 // fluctuations about the grains' mean velocity as measure_stress() takes them.
 Mat3 Simulation::stress_tensor() const {
   if (!kinetic_sums_valid_) return measure_stress().stress;
-  double s[10] = {};
-  for (const KineticBlock& b : kinetic_blocks_) {
-    s[0] += b.mass;
-    for (int a = 0; a < 3; ++a) s[1 + a] += b.momentum[a];
-    for (int a = 0; a < 6; ++a) s[4 + a] += b.moment[a];
-  }
-  domain_.sum_in_place(s, 10);
+  require_contact_sums("stress_tensor");
+  const double* s = kinetic_sums_;
   const double inv_mass = s[0] > 0 ? 1.0 / s[0] : 0.0;
   const double* P = s + 1;
   const double* S = s + 4;
@@ -416,6 +494,12 @@ void Simulation::final_kick_then_kick_and_drift(double h, double dt) {
   });
 }
 
+bool Simulation::observers_observe(long step) const {
+  for (const auto& o : observers_)
+    if (step % o->interval == 0) return true;
+  return false;
+}
+
 bool Simulation::observers_read_particles() const {
   for (const auto& o : observers_)
     if (step_ % o->interval == 0 && o->reads_particles(step_)) return true;
@@ -438,10 +522,11 @@ void Simulation::advance(bool may_defer) {
   final_kick_pending_ = false;
   work_seconds_ += seconds_since(kick_start);
   cell_.advance(dt_);
+  reduce_step_sums();
   for (auto& c : controls_) c->apply(*this, dt_);
-  if (pair_list_outdated()) rebuild();
-  halo_.update(p_, cell_, domain_, buffer_.chunks.ghost_refreshers);
-  compute_forces(sums_wanted_next_step(), /*owned_forces_reset=*/predict_);
+  refresh_halo_or_rebuild();
+  // The contact sums wait for the next step's reduction unless an observer reads them now.
+  compute_forces(sums_wanted_next_step(), /*owned_forces_reset=*/predict_, may_defer && !observers_observe(step_ + 1));
   record_step_work();
   time_ += dt_;
   ++step_;
@@ -469,6 +554,7 @@ void Simulation::resume(const ResumeState& now) {
   step_ = now.step;
   last_virial_ = now.last_virial;
   last_contacts_ = now.last_contacts;
+  contact_sums_pending_ = false;
   initialised_ = true;
 }
 
@@ -482,6 +568,7 @@ void Simulation::run(long n_steps, const std::function<bool()>& stop) {
     final_kick(0.5 * dt_);
     final_kick_pending_ = false;
   }
+  settle_contact_sums();  // a stop between steps leaves them pending
   for (auto& o : observers_) o->finish(*this);
 }
 
@@ -495,6 +582,9 @@ void Simulation::remap_length(int d, double L) {
   const double scale = L / cell_.length()[d];
   const double rate = d == 1 ? streaming_rate_ : 0.0;
   kinetic_sums_valid_ = false;
+  // x and its image at the build's (I + M) x_b both scale along d, so each particle's non-affine
+  // displacement u becomes A u, of length at most max(1, scale) |u| (refresh_halo_or_rebuild).
+  remap_growth_ *= std::max(1.0, scale);
   // Each thread its own particles (as the integrator's passes), so that the lines stay put.
   auto remap = [&](std::size_t i) {
     const double old = p_.x[i][d];
@@ -570,6 +660,7 @@ Measurement Simulation::measure() const {
 
 Measurement Simulation::measure_stress() const {
   Measurement m;
+  require_contact_sums("measure_stress");
   const double V = cell_.volume();
   // Only the grains (species 0, integrated) enter the kinetic stress, the energies, the mean
   // velocity and the solid volume. Wall particles (boundaries/walls.hpp: fixed or rotating) move

@@ -176,8 +176,16 @@ class Simulation {
   // on the steps where an observer or control asked for them.
   const ContactSums& contact_sums() const { return sums_; }
   // Pressure-related parts only, updated every step when a control needs them.
-  const Mat3& last_contact_virial() const { return last_virial_; }
-  long last_contact_count() const { return last_contacts_; }
+  // Summed over ranks at the next step's reduction when nobody reads them before: inside run(),
+  // read them in an observer's observe() (or after run() returns); elsewhere std::logic_error.
+  const Mat3& last_contact_virial() const {
+    require_contact_sums("last_contact_virial");
+    return last_virial_;
+  }
+  long last_contact_count() const {
+    require_contact_sums("last_contact_count");
+    return last_contacts_;
+  }
 
   // --- checkpoint/restart (analysis/output/checkpoint.*) ----------------------------------------------
   // The cell as it was at the last pair-list rebuild; with the neighbour list's positions at
@@ -208,6 +216,9 @@ class Simulation {
   // Tests: this rank's measured work counts `factor` times in the ranks' time balance
   // (parallel.balance_by = "time"), as if its core were that much slower.
   void scale_measured_work(double factor) { work_scale_ = factor; }
+  // Tests: the rebuild test's displacement always goes through the step's reduction, as on ranks
+  // whose halo refresh does not reach every other rank (refresh_halo_or_rebuild).
+  void take_displacement_in_reduction() { displacement_in_reduction_ = true; }
 
  private:
   // This rank's cost per owned particle for Domain::balance: 1 (balance the particle counts),
@@ -216,10 +227,18 @@ class Simulation {
   double balance_weight();
   void record_step_work();  // the step's work seconds into step_work_ (with the time balance)
   void rebuild();
-  bool pair_list_outdated() const;
+  bool pair_list_outdated(double displacement) const;
+  void refresh_halo_or_rebuild();
+  bool displacement_in_refresh() const { return !displacement_in_reduction_ && halo_.carries_every_rank(); }
+  double max_nonaffine_displacement() const;  // this rank's, against the mean flow since the build
+  void reduce_step_sums();
+  void settle_contact_sums();
+  void require_contact_sums(const char* who) const;
+  bool observers_observe(long step) const;
   // owned_forces_reset: the owned particles' forces hold gravity and their torques zero already
   // (kick_drift_and_predict); otherwise they are reset here. Ghosts always are.
-  void compute_forces(bool want_sums, bool owned_forces_reset = false);
+  // defer_sums: the contact sums (want_sums) stay this rank's until the next step's reduction.
+  void compute_forces(bool want_sums, bool owned_forces_reset = false, bool defer_sums = false);
   void kick(double half_dt);
   void kick_and_drift(double half_dt, double dt);
   template <bool deferred>
@@ -288,9 +307,22 @@ class Simulation {
   };
   std::vector<KineticBlock> kinetic_blocks_;
   bool kinetic_wanted_ = false;
+  bool kinetic_blocks_current_ = false;  // this step's kick pass filled kinetic_blocks_
+  // kinetic_sums_: the blocks summed over ranks (mass, momentum, second moment), current while
+  // kinetic_sums_valid_.
+  double kinetic_sums_[10] = {};
   bool kinetic_sums_valid_ = false;
+  // The rebuild test's largest non-affine displacement over ranks, taken by reduce_step_sums where
+  // the halo refresh does not carry it, and the growth of the remaps since (refresh_halo_or_rebuild).
+  double step_displacement_ = 0;
+  double remap_growth_ = 1;
+  bool displacement_in_reduction_ = false;
   Mat3 last_virial_;
   long last_contacts_ = 0;
+  // The last evaluation's contact virial and count on this rank, while not yet summed over ranks.
+  Mat3 local_virial_;
+  long local_contacts_ = 0;
+  bool contact_sums_pending_ = false;
   long pair_forces_step_ = -1;   // step whose pair forces buffer_ holds (-1: none)
   bool incidence_built_ = false;  // the stored-force gather needs the incidence lists
   std::vector<std::unique_ptr<BoundaryControl>> controls_;

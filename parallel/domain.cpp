@@ -174,6 +174,23 @@ void Domain::max_in_place(int* v, int n) const {
   else if (parallel()) MPI_Allreduce(MPI_IN_PLACE, v, n, MPI_INT, MPI_MAX, comm_);
 }
 
+void Domain::sum_and_max_in_place(double* v, int n_sum, int n_max) const {
+  if (team_) {
+    team_->sum_and_max_in_place(rank_, v, n_sum, n_max);
+    return;
+  }
+  if (!parallel()) return;
+  const int n = n_sum + n_max;
+  std::vector<double> all(static_cast<std::size_t>(n) * size_);
+  MPI_Allgather(v, n, MPI_DOUBLE, all.data(), n, MPI_DOUBLE, comm_);
+  std::copy(all.begin(), all.begin() + n, v);
+  for (int r = 1; r < size_; ++r)
+    for (int k = 0; k < n; ++k) {
+      const double x = all[static_cast<std::size_t>(r) * n + k];
+      v[k] = k < n_sum ? v[k] + x : std::max(v[k], x);
+    }
+}
+
 int Domain::min(int v) const {
   if (team_) team_->min_in_place(rank_, &v, 1);
   else if (parallel()) MPI_Allreduce(MPI_IN_PLACE, &v, 1, MPI_INT, MPI_MIN, comm_);

@@ -65,6 +65,10 @@ class Domain {
   void sum_in_place(long* v, int n) const;
   void sum_in_place(unsigned long long* v, int n) const;
   void max_in_place(int* v, int n) const;
+  // v[0, n_sum) summed and v[n_sum, n_sum + n_max) maximised over ranks in one collective (the
+  // step's one meeting before the rebuild test). The ranks' values are combined in rank order
+  // on every rank, so every rank gets bitwise the same result whatever MPI's algorithm.
+  void sum_and_max_in_place(double* v, int n_sum, int n_max) const;
   int min(int v) const;
   // Rank `root`'s s on every rank.
   void broadcast(std::string& s, int root) const;

@@ -41,7 +41,21 @@ std::vector<std::uint32_t> Halo::prune(Particles& p, const Domain& dom, const st
 // force return the other way round, kForce each.
 void Halo::plan_messages(const Domain& dom) {
   const int me = dom.rank(), n_ranks = dom.size();
+  int every = 1;
+  for (int r = 0; r < n_ranks; ++r)
+    if (r != me && (send_[r].empty() || recv_count_[r] == 0)) every = 0;
+  carries_every_rank_ = dom.min(every) == 1;
+  // The refresh's messages end with the carried value (update's carried_max).
+  const int carried = carries_every_rank_ ? 1 : 0;
+  // A team's members copy each message once, into the peer's box (ThreadTeam::messages), so a
+  // message may as well be three blocks: the refresh's ghost blocks are then received straight
+  // into p.x, p.v and p.w, and the force return's sent straight from p.f and p.t (update() and
+  // reverse_forces() point those blocks at the arrays), one copy fewer each way. Over MPI each
+  // message above the eager size costs a rendezvous, so there a peer gets one message.
+  const bool blocks = dom.team() != nullptr;
   auto plan = [&](Wire& wire, int doubles, int tag, bool images_out) {
+    const int extra = images_out ? carried : 0;
+    wire.direct = blocks;
     wire.out_first.assign(n_ranks, 0);
     wire.in_first.assign(n_ranks, 0);
     wire.sends.clear();
@@ -52,18 +66,25 @@ void Halo::plan_messages(const Domain& dom) {
       const std::size_t images = send_[r].size(), ghosts = static_cast<std::size_t>(recv_count_[r]);
       wire.out_first[r] = n_out;
       wire.in_first[r] = n_in;
-      n_out += doubles * (images_out ? images : ghosts);
-      n_in += doubles * (images_out ? ghosts : images);
+      n_out += doubles * (images_out ? images : ghosts) + extra;
+      n_in += doubles * (images_out ? ghosts : images) + extra;
     }
     wire.out.resize(n_out);
     wire.in.resize(n_in);
+    auto add = [&](std::vector<Message>& list, int r, double* data, std::size_t vecs) {
+      const int count = static_cast<int>(doubles * vecs);
+      if (!blocks) {
+        list.push_back({r, data, count + extra, tag});
+        return;
+      }
+      for (int b = 0; b < doubles / 3; ++b) list.push_back({r, data + 3 * vecs * b, static_cast<int>(3 * vecs), tag});
+      if (extra) list.push_back({r, data + count, extra, tag});
+    };
     for (int r = 0; r < n_ranks; ++r) {
       if (r == me) continue;
       const std::size_t images = send_[r].size(), ghosts = static_cast<std::size_t>(recv_count_[r]);
-      const int out_count = static_cast<int>(doubles * (images_out ? images : ghosts));
-      const int in_count = static_cast<int>(doubles * (images_out ? ghosts : images));
-      wire.sends.push_back({r, wire.out.data() + wire.out_first[r], out_count, tag});
-      wire.recvs.push_back({r, wire.in.data() + wire.in_first[r], in_count, tag});
+      add(wire.sends, r, wire.out.data() + wire.out_first[r], images_out ? images : ghosts);
+      add(wire.recvs, r, wire.in.data() + wire.in_first[r], images_out ? ghosts : images);
     }
   };
   plan(state_, kState, kTagState, true);

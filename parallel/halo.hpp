@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdint>
 #include <memory>
+#include <stdexcept>
 #include <vector>
 
 #include "core/image.hpp"
@@ -37,8 +38,14 @@ class Halo {
   template <class Cell>
   void build(Particles& p, const Cell& cell, const Domain& dom, double width);
   // writers: which thread refreshes each ghost (with several OpenMP threads; see GhostWriters).
+  // carried_max (only where carries_every_rank()): this rank's value rides on every message of
+  // the refresh, and on return holds the largest over all ranks, with no reduction of its own.
   template <class Cell>
-  void update(Particles& p, const Cell& cell, const Domain& dom, const GhostWriters& writers = {}) const;
+  void update(Particles& p, const Cell& cell, const Domain& dom, const GhostWriters& writers = {},
+              double* carried_max = nullptr) const;
+  // Whether every rank's refresh sends to and receives from every other rank (two ranks, or a
+  // few that all touch), on all ranks alike: then a value on the refresh's messages reaches everyone.
+  bool carries_every_rank() const { return carries_every_rank_; }
   template <class Cell>
   void reverse_forces(Particles& p, const Cell& cell, const Domain& dom) const;
 
@@ -82,6 +89,7 @@ class Halo {
     std::vector<double> out, in;
     std::vector<std::size_t> out_first, in_first;  // per rank: first double of its block in out / in
     std::vector<Message> sends, recvs;
+    bool direct = false;  // a team's: one message per block, the ghosts' blocks in the particle arrays
     std::shared_ptr<SharedMailbox> mailbox;  // all ranks on one node: the messages go through it
     void send_and_receive(const Domain& dom) const {
       if (mailbox) mailbox->exchange(dom, sends, recvs);
@@ -90,6 +98,7 @@ class Halo {
   };
   mutable Wire state_, force_;
   bool shared_node_ = true;  // until a mailbox could not be made: the ranks span several nodes
+  bool carries_every_rank_ = false;  // the refresh's messages carry one double more (carried_max)
   void plan_messages(const Domain& dom);
   template <class Cell>
   static void sort_by_image_position(std::vector<Entry>& list, const Particles& p, const Cell& cell, double cell_size);
@@ -177,7 +186,10 @@ void Halo::build(Particles& p, const Cell& cell, const Domain& dom, double width
 }
 
 template <class Cell>
-void Halo::update(Particles& p, const Cell& cell, const Domain& dom, const GhostWriters& writers) const {
+void Halo::update(Particles& p, const Cell& cell, const Domain& dom, const GhostWriters& writers,
+                  double* carried_max) const {
+  if (carried_max && !carries_every_rank_)
+    throw std::logic_error("Halo::update: a carried value needs messages between every two ranks");
   const int me = dom.rank(), n_ranks = dom.size();
   const std::size_t n0 = p.n_owned;
   // Own images: written in place, no message, each by the thread that writes that ghost.
@@ -215,15 +227,28 @@ void Halo::update(Particles& p, const Cell& cell, const Domain& dom, const Ghost
       v[k] = cell.image_velocity(p.v[e.local], e.image);
       w[k] = cell.image_spin(p.w[e.local], e.image);
     }
+    if (carries_every_rank_) state_.out[state_.out_first[r] + kState * n] = carried_max ? *carried_max : 0.0;
+  }
+  if (state_.direct) {  // the ghosts' blocks arrive in place (plan_messages)
+    std::size_t k = 0;
+    for (int r = 0; r < n_ranks; ++r) {
+      if (r == me) continue;
+      const std::size_t a = n0 + recv_first_[r];
+      for (std::vector<Vec3>* to : {&p.x, &p.v, &p.w}) state_.recvs[k++].data = reinterpret_cast<double*>(to->data() + a);
+      k += carries_every_rank_ ? 1 : 0;
+    }
   }
   state_.send_and_receive(dom);
   for (int r = 0; r < n_ranks; ++r) {
     if (r == me) continue;
     const std::size_t a = n0 + recv_first_[r], m = recv_count_[r];
-    const Vec3* x = reinterpret_cast<const Vec3*>(state_.in.data() + state_.in_first[r]);
-    std::copy(x, x + m, p.x.begin() + a);
-    std::copy(x + m, x + 2 * m, p.v.begin() + a);
-    std::copy(x + 2 * m, x + 3 * m, p.w.begin() + a);
+    if (!state_.direct) {
+      const Vec3* x = reinterpret_cast<const Vec3*>(state_.in.data() + state_.in_first[r]);
+      std::copy(x, x + m, p.x.begin() + a);
+      std::copy(x + m, x + 2 * m, p.v.begin() + a);
+      std::copy(x + 2 * m, x + 3 * m, p.w.begin() + a);
+    }
+    if (carried_max) *carried_max = std::max(*carried_max, state_.in[state_.in_first[r] + kState * m]);
   }
 }
 
@@ -235,9 +260,15 @@ void Halo::reverse_forces(Particles& p, const Cell& cell, const Domain& dom) con
   // see update()); what comes back for this rank's images lands in two blocks per rank, in send
   // order.
   if (dom.parallel()) {
+    std::size_t k = 0;
     for (int r = 0; r < n_ranks; ++r) {
       if (r == me) continue;
       const std::size_t a = n0 + recv_first_[r], m = recv_count_[r];
+      if (force_.direct) {  // the ghosts' blocks leave from the arrays (plan_messages)
+        force_.sends[k++].data = reinterpret_cast<double*>(p.f.data() + a);
+        force_.sends[k++].data = reinterpret_cast<double*>(p.t.data() + a);
+        continue;
+      }
       Vec3* f = reinterpret_cast<Vec3*>(force_.out.data() + force_.out_first[r]);
       std::copy(p.f.begin() + a, p.f.begin() + a + m, f);
       std::copy(p.t.begin() + a, p.t.begin() + a + m, f + m);

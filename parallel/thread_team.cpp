@@ -63,7 +63,7 @@ void ThreadTeam::barrier(int me) {
   wait_for(me, [&] { return generation_.load(std::memory_order_acquire) != generation; });
 }
 
-// A few values (a step's reductions: the rebuild test, the stress): each member posts them in
+// A few values (the step's one reduction: the rebuild test and the stress, Simulation::reduce_step_sums): each member posts them in
 // its slot and counts the post; every member waits for each other's count and combines the
 // values in member order. One wait per member and reduction, against two barriers.
 // More values: each member posts its array, and after a barrier every member combines all of
@@ -82,7 +82,7 @@ void ThreadTeam::reduce(int me, T* v, int n, Op op) {
       const Slot& s = slots_[m];
       if (m != me) wait_for(me, [&] { return s.calls.load(std::memory_order_acquire) >= call; });
       std::memcpy(x, s.values[call & 1], static_cast<std::size_t>(n) * sizeof(T));
-      for (int k = 0; k < n; ++k) result[k] = m == 0 ? x[k] : op(result[k], x[k]);
+      for (int k = 0; k < n; ++k) result[k] = m == 0 ? x[k] : op(k, result[k], x[k]);
     }
     std::copy(result, result + n, v);
     return;
@@ -92,21 +92,28 @@ void ThreadTeam::reduce(int me, T* v, int n, Op op) {
   barrier(me);
   for (int k = 0; k < n; ++k) result[k] = static_cast<const T*>(posts_[0].data)[k];
   for (int m = 1; m < size_; ++m)
-    for (int k = 0; k < n; ++k) result[k] = op(result[k], static_cast<const T*>(posts_[m].data)[k]);
+    for (int k = 0; k < n; ++k) result[k] = op(k, result[k], static_cast<const T*>(posts_[m].data)[k]);
   barrier(me);
   std::copy(result.begin(), result.end(), v);
 }
 
-void ThreadTeam::sum_in_place(int me, double* v, int n) { reduce(me, v, n, [](double a, double b) { return a + b; }); }
-void ThreadTeam::sum_in_place(int me, long* v, int n) { reduce(me, v, n, [](long a, long b) { return a + b; }); }
+void ThreadTeam::sum_in_place(int me, double* v, int n) { reduce(me, v, n, [](int, double a, double b) { return a + b; }); }
+void ThreadTeam::sum_in_place(int me, long* v, int n) { reduce(me, v, n, [](int, long a, long b) { return a + b; }); }
 void ThreadTeam::sum_in_place(int me, unsigned long long* v, int n) {
-  reduce(me, v, n, [](unsigned long long a, unsigned long long b) { return a + b; });
+  reduce(me, v, n, [](int, unsigned long long a, unsigned long long b) { return a + b; });
 }
 void ThreadTeam::max_in_place(int me, double* v, int n) {
-  reduce(me, v, n, [](double a, double b) { return std::max(a, b); });
+  reduce(me, v, n, [](int, double a, double b) { return std::max(a, b); });
 }
-void ThreadTeam::max_in_place(int me, int* v, int n) { reduce(me, v, n, [](int a, int b) { return std::max(a, b); }); }
-void ThreadTeam::min_in_place(int me, int* v, int n) { reduce(me, v, n, [](int a, int b) { return std::min(a, b); }); }
+void ThreadTeam::max_in_place(int me, int* v, int n) {
+  reduce(me, v, n, [](int, int a, int b) { return std::max(a, b); });
+}
+void ThreadTeam::min_in_place(int me, int* v, int n) {
+  reduce(me, v, n, [](int, int a, int b) { return std::min(a, b); });
+}
+void ThreadTeam::sum_and_max_in_place(int me, double* v, int n_sum, int n_max) {
+  reduce(me, v, n_sum + n_max, [n_sum](int k, double a, double b) { return k < n_sum ? a + b : std::max(a, b); });
+}
 
 void ThreadTeam::broadcast(int me, std::string& s, int root) {
   if (size_ == 1) return;

@@ -48,6 +48,8 @@ class ThreadTeam {
   void max_in_place(int me, double* v, int n);
   void max_in_place(int me, int* v, int n);
   void min_in_place(int me, int* v, int n);
+  // v[0, n_sum) summed and v[n_sum, n_sum + n_max) maximised, in one call.
+  void sum_and_max_in_place(int me, double* v, int n_sum, int n_max);
   // Member `root`'s s on every member.
   void broadcast(int me, std::string& s, int root);
   // Every member offers `mine`; on member 0, first(offers) runs with all offers in member order
@@ -90,10 +92,10 @@ class ThreadTeam {
   struct alignas(64) MemberWait {  // a member's own, on a line of its own
     SpinWait wait;
   };
-  // A member's values of its latest small reductions (at most kFew values of at most 8 bytes),
-  // two calls deep: a member can be at most one reduction ahead of any other (it cannot finish
+  // A member's values of its latest small reductions (at most kFew values of at most 8 bytes;
+  // the step's reduction has 21, Simulation::reduce_step_sums), two calls deep: a member can be at most one reduction ahead of any other (it cannot finish
   // one before all have posted to it), so the other half is never one that a member still reads.
-  static constexpr int kFew = 16;
+  static constexpr int kFew = 24;
   struct alignas(64) Slot {
     std::atomic<std::int64_t> calls{0};  // small reductions posted so far
     alignas(64) unsigned char values[2][kFew * 8];

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <random>
 #include <set>
 #include <tuple>
@@ -197,9 +198,24 @@ TEST(LeesEdwards, PairAcrossShearedFaceFeelsSameForceAsUnshearedPair) {
 // feel no contact force (zero stiffness) and overlap freely, moving with the shear plus a small
 // constant fluctuation velocity: nearly all relative motion is the mean flow's, so a test that
 // ignored the affine part would rebuild almost never and miss the contacts the flow brings
-// (checked by breaking it). The box breathes in y (stress control's remap) and in x. At every
-// step the contacts of the listed pairs must equal the brute-force contacts.
-TEST(NeighborList, NoContactMissedBetweenRebuildsUnderShearAndRemap) {
+// (checked by breaking it). The box breathes in y and in x, remapped inside the step where the
+// stress control remaps it. At every step the contacts of the listed pairs must equal the
+// brute-force contacts. `in_reduction`: the test's displacement is taken before the controls,
+// in the step's reduction, and bounded through the remaps since (as on ranks whose halo refresh
+// does not reach every other rank), instead of after them.
+namespace {
+
+void expect_no_contact_missed_under_shear_and_remap(bool in_reduction) {
+  // Remaps where the stress control does: after the kick, drift and the step's reduction,
+  // before the rebuild test. Now and then a large one (5 %), which the bound must follow.
+  struct BreathingBox : BoundaryControl {
+    void apply(Simulation& sim, double) override {
+      const long s = sim.step_count() + 1;
+      if (s % 7 == 0) sim.remap_length(1, sim.cell().length().y * (1.0 + 2e-3 * std::sin(0.01 * s)));
+      if (s % 11 == 0) sim.remap_length(0, sim.cell().length().x * (1.0 - 1e-3 * std::cos(0.013 * s)));
+      if (s % 97 == 0) sim.remap_length(1, sim.cell().length().y * (s % 194 == 0 ? 0.95 : 1.05));
+    }
+  };
   Packing pk = random_packing(400, 2.0 / 3.0, 4.0 / 3.0, 1.0, 0.30, 21);  // w = 2
   const Vec3 box = pk.box;
   const Particles& gas = pk.particles;
@@ -217,12 +233,12 @@ TEST(NeighborList, NoContactMissedBetweenRebuildsUnderShearAndRemap) {
   ghostly.tangential = {0, 0, 0, 0};
   Simulation sim(std::move(p), cell, ghostly, 2e-4, 0.1);
   sim.set_streaming_profile(rate);
+  sim.add_control(std::make_unique<BreathingBox>());
+  if (in_reduction) sim.take_displacement_in_reduction();
   sim.initialise();
   const long rebuilds_at_start = sim.neighbors().n_rebuilds();
   long compared_contacts = 0;
   for (int s = 1; s <= 1500; ++s) {
-    if (s % 7 == 0) sim.remap_length(1, sim.cell().length().y * (1.0 + 2e-3 * std::sin(0.01 * s)));
-    if (s % 11 == 0) sim.remap_length(0, sim.cell().length().x * (1.0 - 1e-3 * std::cos(0.013 * s)));
     sim.step();
     const Particles& q = sim.particles();
     PairSet listed;
@@ -244,6 +260,16 @@ TEST(NeighborList, NoContactMissedBetweenRebuildsUnderShearAndRemap) {
   std::printf("1500 steps, %ld rebuilds, %ld contacts compared\n", rebuilds, compared_contacts);
   EXPECT_GT(compared_contacts, 1500L * 400) << "the overlapping packing must be dense";
   EXPECT_GE(rebuilds, 5) << "the test must cross rebuilds";
+}
+
+}  // namespace
+
+TEST(NeighborList, NoContactMissedBetweenRebuildsUnderShearAndRemap) {
+  expect_no_contact_missed_under_shear_and_remap(false);
+}
+
+TEST(NeighborList, NoContactMissedWhenTheDisplacementIsTakenBeforeTheRemaps) {
+  expect_no_contact_missed_under_shear_and_remap(true);
 }
 
 // The pair loop's cache order (core/neighbor_list.hpp): a pair of two owned particles is listed

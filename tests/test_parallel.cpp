@@ -157,6 +157,25 @@ TEST(ThreadTeam, TwoThreadsGiveTheTrajectoryOfTwoRanks) {
   EXPECT_EQ(team.measurement.tau, m.tau);
 }
 
+// Domain::sum_and_max_in_place on ranks: the sums taken in rank order and the maxima, every
+// rank getting the same bits (the step's one reduction, Simulation::reduce_step_sums).
+TEST(Parallel, SumsAndMaximaOfTheRanksInOneCall) {
+  Domain dom(MPI_COMM_WORLD, {0, 0, 0});
+  auto part = [](int r) { return 0.1 * (r + 1) + 1e-17 * r; };
+  auto peak = [](int r) { return r == 0 ? 7.5 : static_cast<double>(r); };
+  double v[3] = {part(dom.rank()), peak(dom.rank()), -peak(dom.rank())};
+  dom.sum_and_max_in_place(v, 1, 2);
+  double sum = part(0), largest = peak(0), largest_negated = -peak(0);
+  for (int r = 1; r < dom.size(); ++r) {
+    sum += part(r);
+    largest = std::max(largest, peak(r));
+    largest_negated = std::max(largest_negated, -peak(r));
+  }
+  EXPECT_EQ(v[0], sum);
+  EXPECT_EQ(v[1], largest);
+  EXPECT_EQ(v[2], largest_negated);
+}
+
 TEST(Parallel, TwoRanksAlongXFollowSerialTrajectory) { compare_with_serial({2, 1, 1}); }
 // Along y the Lees-Edwards faces separate the two ranks: sheared images cross rank boundaries.
 TEST(Parallel, TwoRanksAlongYFollowSerialTrajectory) { compare_with_serial({1, 2, 1}); }

@@ -5,6 +5,7 @@
 // ending the others' waits and reaching the caller of ThreadTeam::run.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -42,6 +43,25 @@ TEST(ThreadTeam, ReductionsGiveEveryMemberTheSumInMemberOrder) {
     EXPECT_EQ(sums[me], (0.1 + 0.2) + 0.3) << "member " << me;  // (0.1 + 0.2) + 0.3 != 0.1 + (0.2 + 0.3)
     EXPECT_EQ(counts[me], 6);
     EXPECT_EQ(maxima[me], 0.3);
+  }
+}
+
+// The step's one reduction (Simulation::reduce_step_sums): some values summed, the rest
+// maximised, in one call, every member getting the sums in member order.
+TEST(ThreadTeam, SumsAndMaximaInOneCall) {
+  ThreadTeam team(3);
+  const double value[3] = {0.1, 0.2, 0.3}, largest_first[3] = {5.0, 1.0, 2.0};
+  std::vector<std::array<double, 4>> got(3);
+  team.run([&](int me) {
+    double v[4] = {value[me], -value[me], largest_first[me], -largest_first[me]};
+    team.sum_and_max_in_place(me, v, 2, 2);
+    std::copy(v, v + 4, got[me].begin());
+  });
+  for (int me = 0; me < 3; ++me) {
+    EXPECT_EQ(got[me][0], (0.1 + 0.2) + 0.3) << "member " << me;
+    EXPECT_EQ(got[me][1], ((-0.1) + (-0.2)) + (-0.3)) << "member " << me;
+    EXPECT_EQ(got[me][2], 5.0) << "member " << me;
+    EXPECT_EQ(got[me][3], -1.0) << "member " << me;
   }
 }
 
