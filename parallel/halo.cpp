@@ -37,8 +37,10 @@ std::vector<std::uint32_t> Halo::prune(Particles& p, const Domain& dom, const st
   return p.keep_ghosts(keep);
 }
 
-// A refresh sends kState doubles per image to its rank and receives kState per ghost from it; a
-// force return the other way round, kForce each.
+// A refresh sends kState doubles per image to its rank and receives kState per ghost from it,
+// and one more each way where every rank reaches every other (update's carried value); a force
+// return the other way round, kForce each. Collective: whether every rank reaches every other is
+// agreed by all.
 void Halo::plan_messages(const Domain& dom) {
   const int me = dom.rank(), n_ranks = dom.size();
   int every = 1;
@@ -47,15 +49,8 @@ void Halo::plan_messages(const Domain& dom) {
   carries_every_rank_ = dom.min(every) == 1;
   // The refresh's messages end with the carried value (update's carried_max).
   const int carried = carries_every_rank_ ? 1 : 0;
-  // A team's members copy each message once, into the peer's box (ThreadTeam::messages), so a
-  // message may as well be three blocks: the refresh's ghost blocks are then received straight
-  // into p.x, p.v and p.w, and the force return's sent straight from p.f and p.t (update() and
-  // reverse_forces() point those blocks at the arrays), one copy fewer each way. Over MPI each
-  // message above the eager size costs a rendezvous, so there a peer gets one message.
-  const bool blocks = dom.team() != nullptr;
   auto plan = [&](Wire& wire, int doubles, int tag, bool images_out) {
     const int extra = images_out ? carried : 0;
-    wire.direct = blocks;
     wire.out_first.assign(n_ranks, 0);
     wire.in_first.assign(n_ranks, 0);
     wire.sends.clear();
@@ -71,20 +66,13 @@ void Halo::plan_messages(const Domain& dom) {
     }
     wire.out.resize(n_out);
     wire.in.resize(n_in);
-    auto add = [&](std::vector<Message>& list, int r, double* data, std::size_t vecs) {
-      const int count = static_cast<int>(doubles * vecs);
-      if (!blocks) {
-        list.push_back({r, data, count + extra, tag});
-        return;
-      }
-      for (int b = 0; b < doubles / 3; ++b) list.push_back({r, data + 3 * vecs * b, static_cast<int>(3 * vecs), tag});
-      if (extra) list.push_back({r, data + count, extra, tag});
-    };
     for (int r = 0; r < n_ranks; ++r) {
       if (r == me) continue;
       const std::size_t images = send_[r].size(), ghosts = static_cast<std::size_t>(recv_count_[r]);
-      add(wire.sends, r, wire.out.data() + wire.out_first[r], images_out ? images : ghosts);
-      add(wire.recvs, r, wire.in.data() + wire.in_first[r], images_out ? ghosts : images);
+      const int out_count = static_cast<int>(doubles * (images_out ? images : ghosts)) + extra;
+      const int in_count = static_cast<int>(doubles * (images_out ? ghosts : images)) + extra;
+      wire.sends.push_back({r, wire.out.data() + wire.out_first[r], out_count, tag});
+      wire.recvs.push_back({r, wire.in.data() + wire.in_first[r], in_count, tag});
     }
   };
   plan(state_, kState, kTagState, true);

@@ -89,7 +89,6 @@ class Halo {
     std::vector<double> out, in;
     std::vector<std::size_t> out_first, in_first;  // per rank: first double of its block in out / in
     std::vector<Message> sends, recvs;
-    bool direct = false;  // a team's: one message per block, the ghosts' blocks in the particle arrays
     std::shared_ptr<SharedMailbox> mailbox;  // all ranks on one node: the messages go through it
     void send_and_receive(const Domain& dom) const {
       if (mailbox) mailbox->exchange(dom, sends, recvs);
@@ -229,25 +228,14 @@ void Halo::update(Particles& p, const Cell& cell, const Domain& dom, const Ghost
     }
     if (carries_every_rank_) state_.out[state_.out_first[r] + kState * n] = carried_max ? *carried_max : 0.0;
   }
-  if (state_.direct) {  // the ghosts' blocks arrive in place (plan_messages)
-    std::size_t k = 0;
-    for (int r = 0; r < n_ranks; ++r) {
-      if (r == me) continue;
-      const std::size_t a = n0 + recv_first_[r];
-      for (std::vector<Vec3>* to : {&p.x, &p.v, &p.w}) state_.recvs[k++].data = reinterpret_cast<double*>(to->data() + a);
-      k += carries_every_rank_ ? 1 : 0;
-    }
-  }
   state_.send_and_receive(dom);
   for (int r = 0; r < n_ranks; ++r) {
     if (r == me) continue;
     const std::size_t a = n0 + recv_first_[r], m = recv_count_[r];
-    if (!state_.direct) {
-      const Vec3* x = reinterpret_cast<const Vec3*>(state_.in.data() + state_.in_first[r]);
-      std::copy(x, x + m, p.x.begin() + a);
-      std::copy(x + m, x + 2 * m, p.v.begin() + a);
-      std::copy(x + 2 * m, x + 3 * m, p.w.begin() + a);
-    }
+    const Vec3* x = reinterpret_cast<const Vec3*>(state_.in.data() + state_.in_first[r]);
+    std::copy(x, x + m, p.x.begin() + a);
+    std::copy(x + m, x + 2 * m, p.v.begin() + a);
+    std::copy(x + 2 * m, x + 3 * m, p.w.begin() + a);
     if (carried_max) *carried_max = std::max(*carried_max, state_.in[state_.in_first[r] + kState * m]);
   }
 }
@@ -260,15 +248,9 @@ void Halo::reverse_forces(Particles& p, const Cell& cell, const Domain& dom) con
   // see update()); what comes back for this rank's images lands in two blocks per rank, in send
   // order.
   if (dom.parallel()) {
-    std::size_t k = 0;
     for (int r = 0; r < n_ranks; ++r) {
       if (r == me) continue;
       const std::size_t a = n0 + recv_first_[r], m = recv_count_[r];
-      if (force_.direct) {  // the ghosts' blocks leave from the arrays (plan_messages)
-        force_.sends[k++].data = reinterpret_cast<double*>(p.f.data() + a);
-        force_.sends[k++].data = reinterpret_cast<double*>(p.t.data() + a);
-        continue;
-      }
       Vec3* f = reinterpret_cast<Vec3*>(force_.out.data() + force_.out_first[r]);
       std::copy(p.f.begin() + a, p.f.begin() + a + m, f);
       std::copy(p.t.begin() + a, p.t.begin() + a + m, f + m);
