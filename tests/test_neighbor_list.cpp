@@ -193,19 +193,20 @@ TEST(LeesEdwards, PairAcrossShearedFaceFeelsSameForceAsUnshearedPair) {
   EXPECT_NEAR(norm(fa1 + fa), 0.0, 1e-12 * norm(fb));  // Newton's third law across the face
 }
 
+namespace {
+
 // The rebuild test measures displacements relative to the mean flow (shear and box stretch):
 // between rebuilds no pair may come into contact that the list does not hold. Grains that
-// feel no contact force (zero stiffness) and overlap freely, moving with the shear plus a small
-// constant fluctuation velocity: nearly all relative motion is the mean flow's, so a test that
+// feel no contact force (zero stiffness) and overlap freely, moving with the shear plus a
+// constant fluctuation velocity; when that is small, nearly all relative motion is the mean flow's, so a test that
 // ignored the affine part would rebuild almost never and miss the contacts the flow brings
 // (checked by breaking it). The box breathes in y and in x, remapped inside the step where the
 // stress control remaps it. At every step the contacts of the listed pairs must equal the
 // brute-force contacts. `in_reduction`: the test's displacement is taken before the controls,
 // in the step's reduction, and bounded through the remaps since (as on ranks whose halo refresh
-// does not reach every other rank), instead of after them.
-namespace {
-
-void expect_no_contact_missed_under_shear_and_remap(bool in_reduction) {
+// does not reach every other rank), instead of after them. `fluctuation`: the spread of the
+// velocities about the shear flow; when large, the non-affine displacements set the rebuilds.
+void expect_no_contact_missed_under_shear_and_remap(bool in_reduction, double fluctuation) {
   // Remaps where the stress control does: after the kick, drift and the step's reduction,
   // before the rebuild test. Now and then a large one (5 %), which the bound must follow.
   struct BreathingBox : BoundaryControl {
@@ -221,7 +222,7 @@ void expect_no_contact_missed_under_shear_and_remap(bool in_reduction) {
   const Particles& gas = pk.particles;
   const double grow = std::cbrt(0.60 / 0.30), rate = 3.0;
   std::mt19937_64 rng(8);
-  std::normal_distribution<double> g(0.0, 0.05);
+  std::normal_distribution<double> g(0.0, fluctuation);
   Particles p;
   for (std::size_t i = 0; i < gas.n_owned; ++i)
     p.add(gas.id[i], grow * gas.radius[i], 1.0, gas.x[i], {rate * gas.x[i].y + g(rng), g(rng), g(rng)});
@@ -265,11 +266,15 @@ void expect_no_contact_missed_under_shear_and_remap(bool in_reduction) {
 }  // namespace
 
 TEST(NeighborList, NoContactMissedBetweenRebuildsUnderShearAndRemap) {
-  expect_no_contact_missed_under_shear_and_remap(false);
+  expect_no_contact_missed_under_shear_and_remap(false, 0.05);
 }
 
+// Fluctuations 200 times larger, of the order of the shear flow's velocities: now they set the
+// rebuilds (a test that left out the non-affine displacement misses a contact within 20 steps:
+// checked by breaking it), with the displacement taken after the controls and before them.
 TEST(NeighborList, NoContactMissedWhenTheDisplacementIsTakenBeforeTheRemaps) {
-  expect_no_contact_missed_under_shear_and_remap(true);
+  expect_no_contact_missed_under_shear_and_remap(false, 10.0);
+  expect_no_contact_missed_under_shear_and_remap(true, 10.0);
 }
 
 // The pair loop's cache order (core/neighbor_list.hpp): a pair of two owned particles is listed
