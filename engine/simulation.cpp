@@ -233,8 +233,7 @@ void Simulation::reduce_step_sums() {
     n = 10;
   }
   if (contacts) {
-    std::copy(&local_virial_.m[0][0], &local_virial_.m[0][0] + 9, s + n);
-    s[n + 9] = static_cast<double>(local_contacts_);  // exact: counts far below 2^53
+    pack_contact_sums(s + n);
     n += 10;
   }
   if (displacement) s[n] = max_nonaffine_displacement();
@@ -242,25 +241,31 @@ void Simulation::reduce_step_sums() {
   if (kinetic) std::copy(s, s + 10, kinetic_sums_);
   kinetic_blocks_current_ = false;
   kinetic_sums_valid_ = kinetic;
-  if (contacts) {
-    std::copy(s + n - 10, s + n - 1, &last_virial_.m[0][0]);
-    last_contacts_ = static_cast<long>(s[n - 1]);
-    contact_sums_pending_ = false;
-  }
+  if (contacts) unpack_contact_sums(s + n - 10);
   if (displacement) step_displacement_ = s[n];
   remap_growth_ = 1;
+}
+
+// This rank's contact virial and count as 10 doubles (the count exact: far below 2^53), and the
+// sums over ranks back from them.
+void Simulation::pack_contact_sums(double* s) const {
+  std::copy(&local_virial_.m[0][0], &local_virial_.m[0][0] + 9, s);
+  s[9] = static_cast<double>(local_contacts_);
+}
+
+void Simulation::unpack_contact_sums(const double* s) {
+  std::copy(s, s + 9, &last_virial_.m[0][0]);
+  last_contacts_ = static_cast<long>(s[9]);
+  contact_sums_pending_ = false;
 }
 
 // The contact sums of the last force evaluation over ranks, now (an observer reads them).
 void Simulation::settle_contact_sums() {
   if (!contact_sums_pending_) return;
   double s[10];
-  std::copy(&local_virial_.m[0][0], &local_virial_.m[0][0] + 9, s);
-  s[9] = static_cast<double>(local_contacts_);
+  pack_contact_sums(s);
   domain_.sum_in_place(s, 10);
-  std::copy(s, s + 9, &last_virial_.m[0][0]);
-  last_contacts_ = static_cast<long>(s[9]);
-  contact_sums_pending_ = false;
+  unpack_contact_sums(s);
 }
 
 void Simulation::require_contact_sums(const char* who) const {

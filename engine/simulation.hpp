@@ -233,6 +233,8 @@ class Simulation {
   double max_nonaffine_displacement() const;  // this rank's, against the mean flow since the build
   void reduce_step_sums();
   void settle_contact_sums();
+  void pack_contact_sums(double* s) const;
+  void unpack_contact_sums(const double* s);
   void require_contact_sums(const char* who) const;
   bool observers_observe(long step) const;
   // owned_forces_reset: the owned particles' forces hold gravity and their torques zero already

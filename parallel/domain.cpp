@@ -181,7 +181,8 @@ void Domain::sum_and_max_in_place(double* v, int n_sum, int n_max) const {
   }
   if (!parallel()) return;
   const int n = n_sum + n_max;
-  std::vector<double> all(static_cast<std::size_t>(n) * size_);
+  static thread_local std::vector<double> all;  // reused: a step's reduction allocates nothing
+  all.resize(static_cast<std::size_t>(n) * size_);
   MPI_Allgather(v, n, MPI_DOUBLE, all.data(), n, MPI_DOUBLE, comm_);
   std::copy(all.begin(), all.begin() + n, v);
   for (int r = 1; r < size_; ++r)

@@ -63,9 +63,9 @@ void ThreadTeam::barrier(int me) {
   wait_for(me, [&] { return generation_.load(std::memory_order_acquire) != generation; });
 }
 
-// A few values (the step's one reduction: the rebuild test and the stress, Simulation::reduce_step_sums): each member posts them in
-// its slot and counts the post; every member waits for each other's count and combines the
-// values in member order. One wait per member and reduction, against two barriers.
+// A few values (such as the step's one reduction, Simulation::reduce_step_sums): each member
+// posts them in its slot and counts the post; every member waits for each other's count and
+// combines the values in member order. One wait per member and reduction, against two barriers.
 // More values: each member posts its array, and after a barrier every member combines all of
 // them in member order; a second barrier keeps the arrays alive until everyone has read them.
 template <class T, class Op>

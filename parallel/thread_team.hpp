@@ -93,8 +93,9 @@ class ThreadTeam {
     SpinWait wait;
   };
   // A member's values of its latest small reductions (at most kFew values of at most 8 bytes;
-  // the step's reduction has 21, Simulation::reduce_step_sums), two calls deep: a member can be at most one reduction ahead of any other (it cannot finish
-  // one before all have posted to it), so the other half is never one that a member still reads.
+  // the step's reduction has up to 21, Simulation::reduce_step_sums), two calls deep: a member
+  // can be at most one reduction ahead of any other (it cannot finish one before all have posted
+  // to it), so the other half is never one that a member still reads.
   static constexpr int kFew = 24;
   struct alignas(64) Slot {
     std::atomic<std::int64_t> calls{0};  // small reductions posted so far
