@@ -136,8 +136,8 @@ struct ThreadChunks {
   // lie together (the halo orders them by position); a ghost from another rank: thread 0, which
   // copies it from the message. Without the sources (a plan made inside the kernel):
   // ghost_writers. SS4096, 1 rank x 2 threads, in the slow state (330 ns core to core; builds
-  // without the kick's line claims, docs/performance.md): kick and drift 0.284 -> 0.238 s, halo
-  // refresh 0.133 -> 0.084 s per 6000 steps.
+  // without the kick's line claims): kick and drift 0.284 -> 0.238 s, halo refresh 0.133 ->
+  // 0.084 s per 6000 steps.
   GhostWriters ghost_refreshers;
   struct alignas(64) ChunkRecords {  // each chunk's own, on lines of their own
     ParticleRecords records;
@@ -190,8 +190,7 @@ struct ThreadChunks {
   // (Morton) order, into ranges of equal cost, moved half way there from the old ones (one list's
   // times are noisy). Without such times (the first list, another team): the old fractions, at
   // first even. The chunks' loops take different times where their threads do not run alike,
-  // e.g. when one core waits longer for the lines the other writes (docs/performance.md,
-  // "Balanced chunks").
+  // e.g. when one core waits longer for the lines the other writes.
   std::vector<double> cut;  // cumulative fractions of the owned particles, 0 ... 1
   void balance(std::size_t n_owned, int n_threads) {
     OwnedSplit& split = owned_split();
@@ -296,9 +295,9 @@ struct ThreadChunks {
   // the ghost refresh), which cost a wait on the other core for every such line at the next
   // write; as ranks exchange their halos, the data cross between the cores once a step, as the
   // whole lines of one buffer. SS4096, 1 rank x 2 threads, in the slow state (~400 ns core to
-  // core, 6000 steps; docs/performance.md): the kick 0.21 -> 0.11 s, the ghost refresh 0.083 ->
-  // 0.064 s, the pair-force region (now with the packing, 0.05 s, and a barrier) 0.91 -> 0.95 s;
-  // the step 1.48-1.53 -> 1.37 s.
+  // core, 6000 steps): the kick 0.21 -> 0.11 s, the ghost refresh 0.083 -> 0.064 s, the
+  // pair-force region (now with the packing, 0.05 s, and a barrier) 0.91 -> 0.95 s; the step
+  // 1.48-1.53 -> 1.37 s.
   std::vector<std::vector<std::vector<std::uint32_t>>> imports;
   std::vector<std::vector<RecordExport>> exports;  // [writer][reader]
   void plan_boundary_exchange(std::size_t n_owned, int n_threads,

@@ -9,9 +9,9 @@
 // So the program re-executes itself once with that setting, before anything else happens
 // (before MPI_Init: every rank does it on its own, with its process id and environment kept).
 //
-// Measured on one rank (docs/performance.md, "Cost against size"): 262144 particles 14 % less
-// time per particle-step, 32768 6 %, 4096 2 %; the trajectory is bitwise the same (placement in
-// memory changes no arithmetic). Nothing happens when the kernel gives huge pages only to
+// Measured on one rank (docs/performance.md, "Cost against system size"): at 262144 particles
+// 0.92-0.94 times the time per particle-step on 4 KiB pages, at 4096 0.99; the trajectory is
+// bitwise the same (placement in memory changes no arithmetic). Nothing happens when the kernel gives huge pages only to
 // everything or to nothing (/sys/kernel/mm/transparent_hugepage/enabled not "madvise"), when
 // GLIBC_TUNABLES already names the key (the user's choice stands), or with RHEODEM_HUGE_PAGES=0.
 #include <string>
@@ -28,7 +28,7 @@ void reexec_with_huge_pages(char** argv);
 // heap's free top is never trimmed. Each pair-list rebuild frees and allocates its temporaries
 // (history stash, permutation, pair arrays); given back, every one of them came back as fresh
 // pages that the kernel faulted in and zeroed (2 MiB at a time on huge pages). Shear loop, one
-// thread, A/B against the build before (docs/performance.md, "Memory kept across rebuilds"):
+// thread, A/B against the build before:
 // 262144 particles -5 %, 32768 -2.5 %, 4096 within the spread; peak memory at 32768 116 -> 127 MB.
 void keep_freed_memory();
 

@@ -298,7 +298,7 @@ ContactHistory seen_from_partner(ContactHistory h) {
 // With several threads each lists and counts the pairs of its range of owned particles; a
 // keeper's slots then go to the ranges in range order, i.e. again in pair order: the same store
 // for any number of threads. (SS4096 on two threads: the stash was the largest serial part of
-// the rebuild, docs/performance.md.)
+// the rebuild.)
 void NeighborList::stash_histories(Particles& p) const {
   const std::size_t n_listed = first_.empty() ? 0 : std::min(p.n_owned, first_.size() - 1);
   const std::size_t n = p.n_owned;

@@ -6,10 +6,9 @@
 // The partner is usually a few microseconds away (the steps differ by their imbalance), and a
 // yield is a system call, which on a paravirtualised VM costs about a microsecond and delays the
 // wake-up by as much: after 2 us of spinning, 2 ranks of SS4096 spent 20 % of their samples in
-// sched_yield and ran at 88.5 % efficiency; spinning up to 50 us gives 90-92 %
-// (docs/performance.md). Where ranks or threads outnumber the free cores (as when tests run side
-// by side) the partner waits for this core, and spinning 50 us before each yield took 1.6 times
-// as long. So each waiter keeps a running share of its waits that outlast kLongSpin (0.2 % of
+// sched_yield and ran at 88.5 % efficiency; spinning up to 50 us gives 90-92 %. Where ranks or
+// threads outnumber the free cores (as when tests run side by side) the partner waits for this
+// core, and spinning 50 us before each yield took 1.6 times as long. So each waiter keeps a running share of its waits that outlast kLongSpin (0.2 % of
 // them on the 2 dedicated ranks of SS4096, 60-80 % on 4 ranks sharing 2 cores) and spins only
 // kShortSpin while that share is above kMostlyShort.
 #include <chrono>

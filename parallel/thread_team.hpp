@@ -5,7 +5,7 @@
 // (parallel/domain.hpp) routes those through here instead of MPI. Nothing is shared line by line
 // between the members' steps: a boundary particle crosses to the other core as one bulk copy per
 // step, as between two ranks, and a member waits only where a rank would (docs/performance.md,
-// "Threads that work like ranks").
+// "SS4096 against LAMMPS").
 //
 // Every call is collective over the team in the sense of the MPI call it stands for: the members
 // make the same calls in the same order. Reductions add the members' values in member order, so

@@ -1,7 +1,7 @@
 // Particles::permute, the reorder of every rebuild: each field and each stashed history moves
 // with its particle, and a repeated reorder of the same number of particles allocates nothing
 // (the arrays and their spares keep their storage: fresh pages cost 5 % of a run at 262144
-// particles, docs/performance.md). Allocations are counted by replacing the global operator new
+// particles). Allocations are counted by replacing the global operator new
 // in this test program, or, in a sanitizer build (whose runtime defines operator new), by the
 // sanitizer's allocation hook.
 #include <gtest/gtest.h>

@@ -180,7 +180,7 @@ def cluster_estimate(R):
     slow *= 2
     return ["### Cost of the paper-range sweep", "",
             f"Measured {sec_per_ps * 1e9:.0f} ns per particle-step on one core (the fastest of these runs; "
-            "the benchmark gives ~160 ns on SS4096, docs/performance.md, so this is an upper bound; "
+            "the benchmark gives ~55 ns on SS4096, docs/performance.md, so this is an upper bound; "
             f"dt = {dtv:.3g} in the scene's units). A run of strain 4 at shear rate gamma_dot needs "
             f"4 / (gamma_dot dt) steps. The grid gamma_dot in {rates} x p* in {pstars} x w in (2, 3), "
             f"N = 4096, strain 4: **{total / 3600:.0f} core-hours**, of which {slow / 3600:.0f} are the "
