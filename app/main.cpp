@@ -58,20 +58,31 @@ Domain scene_domain(const SceneConfig& scene, const MpiSession& mpi) {
   return mpi.size() > 1 ? Domain(MPI_COMM_WORLD, scene.ranks, scene.balance, scene.shared_memory_halo, scene.balance_by_time) : Domain{};
 }
 
+// The CPUs the thread domains are bound to ("0,1"; ThreadTeam::cpus_to_bind), or "none".
+std::string domain_binding(bool domains) {
+  const std::vector<int> cpus = domains ? ThreadTeam::cpus_to_bind(omp_threads()) : std::vector<int>{};
+  std::string s;
+  for (int c : cpus) s += (s.empty() ? "" : ",") + std::to_string(c);
+  return s.empty() ? "none" : s;
+}
+
 // The run file's /build attributes: the program, and how this run executes it.
 std::map<std::string, std::string> build_info(int ranks, const SceneConfig& scene, bool domains) {
   return {{"version", RHEODEM_VERSION}, {"git", RHEODEM_GIT}, {"compiler", __VERSION__},
           {"mpi_ranks", std::to_string(ranks)}, {"omp_threads", std::to_string(omp_threads())},
           {"threads", omp_threads() < 2 ? "one" : domains ? "domains" : "shared"},
+          {"thread_binding", domain_binding(domains)},
           {"openmp_runtime", RHEODEM_OPENMP_RUNTIME_NAME}, {"huge_pages", huge_pages_state()},
           {"pair_kernel", pair_kernel_description(scene.contact, scene.kernel)}};
 }
 
 // Threads per rank, how they share the work, and the OpenMP runtime (cmake/openmp_runtime.cmake).
 void print_threads(bool domains) {
-  const char* how = omp_threads() < 2 ? "" : domains ? ", as domains (each works like a rank on a sub-box of its own)"
-                                                     : ", shared (splitting the loops over one set of arrays)";
-  std::printf("threads: %d per rank%s (OpenMP runtime %s), huge pages: %s\n", omp_threads(), how,
+  const std::string how = omp_threads() < 2 ? ""
+                          : domains ? ", as domains (each works like a rank on a sub-box of its own; bound to CPUs: " +
+                                          domain_binding(true) + ")"
+                                    : ", shared (splitting the loops over one set of arrays)";
+  std::printf("threads: %d per rank%s (OpenMP runtime %s), huge pages: %s\n", omp_threads(), how.c_str(),
               RHEODEM_OPENMP_RUNTIME_NAME, huge_pages_state().c_str());
 }
 

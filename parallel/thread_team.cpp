@@ -1,11 +1,17 @@
 #include "parallel/thread_team.hpp"
 
 #include <algorithm>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <stdexcept>
 #include <string>
 #include <thread>
+
+#if defined(__linux__)
+#include <pthread.h>
+#include <sched.h>
+#endif
 
 namespace rheodem {
 
@@ -26,9 +32,55 @@ ThreadTeam::ThreadTeam(int size)
   for (auto& b : boxes_) b = std::make_unique<Box>();
 }
 
+std::vector<int> ThreadTeam::binding(const std::vector<int>& allowed, int size, const char* proc_bind) {
+  if (size < 2 || static_cast<int>(allowed.size()) != size) return {};
+  if (proc_bind && (std::string(proc_bind) == "false" || std::string(proc_bind) == "FALSE")) return {};
+  return allowed;
+}
+
+namespace {
+
+#if defined(__linux__)
+std::vector<int> allowed_cpus() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  std::vector<int> cpus;
+  if (sched_getaffinity(0, sizeof(set), &set) != 0) return cpus;
+  for (int c = 0; c < CPU_SETSIZE; ++c)
+    if (CPU_ISSET(c, &set)) cpus.push_back(c);
+  return cpus;
+}
+
+void bind_this_thread(int cpu) {
+  cpu_set_t one;
+  CPU_ZERO(&one);
+  CPU_SET(cpu, &one);
+  pthread_setaffinity_np(pthread_self(), sizeof(one), &one);  // a refusal leaves it unbound
+}
+#endif
+
+}  // namespace
+
+std::vector<int> ThreadTeam::cpus_to_bind(int size) {
+#if defined(__linux__)
+  return binding(allowed_cpus(), size, std::getenv("OMP_PROC_BIND"));
+#else
+  (void)size;
+  return {};
+#endif
+}
+
 void ThreadTeam::run(const std::function<void(int)>& body) {
   std::vector<std::exception_ptr> errors(static_cast<std::size_t>(size_));
+  const std::vector<int> cpus = cpus_to_bind(size_);
+#if defined(__linux__)
+  cpu_set_t callers;  // the calling thread's own, given back after the run
+  const bool restore = !cpus.empty() && pthread_getaffinity_np(pthread_self(), sizeof(callers), &callers) == 0;
+#endif
   auto member = [&](int me) {
+#if defined(__linux__)
+    if (!cpus.empty()) bind_this_thread(cpus[me]);
+#endif
     try {
       body(me);
     } catch (...) {
@@ -40,6 +92,9 @@ void ThreadTeam::run(const std::function<void(int)>& body) {
   for (int me = 1; me < size_; ++me) others.emplace_back(member, me);
   member(0);
   for (std::thread& t : others) t.join();
+#if defined(__linux__)
+  if (restore) pthread_setaffinity_np(pthread_self(), sizeof(callers), &callers);
+#endif
   for (const std::exception_ptr& e : errors) {
     if (!e) continue;
     try {

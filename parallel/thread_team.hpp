@@ -38,8 +38,22 @@ class ThreadTeam {
   // own; returns when all have finished. A member that throws abandons the team, so that the
   // others' waits end (TeamAbandoned); the exception of the lowest member that did not merely
   // see the team abandoned is rethrown here. The bodies must make the same collective calls: one
-  // that returns early leaves the others waiting for ever.
+  // that returns early leaves the others waiting for ever. Each member is bound to its CPU of
+  // cpus_to_bind(size()) while it runs, if there are any (the calling thread gets its own CPU
+  // set back afterwards).
   void run(const std::function<void(int)>& body);
+
+  // The CPUs the members of a team of `size` are bound to, member by member, or none. Bound as
+  // mpirun binds ranks, so that the scheduler neither moves a member and its cache between the
+  // cores nor puts two members on one core for a while: where this process may run on exactly
+  // `size` CPUs (a SLURM task's cores, `taskset`, a machine with as many cores as threads), one
+  // member on each, unless OMP_PROC_BIND is false. Not where more CPUs are allowed (several runs
+  // side by side would otherwise all bind to the same first CPUs; the scheduler places them).
+  // SS4096 on 2 members, slow state: 1.006 (0.996..1.031) times the rate unbound, 5 interleaved
+  // rounds, and a narrower spread.
+  static std::vector<int> cpus_to_bind(int size);
+  // The rule of cpus_to_bind for the CPUs this process may run on and OMP_PROC_BIND (nullptr: unset).
+  static std::vector<int> binding(const std::vector<int>& allowed, int size, const char* proc_bind);
 
   // v[0, n) summed (or maximised, minimised) over the members, in place, on every member.
   void sum_in_place(int me, double* v, int n);

@@ -2,7 +2,8 @@
 // bitwise the same result, added in member order, round after round while members lag; an
 // all-to-all and point-to-point messages that deliver each member's data to the right peer, round
 // after round, with sizes that change between rounds; a message of the wrong size reported, not read past; and a member's exception
-// ending the others' waits and reaching the caller of ThreadTeam::run.
+// ending the others' waits and reaching the caller of ThreadTeam::run; members bound one to a
+// CPU where the process has exactly their CPUs.
 #include <gtest/gtest.h>
 
 #include <array>
@@ -11,6 +12,11 @@
 #include <vector>
 
 #include "parallel/thread_team.hpp"
+
+#if defined(__linux__)
+#include <pthread.h>
+#include <sched.h>
+#endif
 
 using namespace rheodem;
 
@@ -181,4 +187,42 @@ TEST(ThreadTeam, AMemberThatThrowsEndsTheOthersWaitsAndItsErrorReachesTheCaller)
   }
   EXPECT_EQ(error, "member 1 failed");
   EXPECT_EQ(abandoned, (std::vector<int>{1, 0, 1}));
+}
+
+// Members are bound one to a CPU where the process may run on exactly as many CPUs as there are
+// members, unless OMP_PROC_BIND is false; never with more or fewer CPUs (ThreadTeam::binding).
+TEST(ThreadTeam, MembersAreBoundWhereTheProcessHasExactlyTheirCpus) {
+  using V = std::vector<int>;
+  EXPECT_EQ(ThreadTeam::binding({0, 1}, 2, nullptr), (V{0, 1}));
+  EXPECT_EQ(ThreadTeam::binding({3, 5, 9}, 3, "true"), (V{3, 5, 9}));
+  EXPECT_EQ(ThreadTeam::binding({0, 1}, 2, "false"), V{});
+  EXPECT_EQ(ThreadTeam::binding({0, 1, 2, 3}, 2, nullptr), V{});  // others may run beside it
+  EXPECT_EQ(ThreadTeam::binding({0, 1}, 3, nullptr), V{});         // more members than CPUs
+  EXPECT_EQ(ThreadTeam::binding({0}, 1, nullptr), V{});            // one member: nothing to bind
+#if defined(__linux__)
+  // This thread confined to two of its CPUs (as taskset would): each member then runs on its own,
+  // and the calling thread gets its two back afterwards.
+  cpu_set_t before;
+  ASSERT_EQ(pthread_getaffinity_np(pthread_self(), sizeof(before), &before), 0);
+  V two;
+  for (int c = 0; c < CPU_SETSIZE && two.size() < 2; ++c)
+    if (CPU_ISSET(c, &before)) two.push_back(c);
+  if (two.size() < 2) GTEST_SKIP() << "one CPU: a team of 2 is never bound";
+  cpu_set_t pair;
+  CPU_ZERO(&pair);
+  for (int c : two) CPU_SET(c, &pair);
+  ASSERT_EQ(pthread_setaffinity_np(pthread_self(), sizeof(pair), &pair), 0);
+  const V cpus = ThreadTeam::cpus_to_bind(2);
+  V ran_on(2, -1);
+  ThreadTeam team(2);
+  team.run([&](int me) {
+    for (int k = 0; k < 1000 && ran_on[me] != two[me]; ++k) ran_on[me] = sched_getcpu();
+  });
+  cpu_set_t after;
+  ASSERT_EQ(pthread_getaffinity_np(pthread_self(), sizeof(after), &after), 0);
+  pthread_setaffinity_np(pthread_self(), sizeof(before), &before);
+  EXPECT_EQ(cpus, two);
+  EXPECT_EQ(ran_on, two);
+  EXPECT_TRUE(CPU_EQUAL(&after, &pair)) << "the calling thread was not given its CPUs back";
+#endif
 }
