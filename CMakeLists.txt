@@ -51,11 +51,14 @@ if(RHEODEM_FUZZ)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-execute_process(COMMAND git describe --always --dirty WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE RHEODEM_GIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT RHEODEM_GIT)
-  set(RHEODEM_GIT "unknown")
-endif()
+# The commit the program is built from, described again at every build (cmake/git_version.cmake):
+# a run file's /build git then names the code that ran, also after commits since configuring.
+set(RHEODEM_GIT_HEADER ${CMAKE_BINARY_DIR}/generated/rheodem_git.hpp)
+add_custom_target(rheodem_git_version
+                  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUT=${RHEODEM_GIT_HEADER}
+                          -P ${CMAKE_SOURCE_DIR}/cmake/git_version.cmake
+                  BYPRODUCTS ${RHEODEM_GIT_HEADER}
+                  COMMENT "Describing the git commit" VERBATIM)
 
 # The engine library: everything but main(), so tests link the same code the program runs.
 # Sources by layer, bottom to top (docs/contributing.md, "Layers"; ctest layering checks it).
@@ -104,8 +107,7 @@ add_library(rheodem_engine STATIC
   sweeps/sweep_table.cpp
 )
 target_include_directories(rheodem_engine PUBLIC ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
-target_compile_definitions(rheodem_engine PUBLIC RHEODEM_VERSION="${PROJECT_VERSION}"
-                           RHEODEM_GIT="${RHEODEM_GIT}" ${HDF5_DEFINITIONS})
+target_compile_definitions(rheodem_engine PUBLIC RHEODEM_VERSION="${PROJECT_VERSION}" ${HDF5_DEFINITIONS})
 target_link_libraries(rheodem_engine PUBLIC MPI::MPI_CXX ${HDF5_C_LIBRARIES} Eigen3::Eigen
                       tomlplusplus::tomlplusplus)
 if(RHEODEM_OPENMP)
@@ -115,6 +117,8 @@ target_compile_definitions(rheodem_engine PUBLIC RHEODEM_OPENMP_RUNTIME_NAME="${
 
 add_executable(rheodem app/main.cpp)
 target_link_libraries(rheodem PRIVATE rheodem_engine CLI11::CLI11)
+target_include_directories(rheodem PRIVATE ${CMAKE_BINARY_DIR}/generated)
+add_dependencies(rheodem rheodem_git_version)
 include(cmake/install_rules.cmake)
 
 if(RHEODEM_BENCH)

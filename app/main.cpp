@@ -30,6 +30,7 @@
 #include "core/config_keys.hpp"
 #include "cases/scene_config.hpp"
 #include "app/thread_domains.hpp"
+#include "rheodem_git.hpp"  // RHEODEM_GIT, written at every build (cmake/git_version.cmake)
 
 namespace {
 
