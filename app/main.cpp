@@ -85,6 +85,14 @@ void print_threads(bool domains) {
                                     : ", shared (splitting the loops over one set of arrays)";
   std::printf("threads: %d per rank%s (OpenMP runtime %s), huge pages: %s\n", omp_threads(), how.c_str(),
               RHEODEM_OPENMP_RUNTIME_NAME, huge_pages_state().c_str());
+  // mpirun binds each rank to one core unless told otherwise: its threads would then share it.
+  const std::size_t cpus = allowed_cpus().size();
+  if (cpus > 0 && cpus < static_cast<std::size_t>(omp_threads()))
+    std::fprintf(stderr,
+                 "rheodem: warning: %d threads per rank, but this process may run on only %zu CPU(s), which its "
+                 "threads then share; under mpirun give each rank its cores (mpirun --map-by slot:PE=%d, or "
+                 "--bind-to none), or set OMP_NUM_THREADS=%zu\n",
+                 omp_threads(), cpus, omp_threads(), cpus);
 }
 
 

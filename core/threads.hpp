@@ -9,8 +9,25 @@
 #include <cstdint>
 #include <utility>
 #include <vector>
+#if defined(__linux__)
+#include <sched.h>
+#endif
 
 namespace rheodem {
+
+// The CPUs this process may run on (its affinity mask: what mpirun's binding, taskset or a SLURM
+// task allows); empty where the system does not say.
+inline std::vector<int> allowed_cpus() {
+  std::vector<int> cpus;
+#if defined(__linux__)
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof(set), &set) != 0) return cpus;
+  for (int c = 0; c < CPU_SETSIZE; ++c)
+    if (CPU_ISSET(c, &set)) cpus.push_back(c);
+#endif
+  return cpus;
+}
 
 inline int omp_threads() {
 #ifdef _OPENMP

@@ -8,6 +8,8 @@
 #include <string>
 #include <thread>
 
+#include "core/threads.hpp"
+
 #if defined(__linux__)
 #include <pthread.h>
 #include <sched.h>
@@ -41,16 +43,6 @@ std::vector<int> ThreadTeam::binding(const std::vector<int>& allowed, int size, 
 namespace {
 
 #if defined(__linux__)
-std::vector<int> allowed_cpus() {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  std::vector<int> cpus;
-  if (sched_getaffinity(0, sizeof(set), &set) != 0) return cpus;
-  for (int c = 0; c < CPU_SETSIZE; ++c)
-    if (CPU_ISSET(c, &set)) cpus.push_back(c);
-  return cpus;
-}
-
 void bind_this_thread(int cpu) {
   cpu_set_t one;
   CPU_ZERO(&one);

@@ -10,6 +10,8 @@
 #    MPI ranks alike.
 # 5. "domains" with several MPI ranks is refused, naming the key, and so is a grid
 #    (parallel.ranks_x/y/z) that does not fit the threads.
+# 6. Bound to their CPUs where the process may run on exactly theirs (taskset); a warning where
+#    it has fewer CPUs than threads.
 set -euo pipefail
 rheodem=$(realpath "$1"); cd "$2"
 out=$(mktemp -d); trap 'rm -rf "$out"' EXIT
@@ -89,4 +91,15 @@ set -e
 [ "$rc" = 2 ] || fail "a 3 x 0 x 0 grid on 2 threads exited with $rc, expected 2"
 grep -q "config keys 'parallel.ranks_x/y/z' = 3 x 0 x 0 do not fit 2 thread domains" "$out/grid.txt" || fail "no message naming the keys: $(cat "$out/grid.txt")"
 cmp -s "$out/one.h5" "$out/kept.h5" || fail "the refused run touched the earlier output"
+# 6. Threads bound to their CPUs where the process has exactly theirs; a warning where it has
+#    fewer CPUs than threads (as under mpirun's default binding of a rank to one core).
+two=$("$py" -c "import os; print(','.join(map(str, sorted(os.sched_getaffinity(0))[:2])))")  # this process's first two CPUs
+if command -v taskset > /dev/null && [[ "$two" == *,* ]]; then
+  OMP_NUM_THREADS=2 taskset -c "$two" "$rheodem" "${run[@]}" -o "$out/bound.h5" > "$out/bound.txt"
+  grep -q "bound to CPUs: $two)" "$out/bound.txt" || fail "2 threads on 2 CPUs are not bound to $two: $(grep threads: "$out/bound.txt")"
+  [ "$(attr "$out/bound.h5" build thread_binding)" = "$two" ] || fail "/build thread_binding: $(attr "$out/bound.h5" build thread_binding)"
+  OMP_NUM_THREADS=2 taskset -c "${two%%,*}" "$rheodem" "${run[@]}" -o "$out/onecpu.h5" > "$out/onecpu.txt" 2> "$out/onecpu.err"
+  grep -q "bound to CPUs: none" "$out/onecpu.txt" || fail "2 threads on one CPU are bound"
+  grep -q "warning: 2 threads per rank, but this process may run on only 1 CPU" "$out/onecpu.err" || fail "no warning for 2 threads on one CPU: $(cat "$out/onecpu.err")"
+fi
 echo "thread domains: all checks passed"
