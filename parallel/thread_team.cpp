@@ -53,13 +53,9 @@ void bind_this_thread(int cpu) {
 
 }  // namespace
 
+// Off Linux allowed_cpus() is empty, and nothing is bound.
 std::vector<int> ThreadTeam::cpus_to_bind(int size) {
-#if defined(__linux__)
   return binding(allowed_cpus(), size, std::getenv("OMP_PROC_BIND"));
-#else
-  (void)size;
-  return {};
-#endif
 }
 
 void ThreadTeam::run(const std::function<void(int)>& body) {

@@ -6,11 +6,13 @@
 // CPU where the process has exactly their CPUs.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "core/threads.hpp"
 #include "parallel/thread_team.hpp"
 
 #if defined(__linux__)
@@ -204,9 +206,8 @@ TEST(ThreadTeam, MembersAreBoundWhereTheProcessHasExactlyTheirCpus) {
   // and the calling thread gets its two back afterwards.
   cpu_set_t before;
   ASSERT_EQ(pthread_getaffinity_np(pthread_self(), sizeof(before), &before), 0);
-  V two;
-  for (int c = 0; c < CPU_SETSIZE && two.size() < 2; ++c)
-    if (CPU_ISSET(c, &before)) two.push_back(c);
+  V two = allowed_cpus();
+  two.resize(std::min<std::size_t>(two.size(), 2));
   if (two.size() < 2) GTEST_SKIP() << "one CPU: a team of 2 is never bound";
   cpu_set_t pair;
   CPU_ZERO(&pair);
@@ -219,8 +220,9 @@ TEST(ThreadTeam, MembersAreBoundWhereTheProcessHasExactlyTheirCpus) {
     for (int k = 0; k < 1000 && ran_on[me] != two[me]; ++k) ran_on[me] = sched_getcpu();
   });
   cpu_set_t after;
-  ASSERT_EQ(pthread_getaffinity_np(pthread_self(), sizeof(after), &after), 0);
-  pthread_setaffinity_np(pthread_self(), sizeof(before), &before);
+  const int got_after = pthread_getaffinity_np(pthread_self(), sizeof(after), &after);
+  pthread_setaffinity_np(pthread_self(), sizeof(before), &before);  // before any assertion can return
+  ASSERT_EQ(got_after, 0);
   EXPECT_EQ(cpus, two);
   EXPECT_EQ(ran_on, two);
   EXPECT_TRUE(CPU_EQUAL(&after, &pair)) << "the calling thread was not given its CPUs back";
