@@ -1,6 +1,7 @@
 #include "parallel/thread_team.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cstdlib>
 #include <cstring>
 #include <exception>
@@ -34,9 +35,19 @@ ThreadTeam::ThreadTeam(int size)
   for (auto& b : boxes_) b = std::make_unique<Box>();
 }
 
+namespace {
+// OMP_PROC_BIND=false as the OpenMP runtime reads it: any case, blanks around it allowed.
+bool is_false(const char* value) {
+  std::string v;
+  for (const char* c = value; *c; ++c)
+    if (!std::isspace(static_cast<unsigned char>(*c))) v += static_cast<char>(std::tolower(static_cast<unsigned char>(*c)));
+  return v == "false";
+}
+}  // namespace
+
 std::vector<int> ThreadTeam::binding(const std::vector<int>& allowed, int size, const char* proc_bind) {
   if (size < 2 || static_cast<int>(allowed.size()) != size) return {};
-  if (proc_bind && (std::string(proc_bind) == "false" || std::string(proc_bind) == "FALSE")) return {};
+  if (proc_bind && is_false(proc_bind)) return {};
   return allowed;
 }
 

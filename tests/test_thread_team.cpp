@@ -198,6 +198,8 @@ TEST(ThreadTeam, MembersAreBoundWhereTheProcessHasExactlyTheirCpus) {
   EXPECT_EQ(ThreadTeam::binding({0, 1}, 2, nullptr), (V{0, 1}));
   EXPECT_EQ(ThreadTeam::binding({3, 5, 9}, 3, "true"), (V{3, 5, 9}));
   EXPECT_EQ(ThreadTeam::binding({0, 1}, 2, "false"), V{});
+  EXPECT_EQ(ThreadTeam::binding({0, 1}, 2, " False "), V{});  // as the OpenMP runtime reads it
+  EXPECT_EQ(ThreadTeam::binding({0, 1}, 2, "spread"), (V{0, 1}));
   EXPECT_EQ(ThreadTeam::binding({0, 1, 2, 3}, 2, nullptr), V{});  // others may run beside it
   EXPECT_EQ(ThreadTeam::binding({0, 1}, 3, nullptr), V{});         // more members than CPUs
   EXPECT_EQ(ThreadTeam::binding({0}, 1, nullptr), V{});            // one member: nothing to bind
