@@ -73,8 +73,8 @@ void SmoothWalls::add_forces(Simulation& sim) {
         return;
       }
       const PairForce f = contact(r, p.mass[i], x, p.v[i], p.w[i], overlap, n, omega, dt, h);
-      p.f[i] += f.force;
-      p.t[i] += f.torque_i;
+      p.ft[i].f += f.force;
+      p.ft[i].t += f.torque_i;
       torque_[surface] -= cross(x, f.force).z + f.torque_i.z;
     };
     const double rho = std::hypot(x.x, x.y);

@@ -450,8 +450,7 @@ class ContactForceKernel {
     const Vec3* __restrict w;
     const double* __restrict radius;
     const double* __restrict mass;
-    Vec3* __restrict f;
-    Vec3* __restrict t;
+    ForceTorque* __restrict ft;  // force and torque, one line per particle
     const std::uint32_t* __restrict first;
     const std::uint32_t* __restrict partner;
     Vec3* __restrict spring;        // tangential spring per pair
@@ -483,7 +482,7 @@ class ContactForceKernel {
   // The next block's partners asked from memory into L2 while this block runs. At large N
   // (beyond the last-level cache) a block's partners are the first touch of their lines this
   // step, in an order the hardware prefetcher does not follow: without this the law waits on
-  // their records and the scatter on f[j], t[j] (SS at 262144 particles, 8 lanes: 143 against
+  // their records and the scatter on ft[j] (SS at 262144 particles, 8 lanes: 143 against
   // 110 ns per particle-step, bench_scaling 4). One block ahead is a few microseconds, several
   // memory latencies. `records`: the 8-lane kernel reads the particle records, the others the
   // particle arrays. Inline assembly on x86 because GCC 12 drops __builtin_prefetch here.
@@ -512,8 +511,7 @@ class ContactForceKernel {
         ask(a.radius + j);
         ask(a.mass + j);
       }
-      ask(a.f + j);
-      ask(a.t + j);
+      ask(a.ft + j);
     }
   }
 
@@ -616,7 +614,7 @@ class ContactForceKernel {
     const Prepared law = law_params;
     ThreadChunks& chunks = buffers.chunks;
     const Arrays a{p.x.data(), p.v.data(), p.w.data(), p.radius.data(), p.mass.data(),
-                   p.f.data(), p.t.data(), nl.first_data(), nl.partner_data(), nl.spring_data(), nl.rest_data(),
+                   p.ft.data(), nl.first_data(), nl.partner_data(), nl.spring_data(), nl.rest_data(),
                    nl.touching_data(), buffers.force.data(), chunks.shared.data(), p.n_owned,
                    nl.owner_data(), buffers.records.position.data(), buffers.records.motion.data(),
                    mode == Mode::direct && buffers.records_wanted ? &buffers.records : nullptr, &p,
@@ -676,8 +674,8 @@ class ContactForceKernel {
         for (int d = me; d < n_chunks; d += team)
           for (int c = 0; c < n_chunks; ++c)
             for (const SharedContribution& s : chunks.listed[c][d]) {
-              a.f[s.target] += s.force;
-              a.t[s.target] += s.torque;
+              a.ft[s.target].f += s.force;
+              a.ft[s.target].t += s.torque;
             }
       }
     } else {
@@ -1048,8 +1046,8 @@ class ContactForceKernel {
     RHEODEM_INLINE ForceSink(const Arrays& arrays, ContactSums& s, Stage& stage, Scratch& sc, std::uint32_t first_owner)
         : a(arrays), sums(s), st(stage), scratch(sc), owner(first_owner) {
       if constexpr (mode != Mode::stored) {
-        f_owner = a.f[owner];
-        t_owner = a.t[owner];
+        f_owner = a.ft[owner].f;
+        t_owner = a.ft[owner].t;
       }
     }
     RHEODEM_INLINE void add(std::uint32_t c, const Vec3& force, const Vec3& torque_i, const Vec3& torque_j) {
@@ -1062,8 +1060,8 @@ class ContactForceKernel {
       if (i != owner) {
         flush();
         owner = i;
-        f_owner = a.f[i];
-        t_owner = a.t[i];
+        f_owner = a.ft[i].f;
+        t_owner = a.ft[i].t;
       }
       if (mode == Mode::chunked && a.shared[i]) {
         scratch.listed[a.shared[i] - 1].push_back({i, force, torque_i});
@@ -1074,14 +1072,14 @@ class ContactForceKernel {
       if (mode == Mode::chunked && a.shared[j]) {
         scratch.listed[a.shared[j] - 1].push_back({j, -force, torque_j});
       } else {
-        a.f[j] -= force;
-        a.t[j] += torque_j;
+        a.ft[j].f -= force;
+        a.ft[j].t += torque_j;
       }
     }
     RHEODEM_INLINE void flush() {
       if constexpr (mode == Mode::stored) return;
-      a.f[owner] = f_owner;
-      a.t[owner] = t_owner;
+      a.ft[owner].f = f_owner;
+      a.ft[owner].t = t_owner;
     }
   };
 
@@ -1101,7 +1099,7 @@ class ContactForceKernel {
     const std::size_t n = p.size();
 #pragma omp parallel for schedule(static)
     for (std::size_t a = 0; a < n; ++a) {
-      Vec3 f = p.f[a], t = p.t[a];
+      Vec3 f = p.ft[a].f, t = p.ft[a].t;
       const std::uint32_t end = nl.incidence_first(a + 1);
       for (std::uint32_t q = nl.incidence_first(a); q < end; ++q) {
         const std::uint32_t code = nl.incidence(q);
@@ -1114,8 +1112,7 @@ class ContactForceKernel {
           t += pf.torque_i;
         }
       }
-      p.f[a] = f;
-      p.t[a] = t;
+      p.ft[a] = {f, t};
     }
   }
 

@@ -8,6 +8,23 @@ double sphere_mass(double radius, double density) {
   return 4.0 / 3.0 * std::numbers::pi * radius * radius * radius * density;
 }
 
+std::vector<Vec3> forces(const Particles& p) {
+  std::vector<Vec3> f(p.ft.size());
+  for (std::size_t i = 0; i < f.size(); ++i) f[i] = p.ft[i].f;
+  return f;
+}
+
+std::vector<Vec3> torques(const Particles& p) {
+  std::vector<Vec3> t(p.ft.size());
+  for (std::size_t i = 0; i < t.size(); ++i) t[i] = p.ft[i].t;
+  return t;
+}
+
+void set_forces_and_torques(Particles& p, const std::vector<Vec3>& f, const std::vector<Vec3>& t) {
+  p.ft.resize(f.size());
+  for (std::size_t i = 0; i < f.size(); ++i) p.ft[i] = {f[i], t[i]};
+}
+
 void Particles::add(std::int64_t gid, double r, double density, const Vec3& pos, const Vec3& vel,
                     const Vec3& omega, int sp) {
   const double m = sphere_mass(r, density);
@@ -20,8 +37,7 @@ void Particles::add(std::int64_t gid, double r, double density, const Vec3& pos,
   x.push_back(pos);
   v.push_back(vel);
   w.push_back(omega);
-  f.push_back({});
-  t.push_back({});
+  ft.push_back({});
   if (half_step) {
     v_half.push_back(vel);
     w_half.push_back(omega);
@@ -45,8 +61,7 @@ std::size_t Particles::push_copy(std::size_t s) {
   x.push_back(x[s]);
   v.push_back(v[s]);
   w.push_back(w[s]);
-  f.push_back({});
-  t.push_back({});
+  ft.push_back({});
   if (half_step) {  // a ghost: unused
     v_half.push_back({});
     w_half.push_back({});
@@ -56,7 +71,7 @@ std::size_t Particles::push_copy(std::size_t s) {
 
 void Particles::resize(std::size_t n) {
   id.resize(n); species.resize(n); radius.resize(n); mass.resize(n); inv_mass.resize(n);
-  inv_inertia.resize(n); x.resize(n); v.resize(n); w.resize(n); f.resize(n); t.resize(n);
+  inv_inertia.resize(n); x.resize(n); v.resize(n); w.resize(n); ft.resize(n);
   if (half_step) {
     v_half.resize(n);
     w_half.resize(n);
@@ -75,7 +90,7 @@ std::vector<std::uint32_t> Particles::keep_ghosts(const std::vector<std::uint8_t
     if (from != to) {
       id[to] = id[from]; species[to] = species[from]; radius[to] = radius[from]; mass[to] = mass[from];
       inv_mass[to] = inv_mass[from]; inv_inertia[to] = inv_inertia[from];
-      x[to] = x[from]; v[to] = v[from]; w[to] = w[from]; f[to] = f[from]; t[to] = t[from];
+      x[to] = x[from]; v[to] = v[from]; w[to] = w[from]; ft[to] = ft[from];
     }  // (ghosts' half-step entries are unused)
     ++to;
   }
@@ -102,8 +117,7 @@ void Particles::permute(const std::vector<std::uint32_t>& order) {
   apply_order(radius, order, spares_.reals); apply_order(mass, order, spares_.reals);
   apply_order(inv_mass, order, spares_.reals); apply_order(inv_inertia, order, spares_.reals);
   apply_order(x, order, spares_.vectors); apply_order(v, order, spares_.vectors);
-  apply_order(w, order, spares_.vectors); apply_order(f, order, spares_.vectors);
-  apply_order(t, order, spares_.vectors);
+  apply_order(w, order, spares_.vectors); apply_order(ft, order, spares_.forces);
   if (half_step) {
     apply_order(v_half, order, spares_.vectors);
     apply_order(w_half, order, spares_.vectors);

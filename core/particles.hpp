@@ -1,6 +1,7 @@
 #pragma once
 // Particle storage: structure of arrays of Vec3, so the force kernel streams only the
-// fields it needs (x, v, w, r, m) and the integrator vectorises over contiguous arrays.
+// fields it needs (x, v, w, r, m) and the integrator vectorises over contiguous arrays; force and
+// torque side by side (ForceTorque).
 // Owned particles occupy [0, n_owned); halo images (ghosts) follow in [n_owned, size()).
 #include <cstddef>
 #include <cstdint>
@@ -11,12 +12,20 @@
 
 namespace rheodem {
 
+// A particle's force and torque on one 64-byte line. The pair kernel adds to both of a partner at
+// once, and scattered partners are its misses: as two arrays of 24-byte Vec3s, which straddle
+// lines, that took two to four lines per partner. SS, one core: about 4 % of the step at 4096
+// and at 262144 particles (bench_scaling, docs/contributing.md).
+struct alignas(64) ForceTorque {
+  Vec3 f, t;  // force, torque
+};
+
 struct Particles {
   std::vector<std::int64_t> id;  // global id, unique across ranks and images
   std::vector<int> species;      // 0: free grain
   std::vector<double> radius, mass, inv_mass, inv_inertia;
   std::vector<Vec3> x, v, w;     // position, velocity, angular velocity
-  std::vector<Vec3> f, t;        // force, torque
+  std::vector<ForceTorque> ft;   // force and torque
   std::size_t n_owned = 0;
 
   // The velocity predictor's half-step velocities v(t + dt/2) and w(t + dt/2), while v and w hold
@@ -69,12 +78,18 @@ struct Particles {
     std::vector<int> ints;
     std::vector<double> reals;
     std::vector<Vec3> vectors;
+    std::vector<ForceTorque> forces;
     std::vector<std::uint32_t> first;
     std::vector<StoredHistory> history;
   } spares_;
 };
 
 double sphere_mass(double radius, double density);
+
+// The forces and the torques as arrays of their own (checkpoint files, tests), and back.
+std::vector<Vec3> forces(const Particles& p);
+std::vector<Vec3> torques(const Particles& p);
+void set_forces_and_torques(Particles& p, const std::vector<Vec3>& f, const std::vector<Vec3>& t);
 
 // Makes room for n elements with an eighth to spare when the storage is too small: arrays that
 // are refilled at every rebuild with a slowly varying count then grow once, not by doubling

@@ -17,8 +17,8 @@ void wrap_owned(Particles& p, const PeriodicCell& cell) {
     p.w[i] = cell.rotate(p.w[i], k);
     if (p.half_step) p.w_half[i] = cell.rotate(p.w_half[i], k);
     // The last forces too: the next kick uses them where a checkpoint's rebuild (resume) precedes it.
-    p.f[i] = cell.rotate(p.f[i], k);
-    p.t[i] = cell.rotate(p.t[i], k);
+    p.ft[i].f = cell.rotate(p.ft[i].f, k);
+    p.ft[i].t = cell.rotate(p.ft[i].t, k);
     if (!stashed) continue;
     for (std::uint32_t h = p.history_first[i]; h < p.history_first[i + 1]; ++h)
       p.history_store[h].history = rotated(p.history_store[h].history, cell, k);

@@ -286,15 +286,15 @@ void Simulation::compute_forces(bool want_sums, bool owned_forces_reset, bool de
   {
     const auto [i0, i1] = this_thread_range(n_owned);
     for (std::size_t i = i0; i < i1; ++i) {
-      p_.f[i] = p_.mass[i] * gravity_;
-      p_.t[i] = {};
+      p_.ft[i].f = p_.mass[i] * gravity_;
+      p_.ft[i].t = {};
     }
     // Each ghost by the thread that writes it in the pair loop (GhostWriters).
     const int thread = omp_thread_id(), team = omp_team_size();
     for (std::size_t g = 0; g < n_ghosts; ++g)
       if (buffer_.chunks.ghost_writers.writes(g, n_ghosts, thread, team)) {
-        p_.f[p_.n_owned + g] = {};
-        p_.t[p_.n_owned + g] = {};
+        p_.ft[p_.n_owned + g].f = {};
+        p_.ft[p_.n_owned + g].t = {};
         if (fill_records) buffer_.records.fill(p_, p_.n_owned + g, p_.n_owned + g + 1);
       }
   }
@@ -386,8 +386,8 @@ Mat3 Simulation::stress_tensor() const {
 void Simulation::kick(double h) {
   kinetic_sums_valid_ = false;
   for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
-    p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
-    p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
+    p_.v[i] += (h * p_.inv_mass[i]) * p_.ft[i].f;
+    p_.w[i] += (h * p_.inv_inertia[i]) * p_.ft[i].t;
   }, p_.v, p_.w);
 }
 
@@ -395,8 +395,8 @@ void Simulation::kick(double h) {
 // kick followed by a drift).
 void Simulation::kick_and_drift(double h, double dt) {
   kick_pass([&](std::size_t i) {
-    p_.v[i] += (h * p_.inv_mass[i]) * p_.f[i];
-    p_.w[i] += (h * p_.inv_inertia[i]) * p_.t[i];
+    p_.v[i] += (h * p_.inv_mass[i]) * p_.ft[i].f;
+    p_.w[i] += (h * p_.inv_inertia[i]) * p_.ft[i].t;
     p_.x[i] += dt * p_.v[i];
   });
 }
@@ -414,7 +414,7 @@ void Simulation::kick_and_drift(double h, double dt) {
 template <bool deferred>
 void Simulation::kick_drift_and_predict(double h, double dt) {
   kick_pass([&](std::size_t i) {
-    const Vec3 dv = (h * p_.inv_mass[i]) * p_.f[i], dw = (h * p_.inv_inertia[i]) * p_.t[i];
+    const Vec3 dv = (h * p_.inv_mass[i]) * p_.ft[i].f, dw = (h * p_.inv_inertia[i]) * p_.ft[i].t;
     const Vec3 v_half = deferred ? (p_.v_half[i] + dv) + dv : p_.v[i] + dv;
     const Vec3 w_half = deferred ? (p_.w_half[i] + dw) + dw : p_.w[i] + dw;
     p_.v_half[i] = v_half;
@@ -422,8 +422,8 @@ void Simulation::kick_drift_and_predict(double h, double dt) {
     p_.x[i] += dt * v_half;
     p_.v[i] = v_half + dv;
     p_.w[i] = w_half + dw;
-    p_.f[i] = p_.mass[i] * gravity_;
-    p_.t[i] = {};
+    p_.ft[i].f = p_.mass[i] * gravity_;
+    p_.ft[i].t = {};
   });
   velocities_predicted_ = true;
 }
@@ -433,8 +433,8 @@ void Simulation::kick_drift_and_predict(double h, double dt) {
 void Simulation::kick_from_half_step(double h) {
   kinetic_sums_valid_ = false;
   for_each_in_thread_ranges(p_.n_owned, [&](std::size_t i) {
-    p_.v[i] = p_.v_half[i] + (h * p_.inv_mass[i]) * p_.f[i];
-    p_.w[i] = p_.w_half[i] + (h * p_.inv_inertia[i]) * p_.t[i];
+    p_.v[i] = p_.v_half[i] + (h * p_.inv_mass[i]) * p_.ft[i].f;
+    p_.w[i] = p_.w_half[i] + (h * p_.inv_inertia[i]) * p_.ft[i].t;
   }, p_.v, p_.w);
   velocities_predicted_ = false;
 }
@@ -492,7 +492,7 @@ void Simulation::final_kick(double h) {
 // bitwise the same, with one pass over the particles instead of two.
 void Simulation::final_kick_then_kick_and_drift(double h, double dt) {
   kick_pass([&](std::size_t i) {
-    const Vec3 dv = (h * p_.inv_mass[i]) * p_.f[i], dw = (h * p_.inv_inertia[i]) * p_.t[i];
+    const Vec3 dv = (h * p_.inv_mass[i]) * p_.ft[i].f, dw = (h * p_.inv_inertia[i]) * p_.ft[i].t;
     p_.v[i] = (p_.v[i] + dv) + dv;
     p_.w[i] = (p_.w[i] + dw) + dw;
     p_.x[i] += dt * p_.v[i];

@@ -178,8 +178,8 @@ void Halo::build(Particles& p, const Cell& cell, const Domain& dom, double width
   for (std::size_t g = 0; g < n_ghosts_; ++g) {
     const std::size_t a = n0 + g;
     unpack_particle(in.data.data() + g * kParticleDoubles, p, a);
-    p.f[a] = {};
-    p.t[a] = {};
+    p.ft[a].f = {};
+    p.ft[a].t = {};
   }
   plan_messages(dom);
 }
@@ -252,8 +252,10 @@ void Halo::reverse_forces(Particles& p, const Cell& cell, const Domain& dom) con
       if (r == me) continue;
       const std::size_t a = n0 + recv_first_[r], m = recv_count_[r];
       Vec3* f = reinterpret_cast<Vec3*>(force_.out.data() + force_.out_first[r]);
-      std::copy(p.f.begin() + a, p.f.begin() + a + m, f);
-      std::copy(p.t.begin() + a, p.t.begin() + a + m, f + m);
+      for (std::size_t k = 0; k < m; ++k) {
+        f[k] = p.ft[a + k].f;
+        f[m + k] = p.ft[a + k].t;
+      }
     }
     force_.send_and_receive(dom);
   }
@@ -266,14 +268,22 @@ void Halo::reverse_forces(Particles& p, const Cell& cell, const Domain& dom) con
     for (int r = 0; r < n_ranks; ++r) {
       const std::vector<Entry>& list = send_[r];
       const std::size_t n = list.size();
-      const Vec3* f_in = r == me ? p.f.data() + n0 + recv_first_[me]
-                                 : reinterpret_cast<const Vec3*>(force_.in.data() + force_.in_first[r]);
-      const Vec3* t_in = r == me ? p.t.data() + n0 + recv_first_[me] : f_in + n;
-      for (std::size_t k = 0; k < n; ++k) {
-        const Entry& e = list[k];
-        if (e.local < i0 || e.local >= i1) continue;
-        p.f[e.local] += cell.original_frame_vector(f_in[k], e.image);
-        p.t[e.local] += cell.original_frame_vector(t_in[k], e.image);
+      // Entry k's force and torque: this rank's own images' in their ghost slots, another
+      // rank's in its message (two blocks).
+      auto add = [&](const auto& force_of, const auto& torque_of) {
+        for (std::size_t k = 0; k < n; ++k) {
+          const Entry& e = list[k];
+          if (e.local < i0 || e.local >= i1) continue;
+          p.ft[e.local].f += cell.original_frame_vector(force_of(k), e.image);
+          p.ft[e.local].t += cell.original_frame_vector(torque_of(k), e.image);
+        }
+      };
+      if (r == me) {
+        const ForceTorque* own = p.ft.data() + n0 + recv_first_[me];
+        add([own](std::size_t k) { return own[k].f; }, [own](std::size_t k) { return own[k].t; });
+      } else {
+        const Vec3* in = reinterpret_cast<const Vec3*>(force_.in.data() + force_.in_first[r]);
+        add([in](std::size_t k) { return in[k]; }, [in, n](std::size_t k) { return in[n + k]; });
       }
     }
   }

@@ -13,7 +13,7 @@ constexpr int kHistory = 9;  // partner id + 8 doubles
 
 void pack(const Particles& p, std::size_t i, std::vector<double>& b) {
   pack_particle(p, i, p.x[i], p.v[i], p.w[i], b);
-  b.insert(b.end(), {p.f[i].x, p.f[i].y, p.f[i].z, p.t[i].x, p.t[i].y, p.t[i].z});
+  b.insert(b.end(), {p.ft[i].f.x, p.ft[i].f.y, p.ft[i].f.z, p.ft[i].t.x, p.ft[i].t.y, p.ft[i].t.z});
   if (p.half_step) {
     const Vec3 &vh = p.v_half[i], &wh = p.w_half[i];
     b.insert(b.end(), {vh.x, vh.y, vh.z, wh.x, wh.y, wh.z});
@@ -35,8 +35,8 @@ std::size_t unpack(const double* b, Particles& p) {
   p.resize(a + 1);
   unpack_particle(b, p, a);
   const double* q = b + kParticleDoubles;
-  p.f[a] = {q[0], q[1], q[2]};
-  p.t[a] = {q[3], q[4], q[5]};
+  p.ft[a].f = {q[0], q[1], q[2]};
+  p.ft[a].t = {q[3], q[4], q[5]};
   q += 6;
   if (p.half_step) {
     p.v_half[a] = {q[0], q[1], q[2]};

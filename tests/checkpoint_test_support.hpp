@@ -84,8 +84,8 @@ inline void expect_same_engine_state(const CheckpointData& a, const CheckpointDa
   EXPECT_TRUE(same_bits(a.position_now, b.position_now)) << "positions (a rotating wall layer's phase included)";
   EXPECT_TRUE(same_bits(p.v, q.v)) << "velocities";
   EXPECT_TRUE(same_bits(p.w, q.w)) << "angular velocities";
-  EXPECT_TRUE(same_bits(p.f, q.f)) << "forces";
-  EXPECT_TRUE(same_bits(p.t, q.t)) << "torques";
+  EXPECT_TRUE(same_bits(forces(p), forces(q))) << "forces";
+  EXPECT_TRUE(same_bits(torques(p), torques(q))) << "torques";
   EXPECT_TRUE(same_bits(p.history_first, q.history_first)) << "history counts";
   ASSERT_EQ(p.history_store.size(), q.history_store.size());
   EXPECT_EQ(std::memcmp(p.history_store.data(), q.history_store.data(), p.history_store.size() * sizeof(StoredHistory)), 0)

@@ -113,7 +113,7 @@ class EnergyBudget : public Observer {
   std::pair<Vec3, Vec3> predicted(const Particles& p, std::size_t a, double h) const {
     if (a >= p.n_owned) return {p.v[a], p.w[a]};
     const auto id = static_cast<std::size_t>(p.id[a]);
-    return {p.v[a] + (h * p.inv_mass[a]) * (prev_f_[id] - p.f[a]), p.w[a] + (h * p.inv_inertia[a]) * (prev_t_[id] - p.t[a])};
+    return {p.v[a] + (h * p.inv_mass[a]) * (prev_f_[id] - p.ft[a].f), p.w[a] + (h * p.inv_inertia[a]) * (prev_t_[id] - p.ft[a].t)};
   }
 
   void remember_accelerations(const Simulation& sim) {
@@ -123,8 +123,8 @@ class EnergyBudget : public Observer {
     prev_f_.resize(max_id + 1);
     prev_t_.resize(max_id + 1);
     for (std::size_t i = 0; i < p.n_owned; ++i) {
-      prev_f_[p.id[i]] = p.f[i];
-      prev_t_[p.id[i]] = p.t[i];
+      prev_f_[p.id[i]] = p.ft[i].f;
+      prev_t_[p.id[i]] = p.ft[i].t;
     }
   }
 

@@ -81,7 +81,7 @@ TEST(KernelIsa, EveryKernelGivesTheScalarForcesOnADenseShearedState) {
   long touching = 0;
   for (std::size_t k = 0; k < reference.neighbors().n_pairs(); ++k) touching += reference.neighbors().is_touching(k);
   ASSERT_GT(touching, 12000);  // dense: ~6.5 contacts per particle
-  const double f_scale = rms(ref.f, ref.n_owned), t_scale = rms(ref.t, ref.n_owned);
+  const double f_scale = rms(forces(ref), ref.n_owned), t_scale = rms(torques(ref), ref.n_owned);
   ASSERT_GT(f_scale, 0);
   ASSERT_GT(t_scale, 0);  // the springs are loaded: tangential forces exert torques
   const std::vector<std::size_t> ref_order = by_id(ref);
@@ -97,10 +97,10 @@ TEST(KernelIsa, EveryKernelGivesTheScalarForcesOnADenseShearedState) {
       const std::size_t a = ref_order[q], b = order[q];
       ASSERT_EQ(ref.id[a], p.id[b]);
       for (int d = 0; d < 3; ++d) {
-        ASSERT_TRUE(std::isfinite(p.f[b][d])) << kernel_isa_name(isa) << ", particle id " << p.id[b];
-        ASSERT_LE(std::abs(p.f[b][d] - ref.f[a][d]), 1e-12 * f_scale)
+        ASSERT_TRUE(std::isfinite(p.ft[b].f[d])) << kernel_isa_name(isa) << ", particle id " << p.id[b];
+        ASSERT_LE(std::abs(p.ft[b].f[d] - ref.ft[a].f[d]), 1e-12 * f_scale)
             << kernel_isa_name(isa) << ", force of particle id " << p.id[b] << ", component " << d;
-        ASSERT_LE(std::abs(p.t[b][d] - ref.t[a][d]), 1e-12 * t_scale)
+        ASSERT_LE(std::abs(p.ft[b].t[d] - ref.ft[a].t[d]), 1e-12 * t_scale)
             << kernel_isa_name(isa) << ", torque of particle id " << p.id[b] << ", component " << d;
       }
     }

@@ -149,7 +149,7 @@ Vec3 force_on(Simulation& sim, std::int64_t gid) {
   sim.initialise();
   const Particles& p = sim.particles();
   for (std::size_t i = 0; i < p.n_owned; ++i)
-    if (p.id[i] == gid) return p.f[i];
+    if (p.id[i] == gid) return p.ft[i].f;
   return {};
 }
 

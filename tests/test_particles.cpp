@@ -66,8 +66,8 @@ Particles distinct_particles() {
           {s, -s, 0.25 * s}, static_cast<int>(i % 3));
     p.v_half[i] = {s + 0.5, 0, 0};
     p.w_half[i] = {0, s + 0.5, 0};
-    p.f[i] = {s, 0, 1};
-    p.t[i] = {0, s, 1};
+    p.ft[i].f = {s, 0, 1};
+    p.ft[i].t = {0, s, 1};
   }
   p.history_first.assign(kN + 1, 0);
   for (std::size_t i = 0; i < kN; ++i) {
@@ -107,8 +107,8 @@ TEST(Particles, PermuteMovesEveryFieldAndHistoryWithItsParticle) {
       EXPECT_EQ(p.x[k][d], before.x[o][d]);
       EXPECT_EQ(p.v[k][d], before.v[o][d]);
       EXPECT_EQ(p.w[k][d], before.w[o][d]);
-      EXPECT_EQ(p.f[k][d], before.f[o][d]);
-      EXPECT_EQ(p.t[k][d], before.t[o][d]);
+      EXPECT_EQ(p.ft[k].f[d], before.ft[o].f[d]);
+      EXPECT_EQ(p.ft[k].t[d], before.ft[o].t[d]);
       EXPECT_EQ(p.v_half[k][d], before.v_half[o][d]);
       EXPECT_EQ(p.w_half[k][d], before.w_half[o][d]);
     }

@@ -137,7 +137,7 @@ TEST(Wedge, PairAcrossTheFacesFeelsTheSameForcesAsAwayFromThem) {
       for (std::size_t i = 0; i < p.n_owned; ++i) {
         const Vec3& x = p.x[i];
         out[p.id[i]] = {{std::hypot(x.x, x.y), std::atan2(x.y, x.x), x.z}, local(p.v[i], x), local(p.w[i], x),
-                        local(p.f[i], x), local(p.t[i], x)};
+                        local(p.ft[i].f, x), local(p.ft[i].t, x)};
       }
       return out;
     };
@@ -200,7 +200,7 @@ TEST(Wedge, PairTouchingThroughTheFaceFeelsTheSameForcesAsAwayFromIt) {
     for (std::size_t i = 0; i < p.n_owned; ++i) {
       const Vec3& x = p.x[i];
       out[p.id[i]] = {{std::hypot(x.x, x.y), std::atan2(x.y, x.x), x.z}, local(p.v[i], x), local(p.w[i], x),
-                      local(p.f[i], x), local(p.t[i], x)};
+                      local(p.ft[i].f, x), local(p.ft[i].t, x)};
     }
     return out;
   };

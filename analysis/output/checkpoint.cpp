@@ -40,6 +40,7 @@ template <> MPI_Datatype mpi_type<std::uint32_t>() { return MPI_UINT32_T; }
 // Scalars per element of T when sent over MPI (Vec3 and ContactHistory go as doubles).
 template <class T> struct Flat { using type = T; static constexpr int width = 1; };
 template <> struct Flat<Vec3> { using type = double; static constexpr int width = 3; };
+template <> struct Flat<ForceTorque> { using type = double; static constexpr int width = sizeof(ForceTorque) / sizeof(double); };
 
 template <class T>
 std::vector<T> gather_rows(const std::vector<T>& mine, MPI_Comm comm) {
@@ -392,8 +393,8 @@ void write_file(const std::string& path, const CheckpointData& d, const Particle
     w.dataset(g, "position", x_now);
     w.dataset(g, "velocity", p.v);
     w.dataset(g, "angular_velocity", p.w);
-    w.dataset(g, "force", p.f);
-    w.dataset(g, "torque", p.t);
+    w.dataset(g, "force", forces(p));
+    w.dataset(g, "torque", torques(p));
     w.dataset(g, "history_count", hcount);
   }
   maybe_die_mid_write();
@@ -447,7 +448,7 @@ void validate(const Reader& r, const Particles& p, const HistoryRows& h) {
   }
   for (std::size_t i = 0; i < p.id.size(); ++i) {
     if (!(p.radius[i] > 0) || !(p.mass[i] > 0)) r.fail("particle " + std::to_string(p.id[i]) + " has a bad radius or mass");
-    for (const Vec3* a : {&p.x[i], &p.v[i], &p.w[i], &p.f[i], &p.t[i]})
+    for (const Vec3* a : {&p.x[i], &p.v[i], &p.w[i], &p.ft[i].f, &p.ft[i].t})
       if (!std::isfinite(a->x) || !std::isfinite(a->y) || !std::isfinite(a->z))
         r.fail("particle " + std::to_string(p.id[i]) + " has a non-finite value");
   }
@@ -512,8 +513,7 @@ FileContent read_file(const std::string& path) {
     d.position_now = r.dataset<Vec3>(g, "position", n);
     p.v = r.dataset<Vec3>(g, "velocity", n);
     p.w = r.dataset<Vec3>(g, "angular_velocity", n);
-    p.f = r.dataset<Vec3>(g, "force", n);
-    p.t = r.dataset<Vec3>(g, "torque", n);
+    set_forces_and_torques(p, r.dataset<Vec3>(g, "force", n), r.dataset<Vec3>(g, "torque", n));
     p.n_owned = static_cast<std::size_t>(n);
     const auto count = r.dataset<std::uint32_t>(g, "history_count", n);
     p.history_first.assign(n + 1, 0);
@@ -568,7 +568,7 @@ void distribute(Particles& p, std::vector<Vec3>& x_now, const std::vector<int>* 
     if (rows) v = scatter_rows(v, *rows, comm); else broadcast_rows(v, comm);
   };
   move(p.id); move(p.species); move(p.radius); move(p.mass); move(p.inv_mass); move(p.inv_inertia);
-  move(p.x); move(x_now); move(p.v); move(p.w); move(p.f); move(p.t);
+  move(p.x); move(x_now); move(p.v); move(p.w); move(p.ft);
   p.n_owned = p.id.size();
 }
 
@@ -609,7 +609,7 @@ void capture_checkpoint(const Simulation& sim, CheckpointData& d) {
   auto owned = [n](auto& into, const auto& v) { into.assign(v.begin(), v.begin() + n); };
   owned(p.species, src.species); owned(p.radius, src.radius);
   owned(p.mass, src.mass); owned(p.inv_mass, src.inv_mass); owned(p.inv_inertia, src.inv_inertia);
-  owned(p.v, src.v); owned(p.w, src.w); owned(p.f, src.f); owned(p.t, src.t);
+  owned(p.v, src.v); owned(p.w, src.w); owned(p.ft, src.ft);
   const std::vector<Vec3>& at_build = sim.neighbors().positions_at_build();
   p.x.assign(at_build.begin(), at_build.end());
   owned(d.position_now, src.x);
@@ -645,7 +645,7 @@ CheckpointData join_members(const std::vector<const CheckpointData*>& parts, std
     auto append = [](auto& into, const auto& from) { into.insert(into.end(), from.begin(), from.end()); };
     append(p.id, q.id); append(p.species, q.species); append(p.radius, q.radius); append(p.mass, q.mass);
     append(p.inv_mass, q.inv_mass); append(p.inv_inertia, q.inv_inertia); append(p.x, q.x); append(p.v, q.v);
-    append(p.w, q.w); append(p.f, q.f); append(p.t, q.t); append(all.position_now, parts[m]->position_now);
+    append(p.w, q.w); append(p.ft, q.ft); append(all.position_now, parts[m]->position_now);
     const std::uint32_t base = p.history_first.back();
     for (std::size_t i = 1; i < q.history_first.size(); ++i) p.history_first.push_back(base + q.history_first[i]);
     append(p.history_store, q.history_store);
@@ -705,7 +705,7 @@ void write_checkpoint_blocks(const std::string& path, const CheckpointData& d, M
   all.radius = gather_rows(mine.radius, comm); all.mass = gather_rows(mine.mass, comm);
   all.inv_mass = gather_rows(mine.inv_mass, comm); all.inv_inertia = gather_rows(mine.inv_inertia, comm);
   all.x = gather_rows(mine.x, comm); all.v = gather_rows(mine.v, comm); all.w = gather_rows(mine.w, comm);
-  all.f = gather_rows(mine.f, comm); all.t = gather_rows(mine.t, comm);
+  all.ft = gather_rows(mine.ft, comm);
   const std::vector<Vec3> x_now = gather_rows(d.position_now, comm);
   const std::vector<std::uint32_t> hcount = gather_rows(history_counts(mine), comm);
   const HistoryRows hm = history_rows(mine);

@@ -48,7 +48,7 @@ WallTorques local_wall_torques(const Simulation& sim, const SmoothWalls& walls) 
     const Motion kind = motion_of(p, i);
     if (kind == Motion::free) continue;
     // Gravity on a wall particle is along z: no torque about z, so this is the grains' torque.
-    const double about_axis = cross(p.x[i], p.f[i]).z + p.t[i].z;
+    const double about_axis = cross(p.x[i], p.ft[i].f).z + p.ft[i].t.z;
     (kind == Motion::fixed ? t.fixed : t.rotating) += about_axis;
   }
   t.fixed += walls.cylinder_torque(0) + walls.floor_torque(0, false);
