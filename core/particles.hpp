@@ -14,8 +14,8 @@ namespace rheodem {
 
 // A particle's force and torque on one 64-byte line. The pair kernel adds to both of a partner at
 // once, and scattered partners are its misses: as two arrays of 24-byte Vec3s, which straddle
-// lines, that took two to four lines per partner. SS, one core: about 4 % of the step at 4096
-// and at 262144 particles (bench_scaling, docs/contributing.md).
+// lines, that took two to four lines per partner. SS on one core: 0.980 / 0.971 / 0.953 of the
+// time per particle-step at 4096 / 32768 / 262144 particles (docs/contributing.md).
 struct alignas(64) ForceTorque {
   Vec3 f, t;  // force, torque
 };

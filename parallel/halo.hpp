@@ -264,7 +264,7 @@ void Halo::reverse_forces(Particles& p, const Cell& cell, const Domain& dom) con
   // that order, so the sums do not depend on the number of threads.
 #pragma omp parallel
   {
-    const auto [i0, i1] = this_thread_range(n0);
+    const std::pair<std::size_t, std::size_t> mine = this_thread_range(n0);  // [first, second)
     for (int r = 0; r < n_ranks; ++r) {
       const std::vector<Entry>& list = send_[r];
       const std::size_t n = list.size();
@@ -273,7 +273,7 @@ void Halo::reverse_forces(Particles& p, const Cell& cell, const Domain& dom) con
       auto add = [&](const auto& force_of, const auto& torque_of) {
         for (std::size_t k = 0; k < n; ++k) {
           const Entry& e = list[k];
-          if (e.local < i0 || e.local >= i1) continue;
+          if (e.local < mine.first || e.local >= mine.second) continue;
           p.ft[e.local].f += cell.original_frame_vector(force_of(k), e.image);
           p.ft[e.local].t += cell.original_frame_vector(torque_of(k), e.image);
         }
