@@ -286,15 +286,13 @@ void Simulation::compute_forces(bool want_sums, bool owned_forces_reset, bool de
   {
     const auto [i0, i1] = this_thread_range(n_owned);
     for (std::size_t i = i0; i < i1; ++i) {
-      p_.ft[i].f = p_.mass[i] * gravity_;
-      p_.ft[i].t = {};
+      p_.ft[i] = {p_.mass[i] * gravity_, {}};
     }
     // Each ghost by the thread that writes it in the pair loop (GhostWriters).
     const int thread = omp_thread_id(), team = omp_team_size();
     for (std::size_t g = 0; g < n_ghosts; ++g)
       if (buffer_.chunks.ghost_writers.writes(g, n_ghosts, thread, team)) {
-        p_.ft[p_.n_owned + g].f = {};
-        p_.ft[p_.n_owned + g].t = {};
+        p_.ft[p_.n_owned + g] = {};
         if (fill_records) buffer_.records.fill(p_, p_.n_owned + g, p_.n_owned + g + 1);
       }
   }
@@ -422,8 +420,7 @@ void Simulation::kick_drift_and_predict(double h, double dt) {
     p_.x[i] += dt * v_half;
     p_.v[i] = v_half + dv;
     p_.w[i] = w_half + dw;
-    p_.ft[i].f = p_.mass[i] * gravity_;
-    p_.ft[i].t = {};
+    p_.ft[i] = {p_.mass[i] * gravity_, {}};
   });
   velocities_predicted_ = true;
 }

@@ -178,8 +178,7 @@ void Halo::build(Particles& p, const Cell& cell, const Domain& dom, double width
   for (std::size_t g = 0; g < n_ghosts_; ++g) {
     const std::size_t a = n0 + g;
     unpack_particle(in.data.data() + g * kParticleDoubles, p, a);
-    p.ft[a].f = {};
-    p.ft[a].t = {};
+    p.ft[a] = {};
   }
   plan_messages(dom);
 }
@@ -270,20 +269,21 @@ void Halo::reverse_forces(Particles& p, const Cell& cell, const Domain& dom) con
       const std::size_t n = list.size();
       // Entry k's force and torque: this rank's own images' in their ghost slots, another
       // rank's in its message (two blocks).
-      auto add = [&](const auto& force_of, const auto& torque_of) {
+      auto add = [&](const auto& entry) {
         for (std::size_t k = 0; k < n; ++k) {
           const Entry& e = list[k];
           if (e.local < mine.first || e.local >= mine.second) continue;
-          p.ft[e.local].f += cell.original_frame_vector(force_of(k), e.image);
-          p.ft[e.local].t += cell.original_frame_vector(torque_of(k), e.image);
+          const ForceTorque ft = entry(k);
+          p.ft[e.local].f += cell.original_frame_vector(ft.f, e.image);
+          p.ft[e.local].t += cell.original_frame_vector(ft.t, e.image);
         }
       };
       if (r == me) {
         const ForceTorque* own = p.ft.data() + n0 + recv_first_[me];
-        add([own](std::size_t k) { return own[k].f; }, [own](std::size_t k) { return own[k].t; });
+        add([own](std::size_t k) { return own[k]; });
       } else {
         const Vec3* in = reinterpret_cast<const Vec3*>(force_.in.data() + force_.in_first[r]);
-        add([in](std::size_t k) { return in[k]; }, [in, n](std::size_t k) { return in[n + k]; });
+        add([in, n](std::size_t k) { return ForceTorque{in[k], in[n + k]}; });
       }
     }
   }
