@@ -4,9 +4,120 @@
 #include <cmath>
 #include <stdexcept>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include "core/threads.hpp"
 
 namespace rheodem {
+
+namespace {
+
+// A particle looking for its partners, and the tests it applies (NeighborList::build).
+struct Seeker {
+  double x, y, z, r, skin;
+  std::int64_t id;
+  std::uint32_t index, n_owned;
+};
+
+// The cells' members in member order, one array per field.
+struct Members {
+  const double *x, *y, *z, *r;
+  const std::int64_t* id;
+  const std::uint32_t* index;
+};
+
+// The 3 x 3 rows of cells around a particle's cell: the three cells of a row along x are
+// adjacent in member order, so each (dy, dz) is one run of members [first, last).
+struct StencilRuns {
+  std::uint32_t first[9], last[9];
+  int count = 0;
+  std::size_t members = 0;
+};
+
+StencilRuns stencil_runs(const int nc[3], const std::uint32_t* cell_first, std::uint32_t cell) {
+  const int cx = static_cast<int>(cell % nc[0]), cy = static_cast<int>((cell / nc[0]) % nc[1]),
+            cz = static_cast<int>(cell / (nc[0] * nc[1]));
+  const int x0 = std::max(cx - 1, 0), x1 = std::min(cx + 1, nc[0] - 1);
+  const int y0 = std::max(cy - 1, 0), y1 = std::min(cy + 1, nc[1] - 1);
+  const int z0 = std::max(cz - 1, 0), z1 = std::min(cz + 1, nc[2] - 1);
+  StencilRuns runs;
+  for (int z = z0; z <= z1; ++z)
+    for (int y = y0; y <= y1; ++y) {
+      const std::size_t row = (static_cast<std::size_t>(z) * nc[1] + y) * nc[0];
+      runs.first[runs.count] = cell_first[row + x0];
+      runs.last[runs.count] = cell_first[row + x1 + 1];
+      runs.members += runs.last[runs.count] - runs.first[runs.count];
+      ++runs.count;
+    }
+  return runs;
+}
+
+// A member is a partner if it lies within the cut-off and comes before the seeker in memory (an
+// owned particle: lower index) or has the higher id (a ghost: the rule the ranks share, header).
+// Both tests are made for every member and the member is written whether it passes or not, the
+// count advancing only if it does: no branch on the outcome, which is a coin flip for the branch
+// predictor (most members of the 27 cells lie beyond the cut-off, in no predictable order).
+std::size_t partners_scalar(const Members& c, const Seeker& s, const StencilRuns& runs, std::uint32_t* __restrict into) {
+  std::size_t n_found = 0;
+  for (int k = 0; k < runs.count; ++k)
+    for (std::uint32_t m = runs.first[k]; m < runs.last[k]; ++m) {
+      const double cut = s.r + c.r[m] + s.skin;
+      const double dx = c.x[m] - s.x, dy = c.y[m] - s.y, dz = c.z[m] - s.z;
+      const std::uint32_t a = c.index[m];
+      const bool keep = (dx * dx + dy * dy + dz * dz < cut * cut) & (a < s.n_owned ? a < s.index : c.id[m] > s.id);
+      into[n_found] = a;
+      n_found += keep;
+    }
+  return n_found;
+}
+
+#if defined(__x86_64__)
+// The same tests for 8 members at once (the same IEEE operations in the same order, so the same
+// outcome): the passing members compressed into a register and stored whole, 8 slots, of which
+// the next store overwrites those past the count (`into` has 8 slots of room at the end). A
+// compressing store to memory would be shorter but is slow on AMD Zen 4.
+[[gnu::target("avx512f,avx512vl")]] std::size_t partners_avx512(const Members& c, const Seeker& s,
+                                                                const StencilRuns& runs, std::uint32_t* into) {
+  const __m512d xi = _mm512_set1_pd(s.x), yi = _mm512_set1_pd(s.y), zi = _mm512_set1_pd(s.z);
+  const __m512d ri = _mm512_set1_pd(s.r), skin = _mm512_set1_pd(s.skin);
+  const __m512i id_i = _mm512_set1_epi64(s.id);
+  const __m256i index_i = _mm256_set1_epi32(static_cast<int>(s.index));
+  const __m256i n_owned = _mm256_set1_epi32(static_cast<int>(s.n_owned));
+  std::size_t n_found = 0;
+  for (int k = 0; k < runs.count; ++k)
+    for (std::uint32_t m = runs.first[k]; m < runs.last[k]; m += 8) {
+      const std::uint32_t left = runs.last[k] - m;
+      const __mmask8 in_run = left >= 8 ? 0xff : static_cast<__mmask8>((1u << left) - 1);
+      const __m512d r = _mm512_maskz_loadu_pd(in_run, c.r + m);
+      const __m512d cut = _mm512_add_pd(_mm512_add_pd(ri, r), skin);
+      const __m512d dx = _mm512_sub_pd(_mm512_maskz_loadu_pd(in_run, c.x + m), xi);
+      const __m512d dy = _mm512_sub_pd(_mm512_maskz_loadu_pd(in_run, c.y + m), yi);
+      const __m512d dz = _mm512_sub_pd(_mm512_maskz_loadu_pd(in_run, c.z + m), zi);
+      const __m512d d2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
+      const __mmask8 near = _mm512_mask_cmp_pd_mask(in_run, d2, _mm512_mul_pd(cut, cut), _CMP_LT_OQ);
+      const __m256i a = _mm256_maskz_loadu_epi32(in_run, c.index + m);
+      const __mmask8 owned = _mm256_cmplt_epu32_mask(a, n_owned);
+      const __mmask8 earlier = _mm256_cmplt_epu32_mask(a, index_i);
+      const __mmask8 higher_id = _mm512_cmpgt_epi64_mask(_mm512_maskz_loadu_epi64(in_run, c.id + m), id_i);
+      const __mmask8 keep = near & ((owned & earlier) | (static_cast<__mmask8>(~owned) & higher_id));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(into + n_found), _mm256_maskz_compress_epi32(keep, a));
+      n_found += static_cast<std::size_t>(__builtin_popcount(keep));
+    }
+  return n_found;
+}
+
+bool cpu_has_avx512_search() { return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl"); }
+#else
+bool cpu_has_avx512_search() { return false; }
+#endif
+
+}  // namespace
+
+NeighborList::NeighborList(double skin) : skin_(skin), wide_search_(cpu_has_avx512_search()) {}
+
+void NeighborList::use_wide_search(bool on) { wide_search_ = on && cpu_has_avx512_search(); }
 
 void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
   const std::size_t n = p.size(), n_owned = p.n_owned;
@@ -43,66 +154,38 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
     for (std::size_t a = 0; a < n; ++a) cell_members_[fill[cell_of[a]]++] = static_cast<std::uint32_t>(a);
   }
 
-  // The members' positions, radii and ids copied in member order, so the search reads
-  // them in sequence instead of gathering them from the particle arrays.
-  cell_x_.resize(n);
-  cell_r_.resize(n);
+  // The members' positions, radii and ids copied in member order, one array per field, so the
+  // search reads them in sequence (8 at a time with AVX-512) instead of gathering them from the
+  // particle arrays.
+  for (auto* v : {&cell_x_, &cell_y_, &cell_z_, &cell_r_}) v->resize(n);
   cell_id_.resize(n);
   for (std::size_t m = 0; m < n; ++m) {
     const std::uint32_t a = cell_members_[m];
-    cell_x_[m] = p.x[a];
+    cell_x_[m] = p.x[a].x;
+    cell_y_[m] = p.x[a].y;
+    cell_z_[m] = p.x[a].z;
     cell_r_[m] = p.radius[a];
     cell_id_[m] = p.id[a];
   }
 
-  // The partners of owned particle i, in cell order: appended to `out`. The three cells of a
-  // row along x are adjacent in member order, so each (dy, dz) is one run of members. A partner
-  // must lie within the cut-off and come before i in memory (an owned particle: lower index) or
-  // have the higher id (a ghost: the rule the ranks share, header). So the pair loop meets each
-  // particle first as the owner of its pairs, in memory order, and as a partner only after that:
-  // at 262144 particles its lines are then still in cache where a partner of higher index would
-  // be a first touch out of order (docs/performance.md, "Cost against system size"). Both tests
-  // are made for every member and the member is written to `found` whether it passes or not,
-  // the count advancing only if it does: no branch on the outcome, which is a coin flip for the
-  // branch predictor (most members of the 27 cells lie beyond the cut-off, in no predictable
-  // order).
-  const Vec3* __restrict member_x = cell_x_.data();
-  const double* __restrict member_r = cell_r_.data();
-  const std::int64_t* __restrict member_id = cell_id_.data();
-  const std::uint32_t* __restrict member = cell_members_.data();
-  const std::uint32_t* __restrict cell_first = cell_first_.data();
-  const double skin = skin_;
+  // The partners of owned particle i, in cell order: appended to `out`. A partner comes before i
+  // in memory where it is owned, so the pair loop meets each particle first as the owner of its
+  // pairs, in memory order, and as a partner only after that: at 262144 particles its lines are
+  // then still in cache where a partner of higher index would be a first touch out of order
+  // (docs/performance.md, "Cost against system size").
+  const Members members{cell_x_.data(), cell_y_.data(), cell_z_.data(), cell_r_.data(), cell_id_.data(), cell_members_.data()};
+  const bool wide = wide_search_;
   auto find_partners = [&](std::size_t i, std::vector<std::uint32_t>& found, std::vector<std::uint32_t>& out) {
-    const Vec3 xi = p.x[i];
-    const double ri = p.radius[i];
-    const std::int64_t id_i = p.id[i];
-    const int cx = cell_of[i] % nc[0], cy = (cell_of[i] / nc[0]) % nc[1], cz = cell_of[i] / (nc[0] * nc[1]);
-    const int x0 = std::max(cx - 1, 0), x1 = std::min(cx + 1, nc[0] - 1);
-    const int z0 = std::max(cz - 1, 0), z1 = std::min(cz + 1, nc[2] - 1);
-    const int y0 = std::max(cy - 1, 0), y1 = std::min(cy + 1, nc[1] - 1);
-    std::size_t candidates = 0;
-    for (int z = z0; z <= z1; ++z)
-      for (int y = y0; y <= y1; ++y) {
-        const std::size_t row = (static_cast<std::size_t>(z) * nc[1] + y) * nc[0];
-        candidates += cell_first[row + x1 + 1] - cell_first[row + x0];
-      }
-    if (found.size() < candidates) found.resize(candidates);
-    std::uint32_t* __restrict into = found.data();
-    std::size_t n_found = 0;
-    for (int z = z0; z <= z1; ++z)
-      for (int y = y0; y <= y1; ++y) {
-        const std::size_t row = (static_cast<std::size_t>(z) * nc[1] + y) * nc[0];
-        const std::uint32_t m1 = cell_first[row + x1 + 1];
-        for (std::uint32_t m = cell_first[row + x0]; m < m1; ++m) {
-          const double cut = ri + member_r[m] + skin;
-          const Vec3 d = member_x[m] - xi;
-          const std::uint32_t a = member[m];
-          const bool keep = (norm2(d) < cut * cut) & (a < n_owned ? a < i : member_id[m] > id_i);
-          into[n_found] = a;
-          n_found += keep;
-        }
-      }
-    out.insert(out.end(), into, into + n_found);
+    const StencilRuns runs = stencil_runs(nc, cell_first_.data(), cell_of[i]);
+    if (found.size() < runs.members + 8) found.resize(runs.members + 8);
+    const Seeker s{p.x[i].x, p.x[i].y, p.x[i].z, p.radius[i], skin_, p.id[i], static_cast<std::uint32_t>(i),
+                   static_cast<std::uint32_t>(n_owned)};
+#if defined(__x86_64__)
+    const std::size_t n_found = wide ? partners_avx512(members, s, runs, found.data()) : partners_scalar(members, s, runs, found.data());
+#else
+    const std::size_t n_found = partners_scalar(members, s, runs, found.data());
+#endif
+    out.insert(out.end(), found.data(), found.data() + n_found);
   };
   // Threads search contiguous ranges of owned particles into their own lists, joined in range
   // order: the same list for any number of threads.

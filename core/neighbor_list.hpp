@@ -24,7 +24,7 @@ namespace rheodem {
 
 class NeighborList {
  public:
-  explicit NeighborList(double skin = 0) : skin_(skin) {}
+  explicit NeighborList(double skin = 0);
 
   double skin() const { return skin_; }
   void set_skin(double s) { skin_ = s; }
@@ -34,6 +34,11 @@ class NeighborList {
   // at 262144 particles), history() returns them as zero and set_history() drops them.
   void keep_rest_history(bool on) { keeps_rest_ = on; }
   bool keeps_rest_history() const { return keeps_rest_; }
+
+  // The pair search tests 8 candidates at once where the processor has AVX-512 (the default
+  // there), else one at a time; the same list either way. Off: one at a time (tests compare).
+  void use_wide_search(bool on);
+  bool wide_search() const { return wide_search_; }
 
   // Builds the list over all particles in p (owned + ghosts) contained in [lo, hi).
   void build(const Particles& p, const Vec3& lo, const Vec3& hi);
@@ -98,6 +103,7 @@ class NeighborList {
   void resize_pair_arrays();
   void start_pair_arrays(std::size_t i0, std::size_t i1);
   double skin_;
+  bool wide_search_;
   bool keeps_rest_ = true;
   std::vector<std::uint32_t> first_, partner_, owner_;
   std::vector<Vec3> spring_;        // tangential spring per pair
@@ -108,8 +114,8 @@ class NeighborList {
   std::size_t rebuilds_ = 0;
   // cell scratch
   std::vector<std::uint32_t> cell_first_, cell_members_;
-  std::vector<Vec3> cell_x_;           // members' positions, in member order
-  std::vector<double> cell_r_;         // members' radii
+  std::vector<double> cell_x_, cell_y_, cell_z_;  // members' positions, in member order
+  std::vector<double> cell_r_;                     // members' radii
   std::vector<std::int64_t> cell_id_;  // members' global ids
   // stash_histories' scratch, per range of owned particles: the active pairs with the particle
   // that keeps each, and per keeper first the range's count, then its next slot; per keeper the

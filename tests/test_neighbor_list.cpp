@@ -44,13 +44,15 @@ PairSet brute_force_pairs(const Particles& p, const PeriodicCell& cell, double s
 }
 
 // Builds halo + list; returns the pairs as global-id pairs and counts duplicates.
-PairSet list_pairs(Particles& p, const PeriodicCell& cell, double skin, int& duplicates) {
+// wide: the 8-candidate search where the processor has it (NeighborList::use_wide_search).
+PairSet list_pairs(Particles& p, const PeriodicCell& cell, double skin, int& duplicates, bool wide) {
   double r_max = 0;
   for (double r : p.radius) r_max = std::max(r_max, r);
   const double width = 2 * r_max + skin;
   Halo halo;
   halo.build(p, cell, Domain{}, width);
   NeighborList nl(skin);
+  nl.use_wide_search(wide);
   nl.build(p, Vec3{-width, -width, -width}, cell.length() + Vec3{width, width, width});
   PairSet pairs;
   duplicates = 0;
@@ -80,10 +82,12 @@ TEST(NeighborList, EqualsBruteForcePeriodicPolydisperse) {
     PeriodicCell cell(box, {true, true, true});
     const double skin = 0.15;
     const PairSet expected = brute_force_pairs(p, cell, skin);
-    int dup = 0;
-    const PairSet got = list_pairs(p, cell, skin, dup);
-    EXPECT_EQ(dup, 0) << "w = " << w;
-    EXPECT_EQ(got, expected) << "w = " << w;
+    for (bool wide : {false, true}) {
+      int dup = 0;
+      const PairSet got = list_pairs(p, cell, skin, dup, wide);
+      EXPECT_EQ(dup, 0) << "w = " << w << ", wide " << wide;
+      EXPECT_EQ(got, expected) << "w = " << w << ", wide " << wide;
+    }
     EXPECT_GT(expected.size(), p.n_owned) << "the test packing must have many neighbour pairs";
   }
 }
@@ -105,11 +109,47 @@ TEST(NeighborList, EqualsBruteForceLeesEdwardsAnyOffset) {
     ASSERT_LT(cell.shear_offset(), box.x);
     const double skin = 0.1;
     const PairSet expected = brute_force_pairs(p, cell, skin);
-    int dup = 0;
-    const PairSet got = list_pairs(p, cell, skin, dup);
-    EXPECT_EQ(dup, 0) << "offset " << off;
-    EXPECT_EQ(got, expected) << "offset " << off;
+    for (bool wide : {false, true}) {
+      int dup = 0;
+      const PairSet got = list_pairs(p, cell, skin, dup, wide);
+      EXPECT_EQ(dup, 0) << "offset " << off << ", wide " << wide;
+      EXPECT_EQ(got, expected) << "offset " << off << ", wide " << wide;
+    }
   }
+}
+
+// The 8-candidate search must give the one-at-a-time search's list, pair for pair in the same
+// order (the pair order fixes the force sums' order, so the trajectories stay bitwise the same):
+// a sheared packing whose pairs straddle every face, and runs of members of every length.
+TEST(NeighborList, WideSearchListsThePairsInTheSameOrder) {
+  NeighborList probe;
+  probe.use_wide_search(true);
+  if (!probe.wide_search()) GTEST_SKIP() << "this processor has no AVX-512: only the one-at-a-time search runs";
+  Vec3 box;
+  Particles p = polydisperse_gas(3.0, 0.4, 23, box);
+  PeriodicCell cell(box, {true, true, true});
+  cell.enable_lees_edwards(0.1, 0.3 * box.x);
+  double r_max = 0;
+  for (double r : p.radius) r_max = std::max(r_max, r);
+  const double skin = 0.3, width = 2 * r_max + skin;
+  Halo halo;
+  halo.build(p, cell, Domain{}, width);
+  ASSERT_GT(p.size(), p.n_owned) << "the test needs ghosts (the id rule)";
+  std::vector<std::vector<std::uint32_t>> lists;
+  for (bool wide : {false, true}) {
+    NeighborList nl(skin);
+    nl.use_wide_search(wide);
+    ASSERT_EQ(nl.wide_search(), wide);
+    nl.build(p, Vec3{-width, -width, -width}, cell.length() + Vec3{width, width, width});
+    std::vector<std::uint32_t> flat;
+    for (std::size_t i = 0; i < p.n_owned; ++i) {
+      flat.push_back(0xffffffffu);  // each owner's pairs apart
+      for (std::uint32_t k = nl.first(i); k < nl.first(i + 1); ++k) flat.push_back(nl.partner(k));
+    }
+    lists.push_back(flat);
+  }
+  EXPECT_GT(lists[0].size(), 4 * p.n_owned) << "a dense packing has several pairs per particle";
+  EXPECT_EQ(lists[0], lists[1]);
 }
 
 TEST(LeesEdwards, OffsetStaysWrappedAndExactOverLongRuns) {
