@@ -79,6 +79,7 @@ add_library(rheodem_engine STATIC
   parallel/thread_team.cpp
   engine/progress.cpp
   engine/simulation.cpp
+  engine/wide_integrator.cpp
   boundaries/stress_control.cpp
   boundaries/walls.cpp
   analysis/cg/cg.cpp

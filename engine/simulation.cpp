@@ -323,19 +323,21 @@ void Simulation::compute_forces(bool want_sums, bool owned_forces_reset, bool de
 // velocities and positions it leaves (the half-step ones: v_half with the predictor, else v):
 // the controls read it before anything moves them again, and a pass over all the particles by
 // one thread (measure_stress(), 9 % of a stress-controlled run) is saved.
-template <class Body>
-void Simulation::kick_pass(const Body& body) {
+template <class Body, class Wide>
+void Simulation::kick_pass(const Body& body, const Wide& wide) {
   kinetic_sums_valid_ = false;
   if (!kinetic_wanted_) {
-    for_each_in_thread_ranges(p_.n_owned, body);
+    for_each_block_in_thread_ranges(p_.n_owned, [&](std::size_t i0, std::size_t i1) {
+      for (std::size_t i = wide(i0, i1); i < i1; ++i) body(i);
+    });
     return;
   }
   kinetic_blocks_.resize((p_.n_owned + kThreadGrain - 1) / kThreadGrain);
   const Vec3* vel = predict_ ? p_.v_half.data() : p_.v.data();
   for_each_block_in_thread_ranges(p_.n_owned, [&](std::size_t i0, std::size_t i1) {
+    for (std::size_t i = wide(i0, i1); i < i1; ++i) body(i);
     KineticBlock s;
     for (std::size_t i = i0; i < i1; ++i) {
-      body(i);
       if (!is_grain(i)) continue;
       const double m = p_.mass[i];
       Vec3 u = vel[i];
@@ -421,6 +423,8 @@ void Simulation::kick_drift_and_predict(double h, double dt) {
     p_.v[i] = v_half + dv;
     p_.w[i] = w_half + dw;
     p_.ft[i] = {p_.mass[i] * gravity_, {}};
+  }, [&](std::size_t i0, std::size_t i1) {  // the same, 8 particles at a time (AVX-512)
+    return wide_integrator_ ? kick_drift_and_predict_8<deferred>(p_, i0, i1, h, dt, gravity_) : i0;
   });
   velocities_predicted_ = true;
 }

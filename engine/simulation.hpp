@@ -25,6 +25,7 @@
 #include "contact/contact_forces.hpp"
 #include "core/neighbor_list.hpp"
 #include "core/particles.hpp"
+#include "engine/wide_integrator.hpp"
 #include "parallel/domain.hpp"
 #include "parallel/halo.hpp"
 
@@ -115,6 +116,11 @@ class Simulation {
   // The pair kernel's instruction set (default: the widest this processor has). One of
   // supported_kernel_isas(); a law with scalar-only parts runs the scalar kernel whatever is set.
   void set_kernel_isa(KernelIsa isa) { buffer_.isa = isa; }
+  // The integrator's main pass 8 particles at a time where the processor has AVX-512 (the
+  // default there; bitwise the same as one at a time: engine/wide_integrator.hpp). Off: one at
+  // a time (the tests compare).
+  void use_wide_integrator(bool on) { wide_integrator_ = on && wide_integrator_available(); }
+  bool wide_integrator() const { return wide_integrator_; }
   // The kernel the steps run: "avx512 (8 lanes)", ..., or "scalar (one contact at a time ...)".
   std::string kernel_description() const;
 
@@ -251,8 +257,13 @@ class Simulation {
   void final_kick(double half_dt);
   // One pass of the kick and drift: body(i) for every owned particle; when kinetic_wanted_, the
   // same pass sums what the kinetic stress needs (KineticBlock) from the velocities it leaves.
-  template <class Body>
-  void kick_pass(const Body& body);
+  // wide(i0, i1) may do the same for a leading part of each block [i0, i1) faster, and returns
+  // where body() takes over.
+  struct NoWidePass {
+    std::size_t operator()(std::size_t i0, std::size_t) const { return i0; }
+  };
+  template <class Body, class Wide = NoWidePass>
+  void kick_pass(const Body& body, const Wide& wide = {});
   bool controls_need_stress() const;
   // step(): with `may_defer` (inside run(), another step follows), the final half kick waits for
   // the next step when no observer reads the particles at this one.
@@ -283,6 +294,7 @@ class Simulation {
   long step_ = 0;
   bool initialised_ = false;
   bool predict_ = true;
+  bool wide_integrator_ = wide_integrator_available();
   bool final_kick_pending_ = false;  // the last step's final half kick is not applied yet
   // From kick_drift_and_predict to the final half kick, p_.v and p_.w hold the predicted
   // velocities and p_.v_half, p_.w_half the integrator's (what the kinetic stress reads).

@@ -163,6 +163,32 @@ TEST(KernelIsa, RecordsFollowTheRemapUnderStressControl) {
   EXPECT_LE(dv, 1e-9 * v_scale);
 }
 
+// The integrator's main pass 8 particles at a time (engine/wide_integrator.hpp) gives the bits of
+// the one-at-a-time pass: SS4096 in constant-volume shear, then under a stress control (whose
+// pass also sums the kinetic stress, and whose remaps move the box at every step).
+TEST(WideIntegrator, GivesTheOneAtATimeBitsInShearAndUnderStressControl) {
+  if (!wide_integrator_available()) GTEST_SKIP() << "no AVX-512 here: only the one-at-a-time pass runs";
+  const SceneConfig s = test::ss4096_scene();
+  auto run = [&](bool wide, double& L_y) {
+    Simulation sim = ss4096(best_kernel_isa());
+    sim.use_wide_integrator(wide);
+    EXPECT_EQ(sim.wide_integrator(), wide);
+    sim.run(kWarmSteps);
+    const Particles sheared = sim.particles();
+    const double p = sim.measure_stress().stress.m[1][1];
+    sim.add_control(std::make_unique<StressControl>(
+        test::shear_stress_control(1.2 * p, s.shear_rate, s.contact.normal.k1, 1.0, 50 * s.dt), StressControl::Mode::yy));
+    sim.run(200);
+    L_y = sim.cell().length().y;
+    return std::make_pair(sheared, sim.particles());
+  };
+  double L_one = 0, L_wide = 0;
+  const auto one = run(false, L_one), wide = run(true, L_wide);
+  EXPECT_TRUE(test::same_motion_bits(one.first, wide.first)) << "constant-volume shear";
+  EXPECT_TRUE(test::same_motion_bits(one.second, wide.second)) << "under the stress control";
+  EXPECT_EQ(L_one, L_wide);
+}
+
 #ifdef _OPENMP
 // Each kernel on its own: 1, 2 and 3 threads (the direct and the chunked paths) give bitwise
 // the same trajectory.
