@@ -6,7 +6,9 @@
 
 // GCC 12 warns of its own intrinsics' self-initialised "__Y" (a false positive) wherever
 // _mm512_permutexvar_pd is inlined.
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 
 namespace rheodem {
 
