@@ -18,10 +18,11 @@ bool wide_integrator_available() { return __builtin_cpu_supports("avx512f"); }
 
 namespace {
 
-// Lanes of an 8-particle factor vector a spread over the particles' 24 components: part k of
-// the three holds components 8k .. 8k + 7, particle c / 3 for component c.
 #define RHEODEM_TARGET [[gnu::target("avx512f")]]
 
+// The permutations that spread a vector of 8 per-particle factors over the particles' 24
+// components (x, y, z of each in a row): part k holds components 8k .. 8k + 7, and component c
+// takes particle c / 3's factor.
 struct Spread {
   __m512i part[3];
 };
@@ -31,9 +32,9 @@ RHEODEM_TARGET inline Spread spread_indices() {
            _mm512_set_epi64(7, 7, 7, 6, 6, 6, 5, 5)}};
 }
 
-// One block of three components (x, y, z of 8 particles in a row) from 8 ForceTorque records
-// R[0..7]: offset 0 gives the forces, 3 the torques. Output lane c holds record c / 3's
-// component c % 3 (+ offset), built from at most three records each.
+// The forces (o = 0) or torques (o = 3) of 8 ForceTorque records R[0..7] as 24 components in a
+// row, three vectors: component c is record c / 3's double c % 3 + o. Each vector takes its
+// lanes from two or three records.
 struct Blocks {
   __m512d part[3];
 };
