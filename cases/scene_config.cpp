@@ -99,7 +99,8 @@ const KeyTable& scene_keys() {
               .means("halo messages through MPI-3 shared memory when all ranks share a node"),
           K::choice("parallel.kernel", "auto", {"auto", "scalar", "sse2", "avx2", "avx512"})
               .means("instruction set of the pair force kernel; auto: the widest this processor and build have "
-                     "(bitwise the same forces)"),
+                     "(bitwise the same forces; the pair search and the integrator use AVX-512 wherever the "
+                     "processor has it, with the same results)"),
           K::number("neighbor.skin_over_diameter", 0.2, Range::left_open(0.0, 2.0))
               .means("Verlet skin / d: pair cut-off r_i + r_j + skin"),
       }};
