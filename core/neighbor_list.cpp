@@ -174,14 +174,14 @@ void NeighborList::build(const Particles& p, const Vec3& lo, const Vec3& hi) {
   // then still in cache where a partner of higher index would be a first touch out of order
   // (docs/performance.md, "Cost against system size").
   const Members members{cell_x_.data(), cell_y_.data(), cell_z_.data(), cell_r_.data(), cell_id_.data(), cell_members_.data()};
-  const bool wide = wide_search_;
   auto find_partners = [&](std::size_t i, std::vector<std::uint32_t>& found, std::vector<std::uint32_t>& out) {
     const StencilRuns runs = stencil_runs(nc, cell_first_.data(), cell_of[i]);
     if (found.size() < runs.members + 8) found.resize(runs.members + 8);
     const Seeker s{p.x[i].x, p.x[i].y, p.x[i].z, p.radius[i], skin_, p.id[i], static_cast<std::uint32_t>(i),
                    static_cast<std::uint32_t>(n_owned)};
 #if defined(__x86_64__)
-    const std::size_t n_found = wide ? partners_avx512(members, s, runs, found.data()) : partners_scalar(members, s, runs, found.data());
+    const std::size_t n_found =
+        wide_search_ ? partners_avx512(members, s, runs, found.data()) : partners_scalar(members, s, runs, found.data());
 #else
     const std::size_t n_found = partners_scalar(members, s, runs, found.data());
 #endif

@@ -99,6 +99,8 @@ RHEODEM_TARGET std::size_t pass_8(Particles& p, std::size_t first, std::size_t l
 
 }  // namespace
 
+// A plain function around the AVX-512 one: GCC ignores a target attribute on the definition of a
+// function that the header declared without it, and the intrinsics then fail to compile.
 template <bool deferred>
 std::size_t kick_drift_and_predict_8(Particles& p, std::size_t first, std::size_t last, double h, double dt, const Vec3& gravity) {
   return pass_8<deferred>(p, first, last, h, dt, gravity);
