@@ -7,7 +7,11 @@
 //   N=... steps=... loop_s=... ns_per_particle_step=... rss_MB=... bytes_per_particle=... steps_per_rebuild=... warmup_steps=... huge_pages=...
 // Memory is the peak resident set of the process (getrusage), so the per-particle figure
 // includes fixed costs; compare sizes to see the part that grows with N.
-//   usage: bench_scaling COPIES_PER_AXIS [steps=300] [start_file]     (N = 4096 COPIES^3)
+// With `partners` it then prints where the listed pairs' partners lie in memory: the share that
+// are ghosts and, for owned partners (always earlier in memory than their owner), how far
+// back, in particles. Partners far back are the ones whose records and force lines have left the
+// cache since the sweep last touched them.
+//   usage: bench_scaling COPIES_PER_AXIS [steps=300] [start_file] [partners]   (N = 4096 COPIES^3)
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -22,6 +26,33 @@
 #include "engine/simulation.hpp"
 
 using namespace rheodem;
+
+namespace {
+
+// Shares of the listed pairs by where the partner lies: a ghost, or an owned particle so many
+// particles before its owner.
+void print_partner_distances(const NeighborList& nl) {
+  const std::size_t n_owned = nl.n_owned();
+  constexpr long edges[] = {256, 2048, 16384, 65536, 131072};
+  constexpr int n_edges = sizeof(edges) / sizeof(edges[0]);
+  long within[n_edges + 1] = {}, ghosts = 0, after = 0, pairs = 0;
+  for (std::size_t i = 0; i < n_owned; ++i)
+    for (std::uint32_t k = nl.first(i); k < nl.first(i + 1); ++k, ++pairs) {
+      const std::size_t j = nl.partner(k);
+      if (j >= n_owned) ++ghosts;
+      else if (j > i) ++after;
+      else ++within[std::upper_bound(edges, edges + n_edges, static_cast<long>(i - j)) - edges];
+    }
+  auto share = [pairs](long count) { return 100.0 * static_cast<double>(count) / static_cast<double>(std::max(1L, pairs)); };
+  std::printf("listed_pairs=%ld ghost_partner_pct=%.2f later_partner_pct=%.2f back_pct:", pairs, share(ghosts), share(after));
+  for (int b = 0; b <= n_edges; ++b) {
+    if (b < n_edges) std::printf(" <%ld=%.2f", edges[b], share(within[b]));
+    else std::printf(" more=%.2f", share(within[b]));
+  }
+  std::printf("\n");
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   reexec_with_huge_pages(argv);  // as rheodem does (RHEODEM_HUGE_PAGES=0: 4 KiB pages)
@@ -57,4 +88,5 @@ int main(int argc, char** argv) {
               n, steps, secs, secs / steps / n * 1e9, rss / 1e6, rss / n, double(sim.neighbors().n_pairs()) / n,
               double(steps) / std::max<std::size_t>(1, sim.neighbors().n_rebuilds() - rebuilds_before), warmup,
               huge_pages_state().c_str());
+  if (argc > 4 && std::string(argv[4]) == "partners") print_partner_distances(sim.neighbors());
 }
