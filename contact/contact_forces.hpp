@@ -1031,9 +1031,10 @@ class ContactForceKernel {
 
   // Where the contacts' forces go, in pair order, and their sums. Direct and chunked modes add
   // them to i and j (chunked: a shared particle's contribution is listed instead); the contacts
-  // of one owner i come one after another, so its force and torque are summed in registers (in
-  // the same order, so bitwise the same sums) and stored once, instead of a store-to-load round
-  // trip per contact; nothing else writes f[i] meanwhile (j != i). Stored mode keeps each
+  // of one owner i come one after another, so its force and torque, and with want_sums its
+  // virial and contact counts, are summed in registers (in the same order, so bitwise the same
+  // sums) and stored once, instead of a store-to-load round trip per contact; nothing else
+  // writes them meanwhile (j != i, and the sums are the owner's alone). Stored mode keeps each
   // pair's force for the gather.
   template <Mode mode, bool want_sums, class Stage = ContactStage>
   struct ForceSink {
@@ -1043,25 +1044,27 @@ class ContactForceKernel {
     Scratch& scratch;
     std::uint32_t owner;
     Vec3 f_owner, t_owner;
+    Mat3 virial_owner;
+    int contacts_owner = 0, ghost_contacts_owner = 0;
     RHEODEM_INLINE ForceSink(const Arrays& arrays, ContactSums& s, Stage& stage, Scratch& sc, std::uint32_t first_owner)
         : a(arrays), sums(s), st(stage), scratch(sc), owner(first_owner) {
-      if constexpr (mode != Mode::stored) {
-        f_owner = a.ft[owner].f;
-        t_owner = a.ft[owner].t;
-      }
+      load_owner();
     }
     RHEODEM_INLINE void add(std::uint32_t c, const Vec3& force, const Vec3& torque_i, const Vec3& torque_j) {
       const std::uint32_t i = st.owner(c), j = st.partner(c);
-      if constexpr (want_sums) add_sums(a, sums, st, c, force);
+      if ((mode != Mode::stored || want_sums) && i != owner) {
+        flush();
+        owner = i;
+        load_owner();
+      }
+      if constexpr (want_sums) {
+        add_outer(virial_owner, st.rij(c), force);
+        ++contacts_owner;
+        if (j >= a.n_owned) ++ghost_contacts_owner;
+      }
       if constexpr (mode == Mode::stored) {
         a.stored[st.pair(c)] = {force, torque_i, torque_j};
         return;
-      }
-      if (i != owner) {
-        flush();
-        owner = i;
-        f_owner = a.ft[i].f;
-        t_owner = a.ft[i].t;
       }
       if (mode == Mode::chunked && a.shared[i]) {
         scratch.listed[a.shared[i] - 1].push_back({i, force, torque_i});
@@ -1077,22 +1080,29 @@ class ContactForceKernel {
       }
     }
     RHEODEM_INLINE void flush() {
+      if constexpr (want_sums) {
+        sums.virial[owner] = virial_owner;
+        sums.contacts[owner] = contacts_owner;
+        sums.ghost_contacts[owner] = ghost_contacts_owner;
+      }
       if constexpr (mode == Mode::stored) return;
       a.ft[owner].f = f_owner;
       a.ft[owner].t = t_owner;
     }
-  };
 
-  // Staged contact c's share of its owner's virial and contact counts.
-  template <class Stage>
-  RHEODEM_INLINE static void add_sums(const Arrays& a, ContactSums& sums, const Stage& st, std::uint32_t c,
-                                      const Vec3& force) {
-    const std::uint32_t i = st.owner(c), j = st.partner(c);
-    const Vec3 rij = st.rij(c);
-    add_outer(sums.virial[i], rij, force);
-    ++sums.contacts[i];
-    if (j >= a.n_owned) ++sums.ghost_contacts[i];
-  }
+   private:
+    RHEODEM_INLINE void load_owner() {
+      if constexpr (want_sums) {
+        virial_owner = sums.virial[owner];
+        contacts_owner = sums.contacts[owner];
+        ghost_contacts_owner = sums.ghost_contacts[owner];
+      }
+      if constexpr (mode != Mode::stored) {
+        f_owner = a.ft[owner].f;
+        t_owner = a.ft[owner].t;
+      }
+    }
+  };
 
   // Adds, for each particle, its pair forces in increasing pair order, as the direct path does.
   static void gather(Particles& p, const NeighborList& nl, const KernelBuffers& buffer) {
