@@ -54,41 +54,37 @@ namespace rheodem {
 // threads, while no thread reads another's per-particle lines.
 struct ContactSums {
   static constexpr std::size_t kBlock = kThreadGrain;
-  std::vector<Mat3> virial;       // sum over i's pairs of r_ij (x) f_ij, r_ij = x_i - x_j
-  std::vector<int> contacts;      // number of i's pairs in contact
-  std::vector<int> ghost_contacts;  // contacts whose partner is a ghost
-  std::vector<Mat3> block_virial;  // per block of kBlock particles: its sum of virial
-  std::vector<long> block_contacts;
+  // Per block of kBlock owned particles: the sum over its particles, in particle order, of each
+  // one's sums over its pairs in contact, in pair order: the virial r_ij (x) f_ij (r_ij = x_i -
+  // x_j), the contacts, and the contacts whose partner is a ghost. A block is summed by the one
+  // thread whose range holds it; the totals add the blocks in order, so they do not depend on
+  // the number of threads.
+  std::vector<Mat3> block_virial;
+  std::vector<long> block_contacts, block_ghost_contacts;
   bool wanted = false;
-  // Sized for n owned particles; zero(first, last) before the pair loop of [first, last) and
-  // reduce(first, last) after it, by the thread that adds to them (the chunked path: each chunk
-  // its own, so that these lines do not move between cores).
-  void resize(std::size_t n) {
-    virial.resize(n);
-    contacts.resize(n);
-    ghost_contacts.resize(n);
-    block_virial.resize((n + kBlock - 1) / kBlock);
-    block_contacts.resize(block_virial.size());
+  void resize(std::size_t n_owned) {
+    const std::size_t n_blocks = (n_owned + kBlock - 1) / kBlock;
+    block_virial.resize(n_blocks);
+    block_contacts.resize(n_blocks);
+    block_ghost_contacts.resize(n_blocks);
   }
+  // Before the pair loop of owned particles [first, last): whole blocks, except that last may be
+  // the end of the particles. An empty range (a thread with no particles: its first is then the
+  // end, not a block start) has none.
   void zero(std::size_t first, std::size_t last) {
-    std::fill(virial.begin() + first, virial.begin() + last, Mat3{});
-    std::fill(contacts.begin() + first, contacts.begin() + last, 0);
-    std::fill(ghost_contacts.begin() + first, ghost_contacts.begin() + last, 0);
-  }
-  // [first, last): whole blocks, except that last may be the end of the particles. An empty
-  // range (a thread with no particles: its first is then the end, not a block start) has none.
-  void reduce(std::size_t first, std::size_t last) {
     if (first >= last) return;
     for (std::size_t b = first / kBlock; b * kBlock < last; ++b) {
-      Mat3 v;
-      long c = 0;
-      for (std::size_t i = b * kBlock; i < std::min(last, (b + 1) * kBlock); ++i) {
-        v += virial[i];
-        c += contacts[i];
-      }
-      block_virial[b] = v;
-      block_contacts[b] = c;
+      block_virial[b] = Mat3{};
+      block_contacts[b] = block_ghost_contacts[b] = 0;
     }
+  }
+  // Owned particle i's sums over its contacts; the particles of a block in increasing order.
+  // (A particle without contacts adds nothing: its zeros would not change the block's sums.)
+  void add_particle(std::size_t i, const Mat3& virial, int contacts, int ghost_contacts) {
+    const std::size_t b = i / kBlock;
+    block_virial[b] += virial;
+    block_contacts[b] += contacts;
+    block_ghost_contacts[b] += ghost_contacts;
   }
   Mat3 total_virial() const {
     Mat3 v;
@@ -99,6 +95,35 @@ struct ContactSums {
     long c = 0;
     for (long b : block_contacts) c += b;
     return c;
+  }
+  long total_ghost_contacts() const {
+    long c = 0;
+    for (long b : block_ghost_contacts) c += b;
+    return c;
+  }
+};
+
+// The contact sums of the owner whose contacts a thread's pair loop is summing: an owner's
+// contacts come one after another in pair order, but may span several blocks of the loop (and
+// so several ForceSinks). Added to its block's sums once the next owner starts, or when the
+// thread's range ends (finish).
+struct OwnerSums {
+  static constexpr std::uint32_t kNone = ~std::uint32_t{0};
+  std::uint32_t owner = kNone;
+  Mat3 virial;
+  int contacts = 0, ghost_contacts = 0;
+  // The running sums for owner i: those kept, if they are i's; else, the kept owner's added to
+  // its block, zeros.
+  void start(std::uint32_t i, ContactSums& sums) {
+    if (owner == i) return;
+    finish(sums);
+    owner = i;
+  }
+  void finish(ContactSums& sums) {
+    if (owner != kNone) sums.add_particle(owner, virial, contacts, ghost_contacts);
+    owner = kNone;
+    virial = Mat3{};
+    contacts = ghost_contacts = 0;
   }
 };
 
@@ -381,7 +406,7 @@ class ContactForceKernel {
     const int n_threads = omp_threads();
     const Mode mode = buffers.keep ? Mode::stored : (n_threads == 1 ? Mode::direct : Mode::chunked);
     if (sums.wanted) sums.resize(p.n_owned);
-    if (sums.wanted && mode != Mode::chunked) sums.zero(0, p.n_owned);  // chunked: each chunk its own
+    if (sums.wanted && mode != Mode::chunked) sums.zero(0, p.n_owned);  // chunked: each chunk its own blocks
     if (mode == Mode::stored) buffers.force.resize(nl.n_pairs());
     if (mode == Mode::chunked) buffers.chunks.plan(nl, p.size(), n_threads);
     // The mode, the sums flag and the width are fixed for a whole evaluation: each combination
@@ -408,7 +433,6 @@ class ContactForceKernel {
           gather(p, nl, buffers);
           break;
       }
-      if (want_sums && mode != Mode::chunked) sums.reduce(0, p.n_owned);  // chunked: each chunk its own
     };
     if (sums.wanted) run.template operator()<true>();
     else run.template operator()<false>();
@@ -477,6 +501,7 @@ class ContactForceKernel {
     ContactStage stage;
     PairBlockStage pairs;  // the 8-lane kernel's stage
     std::vector<ContributionList> listed;
+    OwnerSums owner_sums;  // want_sums: the owner being summed
   };
 
   // The next block's partners asked from memory into L2 while this block runs. At large N
@@ -587,9 +612,16 @@ class ContactForceKernel {
     }
   }
 #endif
+  // The owned particles [i_begin, i_end), whole blocks of the contact sums (or up to the end).
   template <Mode mode, bool want_sums>
   static void run_blocks(KernelIsa isa, const Arrays& a, const Prepared& law, double dt, ContactSums& sums,
                          std::size_t i_begin, std::size_t i_end, Scratch& scratch) {
+    pass_blocks<mode, want_sums>(isa, a, law, dt, sums, i_begin, i_end, scratch);
+    if constexpr (want_sums) scratch.owner_sums.finish(sums);  // the range's last owner
+  }
+  template <Mode mode, bool want_sums>
+  static void pass_blocks(KernelIsa isa, const Arrays& a, const Prepared& law, double dt, ContactSums& sums,
+                          std::size_t i_begin, std::size_t i_end, Scratch& scratch) {
     if constexpr (Law::lanes) {
       switch (isa) {
 #if RHEODEM_X86_KERNELS
@@ -605,7 +637,7 @@ class ContactForceKernel {
     }
   }
 
-  // want_sums: per-particle virial and contact counts.
+  // want_sums: the contact sums per block (ContactSums).
   template <Mode mode, bool want_sums>
   static void pair_loop(KernelIsa isa, Particles& p, NeighborList& nl, const Prepared& law_params, double dt,
                         ContactSums& sums, KernelBuffers& buffers, std::vector<Scratch>& scratch_of_thread) {
@@ -663,7 +695,6 @@ class ContactForceKernel {
           }
           if constexpr (want_sums) sums.zero(i0, i1);
           run_blocks<mode, want_sums>(isa, mine, law_mine, dt, sums, i0, i1, scratch);
-          if constexpr (want_sums) sums.reduce(i0, i1);
           scratch.listed.swap(chunks.listed[c]);
           chunks.records[c].seconds += seconds_since(started);
         }
@@ -682,10 +713,12 @@ class ContactForceKernel {
 #pragma omp parallel
       {
         Scratch& scratch = scratch_of_thread[omp_thread_id()];
-        const std::size_t n_blocks = (a.n_owned + kBlock - 1) / kBlock;
-#pragma omp for schedule(dynamic, 2)
-        for (std::size_t b = 0; b < n_blocks; ++b)
-          run_blocks<mode, want_sums>(isa, a, law, dt, sums, b * kBlock, std::min(a.n_owned, (b + 1) * kBlock),
+        // Ranges of whole blocks of the contact sums, each summed by one thread.
+        constexpr std::size_t grain = ContactSums::kBlock;
+        const std::size_t n_ranges = (a.n_owned + grain - 1) / grain;
+#pragma omp for schedule(dynamic, 1)
+        for (std::size_t b = 0; b < n_ranges; ++b)
+          run_blocks<mode, want_sums>(isa, a, law, dt, sums, b * grain, std::min(a.n_owned, (b + 1) * grain),
                                       scratch);
       }
     }
@@ -1034,8 +1067,8 @@ class ContactForceKernel {
   // of one owner i come one after another, so its force and torque, and with want_sums its
   // virial and contact counts, are summed in registers (in the same order, so bitwise the same
   // sums) and stored once, instead of a store-to-load round trip per contact; nothing else
-  // writes them meanwhile (j != i, and the sums are the owner's alone). Stored mode keeps each
-  // pair's force for the gather.
+  // writes f[i] meanwhile (j != i). The sums go to the thread's OwnerSums, which adds them to
+  // the owner's block once its contacts end. Stored mode keeps each pair's force for the gather.
   template <Mode mode, bool want_sums, class Stage = ContactStage>
   struct ForceSink {
     const Arrays& a;
@@ -1044,7 +1077,7 @@ class ContactForceKernel {
     Scratch& scratch;
     std::uint32_t owner;
     Vec3 f_owner, t_owner;
-    Mat3 virial_owner;
+    Mat3 virial_owner;  // want_sums: the owner's sums so far (OwnerSums)
     int contacts_owner = 0, ghost_contacts_owner = 0;
     RHEODEM_INLINE ForceSink(const Arrays& arrays, ContactSums& s, Stage& stage, Scratch& sc, std::uint32_t first_owner)
         : a(arrays), sums(s), st(stage), scratch(sc), owner(first_owner) {
@@ -1081,9 +1114,10 @@ class ContactForceKernel {
     }
     RHEODEM_INLINE void flush() {
       if constexpr (want_sums) {
-        sums.virial[owner] = virial_owner;
-        sums.contacts[owner] = contacts_owner;
-        sums.ghost_contacts[owner] = ghost_contacts_owner;
+        OwnerSums& kept = scratch.owner_sums;
+        kept.virial = virial_owner;
+        kept.contacts = contacts_owner;
+        kept.ghost_contacts = ghost_contacts_owner;
       }
       if constexpr (mode == Mode::stored) return;
       a.ft[owner].f = f_owner;
@@ -1093,9 +1127,11 @@ class ContactForceKernel {
    private:
     RHEODEM_INLINE void load_owner() {
       if constexpr (want_sums) {
-        virial_owner = sums.virial[owner];
-        contacts_owner = sums.contacts[owner];
-        ghost_contacts_owner = sums.ghost_contacts[owner];
+        OwnerSums& kept = scratch.owner_sums;
+        kept.start(owner, sums);
+        virial_owner = kept.virial;
+        contacts_owner = kept.contacts;
+        ghost_contacts_owner = kept.ghost_contacts;
       }
       if constexpr (mode != Mode::stored) {
         f_owner = a.ft[owner].f;

@@ -362,28 +362,58 @@ TEST(ThreadBalance, MovesTheBoundHalfWayToEqualMeasuredCost) {
 
 // The contact sums' totals are added per block of ContactSums::kBlock particles, each block by
 // the thread whose range holds it. A thread with no particles (more threads than blocks) has the
-// empty range [n, n): it must reduce no block, or it would rewrite another thread's block while
-// that thread writes it (a race ThreadSanitizer found at 3 particles on 2 threads).
-TEST(ContactSumsReduce, EmptyRangeReducesNoBlockAndBlocksAddInOrder) {
+// empty range [n, n): it must clear no block, or it would clear another thread's block while
+// that thread adds to it (a race ThreadSanitizer found at 3 particles on 2 threads).
+TEST(ContactSums, EmptyRangeClearsNoBlockAndParticlesAddToTheirBlock) {
   ContactSums s;
   const std::size_t n = ContactSums::kBlock + 3;  // one whole block and a short one
   s.resize(n);
-  s.zero(0, n);
+  s.zero(0, ContactSums::kBlock);
+  s.zero(ContactSums::kBlock, n);
   for (std::size_t i = 0; i < n; ++i) {
-    s.virial[i].m[0][1] = 1.0 + static_cast<double>(i);
-    s.contacts[i] = 2;
+    Mat3 v;
+    v.m[0][1] = 1.0 + static_cast<double>(i);
+    s.add_particle(i, v, 2, i % 2 == 0 ? 1 : 0);
   }
-  s.reduce(0, ContactSums::kBlock);
-  s.reduce(ContactSums::kBlock, n);
   const double expected = 0.5 * static_cast<double>(n) * static_cast<double>(n + 1);
   EXPECT_EQ(s.total_virial().m[0][1], expected);
   EXPECT_EQ(s.total_contacts(), static_cast<long>(2 * n));
-  // Later changes to the particles' sums reach the totals only through reduce of their block.
-  for (std::size_t i = 0; i < n; ++i) s.virial[i].m[0][1] = -1.0;
-  s.reduce(n, n);  // what the thread split gives a thread beyond the particles
+  EXPECT_EQ(s.total_ghost_contacts(), static_cast<long>((n + 1) / 2));
+  s.zero(n, n);  // what the thread split gives a thread beyond the particles
   EXPECT_EQ(s.total_virial().m[0][1], expected);
+  EXPECT_EQ(s.total_contacts(), static_cast<long>(2 * n));
   for (int t = 0; t < 4; ++t) {
     const auto [first, last] = static_range(n, t, 4);
     EXPECT_TRUE(first == last || first % ContactSums::kBlock == 0) << "thread " << t << " starts at " << first;
   }
+}
+
+// An owner's contacts may span several blocks of the pair loop: its sums go on from where the
+// last block left them, and reach its block of the contact sums once, when the next owner starts
+// or the range ends.
+TEST(ContactSums, AnOwnerSpanningSeveralBlocksAddsOnce) {
+  ContactSums s;
+  s.resize(2 * ContactSums::kBlock);
+  s.zero(0, 2 * ContactSums::kBlock);
+  OwnerSums kept;
+  kept.start(5, s);
+  kept.virial.m[2][2] = 0.25;
+  kept.contacts = 1;
+  kept.start(5, s);  // the next block of the loop, the same owner: the sums go on
+  EXPECT_EQ(kept.virial.m[2][2], 0.25);
+  kept.virial.m[2][2] += 0.5;
+  kept.contacts += 2;
+  kept.ghost_contacts = 1;
+  EXPECT_EQ(s.total_contacts(), 0) << "nothing added while the owner's contacts go on";
+  kept.start(ContactSums::kBlock + 1, s);  // the next owner, in the next block
+  EXPECT_EQ(s.block_virial[0].m[2][2], 0.75);
+  EXPECT_EQ(s.block_contacts[0], 3);
+  EXPECT_EQ(s.block_ghost_contacts[0], 1);
+  EXPECT_EQ(kept.contacts, 0) << "a new owner starts from zero";
+  kept.contacts = 4;
+  kept.finish(s);
+  EXPECT_EQ(s.block_contacts[1], 4);
+  EXPECT_EQ(s.total_contacts(), 7);
+  kept.finish(s);  // nothing kept: adds nothing
+  EXPECT_EQ(s.total_contacts(), 7);
 }

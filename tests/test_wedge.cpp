@@ -269,7 +269,7 @@ TEST(Wedge, AngularMomentumAboutTheAxisIsConserved) {
       long* n;
       explicit Count(long* c) : n(c) { interval = 1; }
       void observe(const Simulation& s) override {
-        for (int k : s.contact_sums().ghost_contacts) *n += k;
+        *n += s.contact_sums().total_ghost_contacts();
       }
     };
     sim.add_observer(std::make_shared<Count>(&image_contacts));
