@@ -33,6 +33,7 @@
 #include <cmath>
 #include <cstring>
 #include <cstdint>
+#include <numeric>
 #include <vector>
 
 #include "contact/avx512_lanes.hpp"
@@ -52,11 +53,22 @@ namespace rheodem {
 // then the blocks in order; a thread's range of particles is whole blocks (kThreadGrain), so
 // each thread reduces its own blocks and the totals are bitwise the same for any number of
 // threads, while no thread reads another's per-particle lines.
+// One owned particle's sums over its pairs in contact, in pair order: the virial r_ij (x) f_ij
+// (r_ij = x_i - x_j), the contacts, and the contacts whose partner is a ghost.
+struct ContactTally {
+  Mat3 virial;
+  int contacts = 0, ghost_contacts = 0;
+  void add(const Vec3& rij, const Vec3& force, bool ghost_partner) {
+    add_outer(virial, rij, force);
+    ++contacts;
+    if (ghost_partner) ++ghost_contacts;
+  }
+};
+
 struct ContactSums {
   static constexpr std::size_t kBlock = kThreadGrain;
-  // Per block of kBlock owned particles: the sum over its particles, in particle order, of each
-  // one's sums over its pairs in contact, in pair order: the virial r_ij (x) f_ij (r_ij = x_i -
-  // x_j), the contacts, and the contacts whose partner is a ghost. A block is summed by the one
+  // Per block of kBlock owned particles: the sum over its particles, in particle order, of their
+  // ContactTally. A block is summed by the one
   // thread whose range holds it; the totals add the blocks in order, so they do not depend on
   // the number of threads.
   std::vector<Mat3> block_virial;
@@ -80,26 +92,20 @@ struct ContactSums {
   }
   // Owned particle i's sums over its contacts; the particles of a block in increasing order.
   // (A particle without contacts adds nothing: its zeros would not change the block's sums.)
-  void add_particle(std::size_t i, const Mat3& virial, int contacts, int ghost_contacts) {
+  void add_particle(std::size_t i, const ContactTally& t) {
     const std::size_t b = i / kBlock;
-    block_virial[b] += virial;
-    block_contacts[b] += contacts;
-    block_ghost_contacts[b] += ghost_contacts;
+    block_virial[b] += t.virial;
+    block_contacts[b] += t.contacts;
+    block_ghost_contacts[b] += t.ghost_contacts;
   }
   Mat3 total_virial() const {
     Mat3 v;
     for (const Mat3& b : block_virial) v += b;
     return v;
   }
-  long total_contacts() const {
-    long c = 0;
-    for (long b : block_contacts) c += b;
-    return c;
-  }
+  long total_contacts() const { return std::accumulate(block_contacts.begin(), block_contacts.end(), 0L); }
   long total_ghost_contacts() const {
-    long c = 0;
-    for (long b : block_ghost_contacts) c += b;
-    return c;
+    return std::accumulate(block_ghost_contacts.begin(), block_ghost_contacts.end(), 0L);
   }
 };
 
@@ -110,8 +116,7 @@ struct ContactSums {
 struct OwnerSums {
   static constexpr std::uint32_t kNone = ~std::uint32_t{0};
   std::uint32_t owner = kNone;
-  Mat3 virial;
-  int contacts = 0, ghost_contacts = 0;
+  ContactTally tally;
   // The running sums for owner i: those kept, if they are i's; else, the kept owner's added to
   // its block, zeros.
   void start(std::uint32_t i, ContactSums& sums) {
@@ -120,10 +125,9 @@ struct OwnerSums {
     owner = i;
   }
   void finish(ContactSums& sums) {
-    if (owner != kNone) sums.add_particle(owner, virial, contacts, ghost_contacts);
+    if (owner != kNone) sums.add_particle(owner, tally);
     owner = kNone;
-    virial = Mat3{};
-    contacts = ghost_contacts = 0;
+    tally = {};
   }
 };
 
@@ -1077,8 +1081,7 @@ class ContactForceKernel {
     Scratch& scratch;
     std::uint32_t owner;
     Vec3 f_owner, t_owner;
-    Mat3 virial_owner;  // want_sums: the owner's sums so far (OwnerSums)
-    int contacts_owner = 0, ghost_contacts_owner = 0;
+    ContactTally tally_owner;  // want_sums: the owner's sums so far (OwnerSums)
     RHEODEM_INLINE ForceSink(const Arrays& arrays, ContactSums& s, Stage& stage, Scratch& sc, std::uint32_t first_owner)
         : a(arrays), sums(s), st(stage), scratch(sc), owner(first_owner) {
       load_owner();
@@ -1090,11 +1093,7 @@ class ContactForceKernel {
         owner = i;
         load_owner();
       }
-      if constexpr (want_sums) {
-        add_outer(virial_owner, st.rij(c), force);
-        ++contacts_owner;
-        if (j >= a.n_owned) ++ghost_contacts_owner;
-      }
+      if constexpr (want_sums) tally_owner.add(st.rij(c), force, j >= a.n_owned);
       if constexpr (mode == Mode::stored) {
         a.stored[st.pair(c)] = {force, torque_i, torque_j};
         return;
@@ -1113,12 +1112,7 @@ class ContactForceKernel {
       }
     }
     RHEODEM_INLINE void flush() {
-      if constexpr (want_sums) {
-        OwnerSums& kept = scratch.owner_sums;
-        kept.virial = virial_owner;
-        kept.contacts = contacts_owner;
-        kept.ghost_contacts = ghost_contacts_owner;
-      }
+      if constexpr (want_sums) scratch.owner_sums.tally = tally_owner;
       if constexpr (mode == Mode::stored) return;
       a.ft[owner].f = f_owner;
       a.ft[owner].t = t_owner;
@@ -1127,11 +1121,8 @@ class ContactForceKernel {
    private:
     RHEODEM_INLINE void load_owner() {
       if constexpr (want_sums) {
-        OwnerSums& kept = scratch.owner_sums;
-        kept.start(owner, sums);
-        virial_owner = kept.virial;
-        contacts_owner = kept.contacts;
-        ghost_contacts_owner = kept.ghost_contacts;
+        scratch.owner_sums.start(owner, sums);
+        tally_owner = scratch.owner_sums.tally;
       }
       if constexpr (mode != Mode::stored) {
         f_owner = a.ft[owner].f;

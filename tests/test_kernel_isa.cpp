@@ -371,9 +371,11 @@ TEST(ContactSums, EmptyRangeClearsNoBlockAndParticlesAddToTheirBlock) {
   s.zero(0, ContactSums::kBlock);
   s.zero(ContactSums::kBlock, n);
   for (std::size_t i = 0; i < n; ++i) {
-    Mat3 v;
-    v.m[0][1] = 1.0 + static_cast<double>(i);
-    s.add_particle(i, v, 2, i % 2 == 0 ? 1 : 0);
+    ContactTally tally;
+    tally.virial.m[0][1] = 1.0 + static_cast<double>(i);
+    tally.contacts = 2;
+    tally.ghost_contacts = i % 2 == 0 ? 1 : 0;
+    s.add_particle(i, tally);
   }
   const double expected = 0.5 * static_cast<double>(n) * static_cast<double>(n + 1);
   EXPECT_EQ(s.total_virial().m[0][1], expected);
@@ -397,20 +399,20 @@ TEST(ContactSums, AnOwnerSpanningSeveralBlocksAddsOnce) {
   s.zero(0, 2 * ContactSums::kBlock);
   OwnerSums kept;
   kept.start(5, s);
-  kept.virial.m[2][2] = 0.25;
-  kept.contacts = 1;
+  kept.tally.virial.m[2][2] = 0.25;
+  kept.tally.contacts = 1;
   kept.start(5, s);  // the next block of the loop, the same owner: the sums go on
-  EXPECT_EQ(kept.virial.m[2][2], 0.25);
-  kept.virial.m[2][2] += 0.5;
-  kept.contacts += 2;
-  kept.ghost_contacts = 1;
+  EXPECT_EQ(kept.tally.virial.m[2][2], 0.25);
+  kept.tally.virial.m[2][2] += 0.5;
+  kept.tally.contacts += 2;
+  kept.tally.ghost_contacts = 1;
   EXPECT_EQ(s.total_contacts(), 0) << "nothing added while the owner's contacts go on";
   kept.start(ContactSums::kBlock + 1, s);  // the next owner, in the next block
   EXPECT_EQ(s.block_virial[0].m[2][2], 0.75);
   EXPECT_EQ(s.block_contacts[0], 3);
   EXPECT_EQ(s.block_ghost_contacts[0], 1);
-  EXPECT_EQ(kept.contacts, 0) << "a new owner starts from zero";
-  kept.contacts = 4;
+  EXPECT_EQ(kept.tally.contacts, 0) << "a new owner starts from zero";
+  kept.tally.contacts = 4;
   kept.finish(s);
   EXPECT_EQ(s.block_contacts[1], 4);
   EXPECT_EQ(s.total_contacts(), 7);
